@@ -2,7 +2,7 @@
 //!
 //! Data walks one way: a [`scenes`] entry builds [`particles::Particles`] and the options, the
 //! [`integrate::Simulation`] steps them (tree → density and h → switch → forces → kick/drift), and
-//! [`diagnostics`] and (later) the pipeline read the state. See ARCHITECTURE.md.
+//! [`diagnostics`] and the [`pipeline`] read the state: renders, snapshots, time series. See ARCHITECTURE.md.
 
 pub mod bench;
 pub mod boundary;
@@ -13,9 +13,12 @@ pub mod exact;
 pub mod hydro;
 pub mod integrate;
 pub mod lattice;
+pub mod options;
+pub mod output;
 pub mod parallel;
 pub mod particles;
-pub mod run;
+pub mod pipeline;
+pub mod scene_file;
 pub mod scenes;
 pub mod tree;
 

@@ -1,8 +1,8 @@
 //! The `phasma` command: the CLI only (parse, dispatch).
 
 use clap::{Parser, Subcommand};
-use phasma::Kernel;
-use phasma::run::{RunOptions, run_scene};
+use phasma::pipeline::{Ending, RunRequest};
+use std::path::PathBuf;
 use std::process::ExitCode;
 
 #[derive(Parser)]
@@ -12,41 +12,59 @@ use std::process::ExitCode;
     about = "SPH for astrophysics that renders its own pictures"
 )]
 struct Cli {
+    /// Only warnings and errors, no progress bar.
+    #[arg(long, short, global = true)]
+    quiet: bool,
     #[command(subcommand)]
-    command: Command,
+    command: Option<Command>,
 }
 
 #[derive(Subcommand)]
 enum Command {
-    /// Run a built-in scene and report its diagnostics and its error against the exact solution.
+    /// Run a scene: a built-in name or a TOML scene file. Writes frames, movies, HDF5
+    /// snapshots, NAME.ev and summary.json under out/NAME.
     Run {
-        /// Scene name (see `phasma scenes`).
+        /// Built-in scene (see `phasma scenes`) or scene file.
         #[arg(default_value = "sod")]
         scene: String,
-        /// Dimension (where the scene offers several).
-        #[arg(long)]
-        dim: Option<usize>,
-        /// Resolution: particles across the left half (sod), along x (sedov), per side (kelvin-helmholtz).
-        #[arg(long)]
-        n: Option<usize>,
-        /// Kernel: cubic, quintic or wendland-c4.
-        #[arg(long)]
-        kernel: Option<Kernel>,
-        /// End time.
-        #[arg(long)]
-        t_end: Option<f64>,
-        /// Number of threads (default: all cores).
+        /// Override any key of the scene file, e.g. --set time.t_end=0.1 --set setup.dimension=3.
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        sets: Vec<String>,
+        /// Output folder (default out/NAME).
+        #[arg(long, short)]
+        out: Option<PathBuf>,
+        /// Continue from a snapshot (its stored scene file is used; --set still applies).
+        #[arg(long, value_name = "SNAPSHOT.h5")]
+        restart: Option<PathBuf>,
+        /// Solver threads (default: the scene file's, else all cores).
         #[arg(long)]
         threads: Option<usize>,
-        /// Print the diagnostics every this many steps (0: only at the end).
-        #[arg(long, default_value_t = 0)]
-        every: u64,
-        /// Courant number C_cour (default 0.3).
-        #[arg(long)]
-        courant: Option<f64>,
+        /// Save a rerun recording.
+        #[arg(long, value_name = "FILE.rrd")]
+        rerun: Option<PathBuf>,
+        /// Stream to a running rerun viewer (default 127.0.0.1:9876).
+        #[arg(long, value_name = "ADDR", num_args = 0..=1, default_missing_value = "")]
+        rerun_connect: Option<String>,
     },
-    /// List the built-in scenes.
-    Scenes,
+    /// List the built-in scenes, or write one's complete scene file.
+    Scenes {
+        /// Write the full TOML of this scene, every default filled in and commented.
+        #[arg(long, value_name = "NAME")]
+        write: Option<String>,
+        /// Where to write it (default: standard output).
+        #[arg(long, short, requires = "write")]
+        out: Option<PathBuf>,
+    },
+    /// Make the movie of a render's frames: DIR/NAME_*.png -> DIR/NAME.mp4 (or .apng).
+    Movie {
+        /// DIR/NAME, e.g. out/sod/density.
+        frames: PathBuf,
+        #[arg(long, default_value_t = 10)]
+        fps: usize,
+        /// Write an animated PNG even when ffmpeg is available.
+        #[arg(long)]
+        apng: bool,
+    },
     /// Benchmarks (see BENCHMARKS.md).
     Bench {
         #[command(subcommand)]
@@ -70,28 +88,102 @@ enum BenchCommand {
     },
 }
 
+fn init_logging(quiet: bool) {
+    let default = if quiet { "warn" } else { "info" };
+    let filter = tracing_subscriber::EnvFilter::try_from_default_env()
+        .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new(default));
+    tracing_subscriber::fmt()
+        .with_env_filter(filter)
+        .with_writer(std::io::stderr)
+        .with_target(false)
+        .without_time()
+        .init();
+}
+
+fn run(req: RunRequest) -> Result<ExitCode, String> {
+    let stop = phasma::pipeline::install_interrupt_handler()?;
+    let summary = phasma::pipeline::run(&req, stop)?;
+    let j = &summary.json;
+    println!(
+        "{} in {}D: {} particles, {} steps to t = {:.6}, {:.2} s ({:.0} ns per particle step, {} threads)",
+        j["name"].as_str().unwrap_or("?"),
+        j["dimension"],
+        j["particles"],
+        j["steps"],
+        j["time"].as_f64().unwrap_or(f64::NAN),
+        j["wall_seconds"].as_f64().unwrap_or(f64::NAN),
+        j["ns_per_particle_step"].as_f64().unwrap_or(f64::NAN),
+        j["threads"]
+    );
+    let c = &j["conservation"];
+    println!(
+        "conservation: energy {:.3e}, momentum {:.3e} (relative)",
+        c["energy_relative_error"].as_f64().unwrap_or(f64::NAN),
+        c["momentum_error_over_sum_m_abs_v"]
+            .as_f64()
+            .unwrap_or(f64::NAN)
+    );
+    if let Some(errors) = j["errors"].as_object() {
+        for (k, v) in errors {
+            println!("{k}: {v}");
+        }
+    }
+    println!(
+        "wrote {} frames, {} snapshots, {} movies and summary.json in {}",
+        summary.frames,
+        j["outputs"]["snapshots"],
+        summary.movies.len(),
+        summary.out_dir.display()
+    );
+    Ok(match summary.ending {
+        Ending::Finished => ExitCode::SUCCESS,
+        Ending::Interrupted => {
+            eprintln!(
+                "phasma: interrupted; final snapshot {}",
+                summary
+                    .last_snapshot
+                    .map_or("(none)".into(), |p| p.display().to_string())
+            );
+            ExitCode::from(130)
+        }
+    })
+}
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
-    let result = match cli.command {
+    init_logging(cli.quiet);
+    let command = cli.command.unwrap_or(Command::Run {
+        scene: "sod".into(),
+        sets: Vec::new(),
+        out: None,
+        restart: None,
+        threads: None,
+        rerun: None,
+        rerun_connect: None,
+    });
+    let result = match command {
         Command::Run {
             scene,
-            dim,
-            n,
-            kernel,
-            t_end,
+            sets,
+            out,
+            restart,
             threads,
-            every,
-            courant,
-        } => run_scene(&RunOptions {
+            rerun,
+            rerun_connect,
+        } => run(RunRequest {
             scene,
-            dim,
-            n,
-            kernel,
-            t_end,
+            sets,
+            out,
+            restart,
             threads,
-            print_every: every,
-            courant,
+            progress: !cli.quiet,
+            rerun_file: rerun,
+            rerun_connect: rerun_connect.map(|a| if a.is_empty() { None } else { Some(a) }),
         }),
+        Command::Scenes { write, out } => scenes(write, out).map(|()| ExitCode::SUCCESS),
+        Command::Movie { frames, fps, apng } => {
+            movie(&frames, fps, apng).map(|()| ExitCode::SUCCESS)
+        }
         Command::Bench {
             what:
                 BenchCommand::Solver {
@@ -102,19 +194,53 @@ fn main() -> ExitCode {
         } => match case {
             Some(name) => phasma::bench::run_case(&name, threads, quick),
             None => phasma::bench::run_all(quick),
-        },
-        Command::Scenes => {
-            for (name, what) in phasma::scenes::BUILT_IN {
-                println!("{name:18} {what}");
-            }
-            Ok(())
         }
+        .map(|()| ExitCode::SUCCESS),
     };
     match result {
-        Ok(()) => ExitCode::SUCCESS,
+        Ok(code) => code,
         Err(e) => {
             eprintln!("phasma: {e}");
             ExitCode::FAILURE
         }
     }
+}
+
+fn scenes(write: Option<String>, out: Option<PathBuf>) -> Result<(), String> {
+    match write {
+        None => {
+            for (name, what) in phasma::scenes::BUILT_IN {
+                println!("{name:18} {what}");
+            }
+            Ok(())
+        }
+        Some(name) => {
+            let mut file = phasma::scene_file::SceneFile::built_in(&name)?;
+            let text = file.to_toml();
+            match out {
+                Some(path) => phasma::output::write_text_atomic(&path, &text),
+                None => {
+                    print!("{text}");
+                    Ok(())
+                }
+            }
+        }
+    }
+}
+
+fn movie(frames: &std::path::Path, fps: usize, apng: bool) -> Result<(), String> {
+    let dir = frames
+        .parent()
+        .filter(|p| !p.as_os_str().is_empty())
+        .unwrap_or(std::path::Path::new("."));
+    let prefix = frames
+        .file_name()
+        .ok_or_else(|| format!("{}: expected DIR/NAME", frames.display()))?
+        .to_string_lossy();
+    if !(1..=120).contains(&fps) {
+        return Err(format!("--fps {fps}: must be 1 to 120"));
+    }
+    let m = phasma::output::movie::make(dir, &prefix, fps, !apng)?;
+    println!("{} ({} frames, {})", m.path.display(), m.frames, m.format);
+    Ok(())
 }

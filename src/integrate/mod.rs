@@ -56,6 +56,18 @@ pub struct StepReport {
     pub velocity_iterations: u32,
 }
 
+/// The integrator's state beyond the particles: what a snapshot must hold for a restart to
+/// continue exactly as the uninterrupted run would.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct StepState {
+    pub time: f64,
+    pub steps: u64,
+    /// The timestep the next step will take.
+    pub dt_next: f64,
+    /// The last step's length, for the switch's d(∇·v)/dt (none before the first step).
+    pub dt_switch: Option<f64>,
+}
+
 /// A running simulation: particles, domain, physics options and the integrator's state.
 pub struct Simulation<V: Vector> {
     pub particles: Particles<V>,
@@ -469,6 +481,74 @@ impl<V: Vector> Simulation<V> {
             let report = self.step(t_end);
             each_step(self, &report);
         }
+    }
+
+    pub fn step_state(&self) -> StepState {
+        StepState {
+            time: self.time,
+            steps: self.steps,
+            dt_next: self.dt_next,
+            dt_switch: self.dt_switch,
+        }
+    }
+
+    /// Continues from a stored state (a restart): `particles` must carry every array this
+    /// simulation's options use, evaluated at that state, as [`Simulation::step_state`] and the
+    /// particles were when it was saved. The next step then does exactly what it would have done.
+    pub fn restore(&mut self, particles: Particles<V>, state: StepState) -> Result<(), String> {
+        let n = particles.len();
+        let need = |name: &str, have: bool, want: bool| -> Result<(), String> {
+            match (have, want) {
+                (true, false) => Err(format!(
+                    "the stored state has {name} but the scene's options do not use it"
+                )),
+                (false, true) => Err(format!(
+                    "the scene's options need {name}, which the stored state lacks"
+                )),
+                _ => Ok(()),
+            }
+        };
+        let p = &self.particles;
+        need("thermal energy u", particles.u.is_some(), p.u.is_some())?;
+        need("du/dt", particles.du.is_some(), p.du.is_some())?;
+        need(
+            "α (the switch)",
+            particles.alpha.is_some(),
+            p.alpha.is_some(),
+        )?;
+        need(
+            "the previous ∇·v",
+            particles.divv_prev.is_some(),
+            p.divv_prev.is_some(),
+        )?;
+        need(
+            "d(∇·v)/dt",
+            particles.divv_rate.is_some(),
+            p.divv_rate.is_some(),
+        )?;
+        let lengths_ok = [particles.v.len(), particles.a.len(), particles.h.len()]
+            .iter()
+            .all(|&l| l == n);
+        if !lengths_ok || n == 0 {
+            return Err(format!(
+                "the stored state's arrays do not all hold {n} particles"
+            ));
+        }
+        if !(state.dt_next > 0.0 && state.time.is_finite()) {
+            return Err(format!(
+                "the stored state has time {} and next timestep {}",
+                state.time, state.dt_next
+            ));
+        }
+        self.particles = particles;
+        self.time = state.time;
+        self.steps = state.steps;
+        self.dt_next = state.dt_next;
+        self.dt_switch = state.dt_switch;
+        self.initialised = true;
+        self.history.clear();
+        self.history.push(self.diagnostics());
+        Ok(())
     }
 
     /// Conserved quantities and other global figures of the current state.

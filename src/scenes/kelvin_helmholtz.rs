@@ -12,6 +12,8 @@ use crate::exact::kelvin_helmholtz as kh;
 use crate::hydro::ShockCapturing;
 use crate::integrate::Simulation;
 use crate::lattice;
+use crate::options::Visitor;
+use crate::output::render_spec::RenderSpec;
 use crate::particles::Particles;
 use crate::scenes::AnySimulation;
 use glam::DVec2;
@@ -113,4 +115,45 @@ pub fn mode_amplitude(p: &Particles<DVec2>) -> f64 {
     2.0 * ((s / d).powi(2) + (c / d).powi(2)).sqrt()
 }
 
-crate::scenes::impl_scene!(KelvinHelmholtz, "kelvin-helmholtz", [2], n, _);
+impl crate::scenes::Scene for KelvinHelmholtz {
+    fn name(&self) -> &'static str {
+        "kelvin-helmholtz"
+    }
+    fn dimension(&self) -> usize {
+        2
+    }
+    fn visit_setup(&mut self, v: &mut Visitor) {
+        let mut dim = 2;
+        v.count("dimension", &mut dim, 2, 2, "2 only");
+        v.count(
+            "n",
+            &mut self.n,
+            16,
+            20_000,
+            "particles per side of the unit box",
+        );
+    }
+    crate::scenes::scene_physics!();
+
+    fn default_renders(&self) -> Vec<RenderSpec> {
+        let mut density = RenderSpec::column("density");
+        density.colour_map = "viridis".into();
+        density.extent = Some([0.0, 1.0, 0.0, 1.0]);
+        density.limits = Some([0.9, 2.1]);
+        vec![density]
+    }
+
+    fn default_cadence(&self) -> (f64, f64) {
+        (self.t_end / 4.0, self.t_end / 100.0)
+    }
+
+    fn errors(&self, sim: &AnySimulation) -> Vec<(String, f64)> {
+        match sim {
+            AnySimulation::Two(s) => vec![
+                ("mode_amplitude".into(), mode_amplitude(&s.particles)),
+                ("linear_growth_rate".into(), self.linear_growth_rate()),
+            ],
+            _ => Vec::new(),
+        }
+    }
+}

@@ -6,67 +6,159 @@ pub mod sedov;
 pub mod sod;
 
 use crate::dim::V1;
-use crate::hydro::{HydroOptions, ShockCapturing};
+use crate::hydro::{DivvRate, HydroOptions, ShockCapturing};
 use crate::integrate::Simulation;
+use crate::options::{Range, Visitor};
+use crate::output::render_spec::{Quantity, RenderSpec};
 use glam::{DVec2, DVec3};
 use phasma_render::Kernel;
 
-/// What every built-in scene offers: the common knobs and a build. (The scene-file layer sets
-/// the rest of each scene's parameters.)
-pub trait Scene {
-    /// The scene's dimension, if it offers a choice; an error names the value it cannot take.
-    fn set_dimension(&mut self, dim: usize) -> Result<(), String>;
-    /// The scene's resolution parameter (its meaning is the scene's: see `phasma scenes`).
-    fn set_resolution(&mut self, n: usize);
-    fn set_kernel(&mut self, kernel: Kernel);
-    fn set_t_end(&mut self, t_end: f64);
-    fn t_end(&self) -> f64;
-    fn build(&self) -> Result<AnySimulation, String>;
+/// The choices every scene shares, borrowed from the scene (each scene struct has these fields).
+pub struct Physics<'a> {
+    pub kernel: &'a mut Kernel,
+    pub hfact: &'a mut Option<f64>,
+    pub gamma: &'a mut f64,
+    pub shock: &'a mut ShockCapturing,
+    pub t_end: &'a mut f64,
 }
 
-/// Implements [`Scene`] for a scene struct with fields `kernel`, `t_end`, the named resolution
-/// field and (when it offers several dimensions) `dim`.
-macro_rules! impl_scene {
-    ($ty:ty, $label:literal, [$($d:literal),+], $resolution:ident, $dim:tt) => {
-        impl $crate::scenes::Scene for $ty {
-            fn set_dimension(&mut self, dim: usize) -> Result<(), String> {
-                let allowed = [$($d),+];
-                if !allowed.contains(&dim) {
-                    let list: Vec<String> = allowed.iter().map(|d| format!("{d}D")).collect();
-                    return Err(format!(
-                        "{} runs in {} only, not {dim}D",
-                        $label,
-                        list.join(" or ")
-                    ));
-                }
-                $crate::scenes::impl_scene!(@dim self, dim, $dim);
-                Ok(())
-            }
-            fn set_resolution(&mut self, n: usize) {
-                self.$resolution = n;
-            }
-            fn set_kernel(&mut self, kernel: phasma_render::Kernel) {
-                self.kernel = kernel;
-            }
-            fn set_t_end(&mut self, t_end: f64) {
-                self.t_end = t_end;
-            }
-            fn t_end(&self) -> f64 {
-                self.t_end
-            }
-            fn build(&self) -> Result<$crate::scenes::AnySimulation, String> {
-                <$ty>::build(self)
+/// A built-in scene: its own `[setup]` options, the shared physics choices, a build, and what
+/// it offers the outputs (default renders, analytic solutions, error measures).
+pub trait Scene: Send + Sync {
+    /// The built-in name (`phasma scenes`).
+    fn name(&self) -> &'static str;
+    fn dimension(&self) -> usize;
+    /// The `[setup]` options: initial conditions and resolution.
+    fn visit_setup(&mut self, v: &mut Visitor);
+    fn physics(&mut self) -> Physics<'_>;
+    fn t_end(&self) -> f64;
+    fn build(&self) -> Result<AnySimulation, String>;
+    /// The renders a scene file of this scene starts with.
+    fn default_renders(&self) -> Vec<RenderSpec>;
+    /// Simulation time between snapshots and between renders, by default.
+    fn default_cadence(&self) -> (f64, f64) {
+        (self.t_end() / 4.0, self.t_end() / 50.0)
+    }
+    /// The analytic solution of `quantity` at time `t` as a function of x (or r), for profiles.
+    fn exact_profile(&self, _quantity: Quantity, _t: f64) -> Option<ExactProfile> {
+        None
+    }
+    /// Error measures against the analytic solution (name, value), for the run summary.
+    fn errors(&self, _sim: &AnySimulation) -> Vec<(String, f64)> {
+        Vec::new()
+    }
+}
+
+/// An analytic profile q(x), shareable with the render thread.
+pub type ExactProfile = std::sync::Arc<dyn Fn(f64) -> f64 + Send + Sync>;
+
+/// The choices of a dimension allowed by a scene, as a visitor check.
+pub(crate) fn check_dimension(v: &mut Visitor, scene: &str, dim: usize, allowed: &[usize]) {
+    if !allowed.contains(&dim) {
+        let list: Vec<String> = allowed.iter().map(|d| format!("{d}D")).collect();
+        v.invalid(
+            "dimension",
+            &format!("{scene} runs in {} only, not {dim}D", list.join(" or ")),
+        );
+    }
+}
+
+/// Implements [`Scene::physics`] for a scene struct with fields `kernel`, `hfact`, `gamma`,
+/// `shock` and `t_end`.
+macro_rules! scene_physics {
+    () => {
+        fn physics(&mut self) -> $crate::scenes::Physics<'_> {
+            $crate::scenes::Physics {
+                kernel: &mut self.kernel,
+                hfact: &mut self.hfact,
+                gamma: &mut self.gamma,
+                shock: &mut self.shock,
+                t_end: &mut self.t_end,
             }
         }
-    };
-    (@dim $self:ident, $value:ident, dim) => {
-        $self.dim = $value;
-    };
-    (@dim $self:ident, $value:ident, _) => {
-        let _ = $value;
+        fn t_end(&self) -> f64 {
+            self.t_end
+        }
+        fn build(&self) -> Result<$crate::scenes::AnySimulation, String> {
+            Self::build(self)
+        }
     };
 }
-pub(crate) use impl_scene;
+pub(crate) use scene_physics;
+
+/// The `[hydro]`, `[shock]` and `[eos]` options shared by every hydro scene.
+pub fn visit_physics(p: Physics<'_>, v: &mut Visitor) {
+    v.section("hydro", "Hydrodynamics (grad-h SPH)", |v| {
+        v.choice(
+            "kernel",
+            p.kernel,
+            &[
+                ("cubic", Kernel::CubicM4),
+                ("quintic", Kernel::QuinticM6),
+                ("wendland-c4", Kernel::WendlandC4),
+            ],
+            "smoothing kernel: M4 cubic, M6 quintic or Wendland C4",
+        );
+        v.optional_real(
+            "hfact",
+            p.hfact,
+            Range::open(0.5, 5.0),
+            "h = hfact (m/ρ)^(1/d); \"default\" takes the kernel's (cubic 1.2, quintic 1.0, Wendland C4 1.5)",
+        );
+    });
+    v.section(
+        "shock",
+        "Shock capturing: artificial viscosity with the Cullen & Dehnen (2010) switch, and conductivity",
+        |v| {
+            let s = p.shock;
+            v.flag(
+                "switch",
+                &mut s.switch,
+                "Cullen & Dehnen switch on α (off: α = alpha_max everywhere)",
+            );
+            v.real(
+                "alpha_max",
+                &mut s.alpha_max,
+                Range::closed(0.0, 10.0),
+                "largest viscosity parameter α",
+            );
+            v.real(
+                "beta",
+                &mut s.beta,
+                Range::closed(0.0, 10.0),
+                "β in v_sig = α c_s + β |v·r̂|",
+            );
+            v.real(
+                "alpha_u",
+                &mut s.alpha_u,
+                Range::closed(0.0, 10.0),
+                "artificial conductivity coefficient (0 turns it off)",
+            );
+            v.real(
+                "decay",
+                &mut s.decay,
+                Range::open_closed(0.0, 1.0),
+                "decay constant σ of α: τ = h/(σ c_s)",
+            );
+            v.choice(
+                "divv_rate",
+                &mut s.divv_rate,
+                &[
+                    ("successive-steps", DivvRate::SuccessiveSteps),
+                    ("from-acceleration", DivvRate::FromAcceleration),
+                ],
+                "the switch's d(∇·v)/dt: from successive steps, or from ∇·a (9% dearer, more accurate)",
+            );
+        },
+    );
+    v.section(
+        "eos",
+        "Equation of state: adiabatic ideal gas, P = (γ − 1) ρ u",
+        |v| {
+            v.real("gamma", p.gamma, Range::above(1.0), "adiabatic index γ");
+        },
+    );
+}
 
 /// Hydro options for a scene's kernel, with the kernel's default hfact unless the scene set one.
 pub fn hydro_options(kernel: Kernel, hfact: Option<f64>, shock: ShockCapturing) -> HydroOptions {

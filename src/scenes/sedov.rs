@@ -12,8 +12,10 @@ use crate::exact::sedov::Sedov as SedovSolution;
 use crate::hydro::{HydroOptions, ShockCapturing};
 use crate::integrate::Simulation;
 use crate::lattice::{self, CLOSE_PACKED_DY, CLOSE_PACKED_DZ};
+use crate::options::{Range, Visitor};
+use crate::output::render_spec::{ProfileAxis, Quantity, RenderSpec};
 use crate::particles::Particles;
-use crate::scenes::AnySimulation;
+use crate::scenes::{AnySimulation, ExactProfile};
 use glam::{DVec2, DVec3};
 use phasma_render::Kernel;
 
@@ -90,10 +92,10 @@ impl Sedov {
 
     fn validate(&self) -> Result<(), String> {
         if self.dim != 2 && self.dim != 3 {
-            return Err(format!("sedov.dim must be 2 or 3, got {}", self.dim));
+            return Err(format!("setup.dimension must be 2 or 3, got {}", self.dim));
         }
         if self.nx < 8 {
-            return Err(format!("sedov.nx must be at least 8, got {}", self.nx));
+            return Err(format!("setup.nx must be at least 8, got {}", self.nx));
         }
         if !(self.energy > 0.0 && self.rho > 0.0 && self.p_background > 0.0) {
             return Err(format!(
@@ -102,7 +104,7 @@ impl Sedov {
             ));
         }
         if self.t_end.is_nan() || self.t_end <= 0.0 {
-            return Err(format!("sedov.t_end must be > 0, got {}", self.t_end));
+            return Err(format!("time.t_end must be > 0, got {}", self.t_end));
         }
         Ok(())
     }
@@ -233,4 +235,88 @@ pub fn measured_shock_radius<V: Vector>(p: &Particles<V>, bin: f64, r_max: f64) 
     centre + 0.5 * bin * (a - c) / denom
 }
 
-crate::scenes::impl_scene!(Sedov, "sedov", [2, 3], nx, dim);
+impl crate::scenes::Scene for Sedov {
+    fn name(&self) -> &'static str {
+        "sedov"
+    }
+    fn dimension(&self) -> usize {
+        self.dim
+    }
+    fn visit_setup(&mut self, v: &mut Visitor) {
+        v.count("dimension", &mut self.dim, 2, 3, "2 or 3");
+        v.count(
+            "nx",
+            &mut self.nx,
+            8,
+            10_000,
+            "particles along x across the unit box",
+        );
+        v.real(
+            "energy",
+            &mut self.energy,
+            Range::POSITIVE,
+            "blast energy E",
+        );
+        v.real("density", &mut self.rho, Range::POSITIVE, "ambient density");
+        v.real(
+            "p_background",
+            &mut self.p_background,
+            Range::POSITIVE,
+            "ambient pressure (the similarity solution assumes 0: keep it small)",
+        );
+        v.choice(
+            "lattice",
+            &mut self.lattice,
+            &[
+                ("close-packed", SedovLattice::ClosePacked),
+                ("cubic", SedovLattice::Cubic),
+            ],
+            "particle lattice (triangular/square in 2D)",
+        );
+        v.choice(
+            "deposit",
+            &mut self.deposit,
+            &[("kernel", Deposit::Kernel), ("top-hat", Deposit::TopHat)],
+            "how E is spread: kernel-weighted over one support, or uniform within 2 hfact Δx",
+        );
+    }
+    crate::scenes::scene_physics!();
+
+    fn default_renders(&self) -> Vec<RenderSpec> {
+        let mut column = RenderSpec::column("column");
+        column.log = true;
+        let mut profile = RenderSpec::profile("density", Quantity::Density);
+        profile.profile_axis = ProfileAxis::Radius;
+        if self.dim == 3 {
+            let slice = RenderSpec::slice("slice", Quantity::Density);
+            vec![column, slice, profile]
+        } else {
+            vec![column, profile]
+        }
+    }
+
+    fn exact_profile(&self, quantity: Quantity, t: f64) -> Option<ExactProfile> {
+        let exact = self.exact();
+        let f: ExactProfile = match quantity {
+            Quantity::Density => std::sync::Arc::new(move |r| exact.profile(r, t).rho),
+            Quantity::Speed => std::sync::Arc::new(move |r| exact.profile(r, t).v),
+            Quantity::Pressure => std::sync::Arc::new(move |r| exact.profile(r, t).p),
+            _ => return None,
+        };
+        Some(f)
+    }
+
+    fn errors(&self, sim: &AnySimulation) -> Vec<(String, f64)> {
+        let exact = self.exact();
+        crate::with_simulation!(sim, s => {
+            let r_exact = exact.shock_radius(s.time);
+            let h = s.particles.h.iter().sum::<f64>() / s.particles.len() as f64;
+            let r = measured_shock_radius(&s.particles, 0.25 * h, 0.5);
+            vec![
+                ("shock_radius".into(), r),
+                ("shock_radius_exact".into(), r_exact),
+                ("shock_radius_relative_error".into(), r / r_exact - 1.0),
+            ]
+        })
+    }
+}

@@ -12,8 +12,10 @@ use crate::exact::riemann::{PrimitiveState, RiemannProblem, RiemannSolution};
 use crate::hydro::{HydroOptions, ShockCapturing};
 use crate::integrate::Simulation;
 use crate::lattice::{self, CLOSE_PACKED_DY, CLOSE_PACKED_DZ};
+use crate::options::{Range, Visitor};
+use crate::output::render_spec::{Quantity, RenderSpec};
 use crate::particles::{ParticleKind, Particles};
-use crate::scenes::AnySimulation;
+use crate::scenes::{AnySimulation, ExactProfile};
 use glam::DVec3;
 use phasma_render::Kernel;
 
@@ -96,23 +98,23 @@ impl Sod {
 
     fn validate(&self) -> Result<(), String> {
         if self.dim != 1 && self.dim != 3 {
-            return Err(format!("sod.dim must be 1 or 3, got {}", self.dim));
+            return Err(format!("setup.dimension must be 1 or 3, got {}", self.dim));
         }
         if self.nx_left < 8 {
             return Err(format!(
-                "sod.nx_left must be at least 8, got {}",
+                "setup.nx_left must be at least 8, got {}",
                 self.nx_left
             ));
         }
         for (name, (rho, p)) in [("left", self.left), ("right", self.right)] {
             if !(rho > 0.0 && p > 0.0) {
                 return Err(format!(
-                    "sod.{name} needs ρ > 0 and P > 0, got ({rho}, {p})"
+                    "setup.{name}_density and setup.{name}_pressure need ρ > 0 and P > 0, got ({rho}, {p})"
                 ));
             }
         }
         if self.t_end.is_nan() || self.t_end <= 0.0 {
-            return Err(format!("sod.t_end must be > 0, got {}", self.t_end));
+            return Err(format!("time.t_end must be > 0, got {}", self.t_end));
         }
         Ok(())
     }
@@ -277,4 +279,106 @@ pub fn l1_errors<V: crate::dim::Vector>(sim: &Simulation<V>, exact: &RiemannSolu
     }
 }
 
-crate::scenes::impl_scene!(Sod, "sod", [1, 3], nx_left, dim);
+impl crate::scenes::Scene for Sod {
+    fn name(&self) -> &'static str {
+        "sod"
+    }
+    fn dimension(&self) -> usize {
+        self.dim
+    }
+    fn visit_setup(&mut self, v: &mut Visitor) {
+        v.count("dimension", &mut self.dim, 1, 3, "1 or 3");
+        crate::scenes::check_dimension(v, "sod", self.dim, &[1, 3]);
+        v.count(
+            "nx_left",
+            &mut self.nx_left,
+            8,
+            100_000,
+            "particles across the left half (x < 0) along the tube",
+        );
+        v.real(
+            "left_density",
+            &mut self.left.0,
+            Range::POSITIVE,
+            "ρ for x < 0",
+        );
+        v.real(
+            "left_pressure",
+            &mut self.left.1,
+            Range::POSITIVE,
+            "P for x < 0",
+        );
+        v.real(
+            "right_density",
+            &mut self.right.0,
+            Range::POSITIVE,
+            "ρ for x > 0",
+        );
+        v.real(
+            "right_pressure",
+            &mut self.right.1,
+            Range::POSITIVE,
+            "P for x > 0",
+        );
+        v.count(
+            "boundary_layers",
+            &mut self.boundary_layers,
+            0,
+            20,
+            "fixed boundary particles at each end, in lattice spacings",
+        );
+        v.counts(
+            "cross_section",
+            &mut self.cross_section,
+            2,
+            4096,
+            "3D: rows (y) and layers (z) of the left lattice across the periodic tube (even)",
+        );
+    }
+    crate::scenes::scene_physics!();
+
+    fn default_renders(&self) -> Vec<RenderSpec> {
+        let mut renders = vec![
+            RenderSpec::profile("density", Quantity::Density),
+            RenderSpec::profile("velocity", Quantity::Vx),
+            RenderSpec::profile("pressure", Quantity::Pressure),
+        ];
+        if self.dim == 3 {
+            let mut column = RenderSpec::column("column");
+            column.plane = crate::output::render_spec::Plane::Xy;
+            column.pixels = [800, 100];
+            renders.push(column);
+        }
+        renders
+    }
+
+    fn default_cadence(&self) -> (f64, f64) {
+        (self.t_end / 4.0, self.t_end / 40.0)
+    }
+
+    fn exact_profile(&self, quantity: Quantity, t: f64) -> Option<ExactProfile> {
+        let exact = self.exact();
+        let gamma = self.gamma;
+        let f: ExactProfile = match quantity {
+            Quantity::Density => std::sync::Arc::new(move |x| exact.sample(x, t).rho),
+            Quantity::Vx => std::sync::Arc::new(move |x| exact.sample(x, t).v),
+            Quantity::Pressure => std::sync::Arc::new(move |x| exact.sample(x, t).p),
+            Quantity::ThermalEnergy => std::sync::Arc::new(move |x| {
+                let s = exact.sample(x, t);
+                s.p / ((gamma - 1.0) * s.rho)
+            }),
+            _ => return None,
+        };
+        Some(f)
+    }
+
+    fn errors(&self, sim: &AnySimulation) -> Vec<(String, f64)> {
+        let exact = self.exact();
+        let e = crate::with_simulation!(sim, s => l1_errors(s, &exact));
+        vec![
+            ("L1_density".into(), e.rho),
+            ("L1_velocity".into(), e.v),
+            ("L1_thermal_energy".into(), e.u),
+        ]
+    }
+}

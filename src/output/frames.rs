@@ -1,0 +1,338 @@
+//! Frames: a copy of the arrays the renders need (taken between steps, so the solver can go on),
+//! and the drawing of one configured render of that copy into a PNG (and optionally its grid).
+
+use crate::dim::Vector;
+use crate::integrate::Simulation;
+use crate::output::render_spec::{
+    FrameStyle, Plane, ProfileAxis, Quantity, RenderKind, RenderSpec,
+};
+use crate::particles::ParticleKind;
+use crate::scenes::ExactProfile;
+use glam::{DQuat, DVec3};
+use phasma_render::{
+    Annotation, ColourScale, Kernel, Limits, LinePlot, Particles, RenderOptions, Style1D, View,
+};
+use std::path::{Path, PathBuf};
+
+/// The gas particles' arrays at one time, copied out of the simulation.
+#[derive(Clone, Debug, Default)]
+pub struct FrameData {
+    pub dim: usize,
+    pub time: f64,
+    pub step: u64,
+    pub kernel: Kernel,
+    pub x: Vec<f64>,
+    pub y: Vec<f64>,
+    pub z: Vec<f64>,
+    pub m: Vec<f64>,
+    pub h: Vec<f64>,
+    pub rho: Vec<f64>,
+    /// Particle IDs (for a stable subset in the rerun log).
+    pub id: Vec<u32>,
+    /// The other quantities the renders asked for.
+    pub fields: Vec<(Quantity, Vec<f64>)>,
+}
+
+/// The value of `q` for particle `i`.
+fn value<V: Vector>(sim: &Simulation<V>, q: Quantity, i: usize) -> f64 {
+    let p = &sim.particles;
+    match q {
+        Quantity::Density => p.rho[i],
+        Quantity::Pressure => p.p[i],
+        Quantity::ThermalEnergy => p.u.as_ref().map_or(0.0, |u| u[i]),
+        Quantity::Speed => p.v[i].length(),
+        Quantity::Vx => p.v[i][0],
+        Quantity::Vy if V::DIM >= 2 => p.v[i][1],
+        Quantity::Vz if V::DIM >= 3 => p.v[i][2],
+        Quantity::Vy | Quantity::Vz => 0.0,
+        Quantity::SmoothingLength => p.h[i],
+        Quantity::Alpha => p.alpha.as_ref().map_or(sim.hydro.shock.alpha_max, |a| a[i]),
+        Quantity::DivV => p.divv[i],
+        Quantity::SoundSpeed => p.cs[i],
+    }
+}
+
+impl FrameData {
+    /// Copies positions, masses, h, ρ and `quantities` of the gas particles (boundary particles
+    /// are left out, as SPLASH leaves out PHANTOM's boundary type).
+    pub fn capture<V: Vector>(sim: &Simulation<V>, quantities: &[Quantity]) -> FrameData {
+        let p = &sim.particles;
+        let gas: Vec<usize> = match &p.kind {
+            Some(k) => (0..p.len())
+                .filter(|&i| k[i] != ParticleKind::Boundary)
+                .collect(),
+            None => (0..p.len()).collect(),
+        };
+        let axis = |k: usize| -> Vec<f64> {
+            if k < V::DIM {
+                gas.iter().map(|&i| p.x[i][k]).collect()
+            } else {
+                Vec::new()
+            }
+        };
+        let mut fields = Vec::new();
+        for &q in quantities {
+            if q != Quantity::Density && !fields.iter().any(|(f, _)| *f == q) {
+                fields.push((q, gas.iter().map(|&i| value(sim, q, i)).collect()));
+            }
+        }
+        FrameData {
+            dim: V::DIM,
+            time: sim.time,
+            step: sim.steps,
+            kernel: sim.hydro.kernel,
+            x: axis(0),
+            y: axis(1),
+            z: axis(2),
+            m: gas.iter().map(|&i| p.m[i]).collect(),
+            h: gas.iter().map(|&i| p.h[i]).collect(),
+            rho: gas.iter().map(|&i| p.rho[i]).collect(),
+            id: gas.iter().map(|&i| p.id[i]).collect(),
+            fields,
+        }
+    }
+
+    pub fn len(&self) -> usize {
+        self.m.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.m.is_empty()
+    }
+
+    pub fn quantity(&self, q: Quantity) -> Option<&[f64]> {
+        if q == Quantity::Density {
+            return Some(&self.rho);
+        }
+        self.fields
+            .iter()
+            .find(|(f, _)| *f == q)
+            .map(|(_, v)| v.as_slice())
+    }
+
+    fn position(&self, i: usize) -> DVec3 {
+        DVec3::new(
+            self.x[i],
+            if self.dim >= 2 { self.y[i] } else { 0.0 },
+            if self.dim >= 3 { self.z[i] } else { 0.0 },
+        )
+    }
+
+    fn particles(&self) -> Particles<'_> {
+        let p = match self.dim {
+            3 => Particles::new_3d(&self.x, &self.y, &self.z, &self.m, &self.h),
+            _ => Particles::new_2d(&self.x, &self.y, &self.m, &self.h),
+        };
+        p.with_density(&self.rho)
+    }
+}
+
+/// What drawing one frame produced.
+pub struct RenderedFrame {
+    pub path: PathBuf,
+    /// The image as written (for the rerun log).
+    pub image: image::RgbImage,
+    /// L1 error against the analytic profile, where one was drawn.
+    pub l1: Option<f64>,
+}
+
+/// Checks that `spec` can be drawn for data of dimension `dim` (before the run starts).
+pub fn check_spec(spec: &RenderSpec, dim: usize) -> Result<(), String> {
+    let fail = |why: &str| Err(format!("render '{}': {why}", spec.name));
+    match spec.kind {
+        RenderKind::Profile => Ok(()),
+        _ if dim == 1 => fail("1D data can only be drawn as a profile (type = \"profile\")"),
+        RenderKind::Slice if dim == 2 => fail(
+            "a cross section needs 3D data (2D data are drawn directly: type = \"column\" or \"projection\")",
+        ),
+        _ => Ok(()),
+    }
+}
+
+/// The view of a map render: plane, extra rotation, and the extent (given, or the particles'
+/// bounding box in view coordinates, widened to the pixel aspect ratio so pixels stay square).
+fn view_for(spec: &RenderSpec, data: &FrameData) -> View {
+    let [w, h] = spec.pixels;
+    let base = match spec.plane {
+        Plane::Xy => DQuat::IDENTITY,
+        // Screen (x, z) and (y, z): the line of sight is the remaining axis.
+        Plane::Xz => {
+            DQuat::from_mat3(&glam::DMat3::from_cols(DVec3::X, DVec3::Z, -DVec3::Y).transpose())
+        }
+        Plane::Yz => {
+            DQuat::from_mat3(&glam::DMat3::from_cols(DVec3::Y, DVec3::Z, DVec3::X).transpose())
+        }
+    };
+    let [az, ay, ax] = spec.rotation.map(f64::to_radians);
+    let rotation = DQuat::from_euler(glam::EulerRot::ZYX, az, ay, ax) * base;
+    let (x_range, y_range) = match spec.extent {
+        Some([x0, x1, y0, y1]) => ([x0, x1], [y0, y1]),
+        None => {
+            let (mut lo, mut hi) = (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY));
+            for i in 0..data.len() {
+                let r = rotation * data.position(i);
+                lo = lo.min(r);
+                hi = hi.max(r);
+            }
+            if data.is_empty() {
+                (lo, hi) = (DVec3::splat(-0.5), DVec3::splat(0.5));
+            }
+            let (cx, cy) = (0.5 * (lo.x + hi.x), 0.5 * (lo.y + hi.y));
+            let (mut sx, mut sy) = ((hi.x - lo.x).max(1e-300), (hi.y - lo.y).max(1e-300));
+            let aspect = h as f64 / w as f64;
+            if sy / sx < aspect {
+                sy = sx * aspect;
+            } else {
+                sx = sy / aspect;
+            }
+            (
+                [cx - 0.5 * sx, cx + 0.5 * sx],
+                [cy - 0.5 * sy, cy + 0.5 * sy],
+            )
+        }
+    };
+    View::new(x_range, y_range, w, h)
+        .with_rotation(rotation)
+        .with_slice(spec.slice_z)
+}
+
+fn axis_names(spec: &RenderSpec) -> (&'static str, &'static str) {
+    if spec.rotation != [0.0; 3] {
+        return ("x'", "y'");
+    }
+    match spec.plane {
+        Plane::Xy => ("x", "y"),
+        Plane::Xz => ("x", "z"),
+        Plane::Yz => ("y", "z"),
+    }
+}
+
+/// Draws `spec` from `data` into `dir/NAME_{index:05}.png` (and .npy if asked), atomically.
+pub fn draw(
+    spec: &RenderSpec,
+    data: &FrameData,
+    exact: Option<&ExactProfile>,
+    index: usize,
+    dir: &Path,
+) -> Result<RenderedFrame, String> {
+    let path = dir.join(format!("{}_{index:05}.png", spec.name));
+    let fail = |e: phasma_render::RenderError| format!("render '{}': {e}", spec.name);
+    let opts = RenderOptions::default().with_kernel(data.kernel);
+    if spec.kind == RenderKind::Profile {
+        return draw_profile(spec, data, exact, path);
+    }
+    let view = view_for(spec, data);
+    let particles = data.particles();
+    let quantity = || {
+        data.quantity(spec.quantity).ok_or_else(|| {
+            format!(
+                "render '{}': {} was not captured",
+                spec.name,
+                spec.quantity.name()
+            )
+        })
+    };
+    let (grid, bar) = match spec.kind {
+        RenderKind::Column => {
+            let g = phasma_render::column_density(&particles, &view, &opts).map_err(fail)?;
+            (
+                g,
+                if data.dim == 3 {
+                    "column density"
+                } else {
+                    "surface density"
+                }
+                .to_string(),
+            )
+        }
+        RenderKind::Projection => {
+            let g = phasma_render::project(&particles, quantity()?, spec.weighting, &view, &opts)
+                .map_err(fail)?;
+            let what = match spec.weighting {
+                phasma_render::Weighting::ColumnIntegral => {
+                    format!("∫ {} dz", spec.quantity.label())
+                }
+                phasma_render::Weighting::DensityWeighted => {
+                    format!("⟨{}⟩ (density-weighted)", spec.quantity.label())
+                }
+                phasma_render::Weighting::Normalised => spec.quantity.label().to_string(),
+            };
+            (g, what)
+        }
+        RenderKind::Slice => {
+            let g = if spec.quantity == Quantity::Density && !spec.normalised {
+                phasma_render::slice_density(&particles, &view, &opts)
+            } else {
+                phasma_render::slice(&particles, quantity()?, spec.normalised, &view, &opts)
+            }
+            .map_err(fail)?;
+            (g, format!("{} (slice)", spec.quantity.label()))
+        }
+        RenderKind::Profile => unreachable!("drawn above"),
+    };
+    let mut colours = ColourScale::named(&spec.colour_map).map_err(fail)?;
+    if spec.log {
+        colours = colours.log();
+    }
+    if let Some([lo, hi]) = spec.limits {
+        colours = colours.with_limits(Limits::Fixed(lo, hi));
+    }
+    let image = match spec.style {
+        FrameStyle::Publication => {
+            let (xl, yl) = axis_names(spec);
+            let ann = Annotation::new(xl, yl, &bar).with_time(data.time);
+            phasma_render::figure(&grid, &colours, &ann, spec.figure_width as u32)
+                .map_err(fail)?
+                .0
+        }
+        FrameStyle::Bare => phasma_render::plot::bare(&grid, &colours).map_err(fail)?,
+    };
+    phasma_render::output::write_png(&path, &image).map_err(fail)?;
+    if spec.raw {
+        phasma_render::output::write_npy(path.with_extension("npy"), &grid).map_err(fail)?;
+    }
+    Ok(RenderedFrame {
+        path,
+        image,
+        l1: None,
+    })
+}
+
+fn draw_profile(
+    spec: &RenderSpec,
+    data: &FrameData,
+    exact: Option<&ExactProfile>,
+    path: PathBuf,
+) -> Result<RenderedFrame, String> {
+    let fail = |e: phasma_render::RenderError| format!("render '{}': {e}", spec.name);
+    let y = data.quantity(spec.quantity).ok_or_else(|| {
+        format!(
+            "render '{}': {} was not captured",
+            spec.name,
+            spec.quantity.name()
+        )
+    })?;
+    let (x, x_label): (Vec<f64>, &str) = match spec.profile_axis {
+        ProfileAxis::X => (data.x.clone(), "x"),
+        ProfileAxis::Radius => (
+            (0..data.len()).map(|i| data.position(i).length()).collect(),
+            "r",
+        ),
+    };
+    let exact_fn = exact.filter(|_| spec.exact);
+    let f = exact_fn.map(|f| {
+        let f = f.clone();
+        move |x: f64| f(x)
+    });
+    let plot = LinePlot {
+        x: &x,
+        y,
+        style: Style1D::Points,
+        exact: f.as_ref().map(|f| f as &dyn Fn(f64) -> f64),
+        annotation: Annotation::new(x_label, spec.quantity.label(), "").with_time(data.time),
+    };
+    let (image, l1) =
+        phasma_render::line_plot(&plot, spec.pixels[0].clamp(200, 8000) as u32).map_err(fail)?;
+    phasma_render::output::write_png(&path, &image).map_err(fail)?;
+    Ok(RenderedFrame { path, image, l1 })
+}

@@ -1,0 +1,182 @@
+//! Movies from the frames of one render: MP4 through ffmpeg when it is on PATH, otherwise an
+//! animated PNG written here (never a silent skip).
+
+use std::io::BufWriter;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+/// What was made.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Movie {
+    pub path: PathBuf,
+    pub frames: usize,
+    /// "mp4 (ffmpeg)" or "animated PNG".
+    pub format: &'static str,
+}
+
+/// The frames `prefix_NNNNN.png` in `dir`, in order.
+pub fn frames(dir: &Path, prefix: &str) -> Result<Vec<PathBuf>, String> {
+    let entries =
+        std::fs::read_dir(dir).map_err(|e| format!("cannot list {}: {e}", dir.display()))?;
+    let mut frames: Vec<(u64, PathBuf)> = entries
+        .filter_map(|e| e.ok())
+        .filter_map(|e| {
+            let name = e.file_name().to_string_lossy().into_owned();
+            let digits = name
+                .strip_prefix(prefix)?
+                .strip_prefix('_')?
+                .strip_suffix(".png")?;
+            if digits.len() == 5 && digits.bytes().all(|b| b.is_ascii_digit()) {
+                Some((digits.parse().ok()?, e.path()))
+            } else {
+                None
+            }
+        })
+        .collect();
+    frames.sort();
+    Ok(frames.into_iter().map(|(_, p)| p).collect())
+}
+
+/// True when `ffmpeg` can be run.
+pub fn have_ffmpeg() -> bool {
+    Command::new("ffmpeg")
+        .arg("-version")
+        .output()
+        .is_ok_and(|o| o.status.success())
+}
+
+/// Makes the movie of `dir/prefix_*.png`: `dir/prefix.mp4` with ffmpeg, else `dir/prefix.apng`.
+/// `prefer_ffmpeg = false` forces the animated PNG.
+pub fn make(dir: &Path, prefix: &str, fps: usize, prefer_ffmpeg: bool) -> Result<Movie, String> {
+    let frames = frames(dir, prefix)?;
+    if frames.is_empty() {
+        return Err(format!(
+            "no frames {prefix}_NNNNN.png in {} to make a movie of",
+            dir.display()
+        ));
+    }
+    if prefer_ffmpeg && have_ffmpeg() {
+        mp4(dir, prefix, &frames, fps)
+    } else {
+        apng(dir, prefix, &frames, fps)
+    }
+}
+
+fn mp4(dir: &Path, prefix: &str, frames: &[PathBuf], fps: usize) -> Result<Movie, String> {
+    let out = dir.join(format!("{prefix}.mp4"));
+    let tmp = dir.join(format!(".{prefix}.tmp.mp4"));
+    // A list file, so gaps in the numbering (a restart) do not matter.
+    let list = dir.join(format!(".{prefix}.frames.txt"));
+    let body: String = frames
+        .iter()
+        .map(|f| {
+            format!(
+                "file '{}'\nduration {}\n",
+                f.file_name().unwrap_or_default().to_string_lossy(),
+                1.0 / fps as f64
+            )
+        })
+        .collect();
+    std::fs::write(&list, body).map_err(|e| format!("cannot write {}: {e}", list.display()))?;
+    let status = Command::new("ffmpeg")
+        .args([
+            "-y",
+            "-loglevel",
+            "error",
+            "-f",
+            "concat",
+            "-safe",
+            "0",
+            "-i",
+        ])
+        .arg(&list)
+        .args([
+            "-r",
+            &fps.to_string(),
+            "-c:v",
+            "libx264",
+            "-pix_fmt",
+            "yuv420p",
+            "-vf",
+            "pad=ceil(iw/2)*2:ceil(ih/2)*2",
+        ])
+        .arg(&tmp)
+        .status();
+    let _ = std::fs::remove_file(&list);
+    match status {
+        Ok(s) if s.success() => {
+            std::fs::rename(&tmp, &out)
+                .map_err(|e| format!("cannot rename to {}: {e}", out.display()))?;
+            Ok(Movie {
+                path: out,
+                frames: frames.len(),
+                format: "mp4 (ffmpeg)",
+            })
+        }
+        other => {
+            let _ = std::fs::remove_file(&tmp);
+            tracing::warn!(
+                "ffmpeg failed ({}); writing an animated PNG instead",
+                match other {
+                    Ok(s) => s.to_string(),
+                    Err(e) => e.to_string(),
+                }
+            );
+            apng(dir, prefix, frames, fps)
+        }
+    }
+}
+
+/// An animated PNG of the frames (all must have the first frame's size).
+pub fn apng(dir: &Path, prefix: &str, frames: &[PathBuf], fps: usize) -> Result<Movie, String> {
+    let out = dir.join(format!("{prefix}.apng"));
+    let tmp = dir.join(format!(".{prefix}.apng.tmp"));
+    let read = |p: &Path| -> Result<image::RgbImage, String> {
+        Ok(image::open(p)
+            .map_err(|e| format!("cannot read frame {}: {e}", p.display()))?
+            .to_rgb8())
+    };
+    let first = read(&frames[0])?;
+    let (w, h) = first.dimensions();
+    let result = (|| -> Result<(), String> {
+        let file = std::fs::File::create(&tmp)
+            .map_err(|e| format!("cannot create {}: {e}", tmp.display()))?;
+        let mut enc = png::Encoder::new(BufWriter::new(file), w, h);
+        enc.set_color(png::ColorType::Rgb);
+        enc.set_depth(png::BitDepth::Eight);
+        let fail = |e: png::EncodingError| format!("cannot encode {}: {e}", out.display());
+        enc.set_animated(frames.len() as u32, 0).map_err(fail)?;
+        enc.set_frame_delay(1, fps as u16).map_err(fail)?;
+        let mut writer = enc.write_header().map_err(fail)?;
+        writer.write_image_data(first.as_raw()).map_err(fail)?;
+        for f in &frames[1..] {
+            let img = read(f)?;
+            if img.dimensions() != (w, h) {
+                return Err(format!(
+                    "frame {} is {}×{}, the first frame {w}×{h}: a movie needs frames of one size",
+                    f.display(),
+                    img.width(),
+                    img.height()
+                ));
+            }
+            writer.write_image_data(img.as_raw()).map_err(fail)?;
+        }
+        writer.finish().map_err(fail)?;
+        Ok(())
+    })();
+    match result {
+        Ok(()) => {
+            std::fs::rename(&tmp, &out)
+                .map_err(|e| format!("cannot rename to {}: {e}", out.display()))?;
+            Ok(Movie {
+                path: out,
+                frames: frames.len(),
+                format: "animated PNG",
+            })
+        }
+        Err(e) => {
+            let _ = std::fs::remove_file(&tmp);
+            Err(e)
+        }
+    }
+}

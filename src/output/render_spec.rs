@@ -1,0 +1,344 @@
+//! What one configured render draws: the `[[render]]` entries of a scene file (and the options of
+//! `phasma render`). Each spec reads and writes its own options with range checks.
+
+use crate::options::{Options, Range, Visitor};
+use phasma_render::Weighting;
+
+/// What kind of picture.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum RenderKind {
+    /// Column density Σ m F/h² along the line of sight (3D), or surface density (2D).
+    Column,
+    /// Line-of-sight projection of a quantity (weighting chosen by `weighting`); for 2D data
+    /// the quantity's interpolated map.
+    Projection,
+    /// Cross section through the plane z' = `slice_z` of the view (3D).
+    Slice,
+    /// The quantity of every particle against x (or r), with the analytic solution where the
+    /// scene has one: the plot of 1D runs.
+    Profile,
+}
+
+pub const RENDER_KINDS: &[(&str, RenderKind)] = &[
+    ("column", RenderKind::Column),
+    ("projection", RenderKind::Projection),
+    ("slice", RenderKind::Slice),
+    ("profile", RenderKind::Profile),
+];
+
+/// A per-particle quantity a render can show.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Quantity {
+    Density,
+    Pressure,
+    ThermalEnergy,
+    /// |v|.
+    Speed,
+    Vx,
+    Vy,
+    Vz,
+    SmoothingLength,
+    /// The viscosity parameter α (1 where the switch is off).
+    Alpha,
+    DivV,
+    SoundSpeed,
+}
+
+pub const QUANTITIES: &[(&str, Quantity)] = &[
+    ("density", Quantity::Density),
+    ("pressure", Quantity::Pressure),
+    ("u", Quantity::ThermalEnergy),
+    ("speed", Quantity::Speed),
+    ("vx", Quantity::Vx),
+    ("vy", Quantity::Vy),
+    ("vz", Quantity::Vz),
+    ("h", Quantity::SmoothingLength),
+    ("alpha", Quantity::Alpha),
+    ("divv", Quantity::DivV),
+    ("cs", Quantity::SoundSpeed),
+];
+
+impl Quantity {
+    pub fn name(self) -> &'static str {
+        QUANTITIES.iter().find(|q| q.1 == self).map_or("?", |q| q.0)
+    }
+
+    /// Axis or colour-bar label.
+    pub fn label(self) -> &'static str {
+        match self {
+            Quantity::Density => "density",
+            Quantity::Pressure => "pressure",
+            Quantity::ThermalEnergy => "thermal energy u",
+            Quantity::Speed => "|v|",
+            Quantity::Vx => "v_x",
+            Quantity::Vy => "v_y",
+            Quantity::Vz => "v_z",
+            Quantity::SmoothingLength => "h",
+            Quantity::Alpha => "α",
+            Quantity::DivV => "∇·v",
+            Quantity::SoundSpeed => "c_s",
+        }
+    }
+}
+
+/// The axes the image shows (the line of sight is the third).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Plane {
+    Xy,
+    Xz,
+    Yz,
+}
+
+pub const PLANES: &[(&str, Plane)] = &[("xy", Plane::Xy), ("xz", Plane::Xz), ("yz", Plane::Yz)];
+
+/// Publication figure (axes, colour bar, time) or the bare map (one pixel per cell).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum FrameStyle {
+    Publication,
+    Bare,
+}
+
+/// What profiles are drawn against.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ProfileAxis {
+    X,
+    /// Distance from the origin.
+    Radius,
+}
+
+pub const WEIGHTINGS: &[(&str, Weighting)] = &[
+    ("density-weighted", Weighting::DensityWeighted),
+    ("column", Weighting::ColumnIntegral),
+    ("normalised", Weighting::Normalised),
+];
+
+/// One configured render.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RenderSpec {
+    /// Frames are written as NAME_00042.png.
+    pub name: String,
+    pub kind: RenderKind,
+    pub quantity: Quantity,
+    pub weighting: Weighting,
+    /// Normalise cross sections by Σ m/ρ W.
+    pub normalised: bool,
+    pub plane: Plane,
+    /// Extra rotation of the view, Euler angles in degrees about z, then y, then x.
+    pub rotation: [f64; 3],
+    /// [xmin, xmax, ymin, ymax] of the image plane, or `None` for the extent of the particles.
+    pub extent: Option<[f64; 4]>,
+    /// Pixels across and up (for profiles: the figure width and height of the plot).
+    pub pixels: [usize; 2],
+    /// Position of the cross-section plane along the line of sight.
+    pub slice_z: f64,
+    pub colour_map: String,
+    pub log: bool,
+    /// Fixed colour limits, or `None` for percentiles of each frame.
+    pub limits: Option<[f64; 2]>,
+    pub style: FrameStyle,
+    /// Figure width in pixels for the publication style.
+    pub figure_width: usize,
+    /// Also write the raw grid as NAME_00042.npy.
+    pub raw: bool,
+    pub profile_axis: ProfileAxis,
+    /// Draw the scene's analytic solution over profiles (where it has one).
+    pub exact: bool,
+}
+
+impl Default for RenderSpec {
+    fn default() -> Self {
+        RenderSpec {
+            name: "density".into(),
+            kind: RenderKind::Column,
+            quantity: Quantity::Density,
+            weighting: Weighting::DensityWeighted,
+            normalised: false,
+            plane: Plane::Xy,
+            rotation: [0.0; 3],
+            extent: None,
+            pixels: [512, 512],
+            slice_z: 0.0,
+            colour_map: "inferno".into(),
+            log: false,
+            limits: None,
+            style: FrameStyle::Publication,
+            figure_width: 800,
+            raw: false,
+            profile_axis: ProfileAxis::X,
+            exact: true,
+        }
+    }
+}
+
+impl RenderSpec {
+    pub fn column(name: &str) -> Self {
+        RenderSpec {
+            name: name.into(),
+            ..RenderSpec::default()
+        }
+    }
+
+    pub fn profile(name: &str, quantity: Quantity) -> Self {
+        RenderSpec {
+            name: name.into(),
+            kind: RenderKind::Profile,
+            quantity,
+            pixels: [800, 600],
+            ..RenderSpec::default()
+        }
+    }
+
+    pub fn slice(name: &str, quantity: Quantity) -> Self {
+        RenderSpec {
+            name: name.into(),
+            kind: RenderKind::Slice,
+            quantity,
+            ..RenderSpec::default()
+        }
+    }
+}
+
+impl Options for RenderSpec {
+    fn visit(&mut self, v: &mut Visitor) {
+        v.text(
+            "name",
+            &mut self.name,
+            "frames are written as NAME_00042.png",
+        );
+        v.choice(
+            "type",
+            &mut self.kind,
+            RENDER_KINDS,
+            "column density, projection of a quantity, cross section, or profile against x",
+        );
+        v.choice("quantity", &mut self.quantity, QUANTITIES, "what is shown");
+        v.choice(
+            "weighting",
+            &mut self.weighting,
+            WEIGHTINGS,
+            "projections: ∫ρA dz/∫ρ dz (SPLASH's default), ∫A dz, or normalised interpolation",
+        );
+        v.flag(
+            "normalised",
+            &mut self.normalised,
+            "cross sections: divide by Σ m/ρ W (better near free surfaces, worse elsewhere)",
+        );
+        v.choice(
+            "plane",
+            &mut self.plane,
+            PLANES,
+            "the axes shown; the third is the line of sight",
+        );
+        v.reals(
+            "rotation",
+            &mut self.rotation,
+            Range::closed(-360.0, 360.0),
+            "extra rotation of the view: Euler angles in degrees about z, y, x",
+        );
+        v.optional_reals(
+            "extent",
+            &mut self.extent,
+            "auto",
+            "[xmin, xmax, ymin, ymax] of the image plane in code units, or \"auto\" (the particles' extent)",
+        );
+        v.counts(
+            "pixels",
+            &mut self.pixels,
+            16,
+            8192,
+            "map pixels across and up (profiles: plot width and height)",
+        );
+        v.real(
+            "slice_z",
+            &mut self.slice_z,
+            Range::ANY,
+            "cross sections: the plane's position along the line of sight",
+        );
+        v.text(
+            "colour_map",
+            &mut self.colour_map,
+            "colour map name (see colormaps/: viridis, inferno, magma, plasma, cividis, ...)",
+        );
+        v.flag("log", &mut self.log, "logarithmic colour scale");
+        v.optional_reals(
+            "limits",
+            &mut self.limits,
+            "auto",
+            "colour limits [min, max], or \"auto\" (percentiles of each frame)",
+        );
+        v.choice(
+            "style",
+            &mut self.style,
+            &[
+                ("publication", FrameStyle::Publication),
+                ("bare", FrameStyle::Bare),
+            ],
+            "figure with axes and colour bar, or the bare map",
+        );
+        v.count(
+            "figure_width",
+            &mut self.figure_width,
+            200,
+            8000,
+            "publication figures: width in pixels",
+        );
+        v.flag(
+            "raw",
+            &mut self.raw,
+            "also write the pixel grid as NAME_00042.npy",
+        );
+        v.choice(
+            "profile_axis",
+            &mut self.profile_axis,
+            &[("x", ProfileAxis::X), ("r", ProfileAxis::Radius)],
+            "profiles: against x or the distance r from the origin",
+        );
+        v.flag(
+            "exact",
+            &mut self.exact,
+            "profiles: draw the scene's analytic solution and its L1 error, where it has one",
+        );
+        if v.is_reading() {
+            if self.name.is_empty()
+                || !self
+                    .name
+                    .chars()
+                    .all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_')
+            {
+                v.invalid(
+                    "name",
+                    &format!(
+                        "'{}' must be a non-empty file name of letters, digits, - and _",
+                        self.name
+                    ),
+                );
+            }
+            if phasma_render::ColourScale::named(&self.colour_map).is_err() {
+                v.invalid(
+                    "colour_map",
+                    &format!(
+                        "unknown colour map '{}' (known: {})",
+                        self.colour_map,
+                        phasma_colormaps::NAMES.join(", ")
+                    ),
+                );
+            }
+            if let Some([x0, x1, y0, y1]) = self.extent
+                && !(x1 > x0 && y1 > y0)
+            {
+                v.invalid(
+                    "extent",
+                    "must be [xmin, xmax, ymin, ymax] with xmax > xmin and ymax > ymin",
+                );
+            }
+            if let Some([lo, hi]) = self.limits
+                && !(hi > lo && (!self.log || lo > 0.0))
+            {
+                v.invalid(
+                    "limits",
+                    "must be [min, max] with max > min (and min > 0 on a log scale)",
+                );
+            }
+        }
+    }
+}

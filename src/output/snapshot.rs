@@ -1,0 +1,476 @@
+//! HDF5 snapshots in the Gadget/SWIFT layout, so h5py, yt and SPLASH's gadget-HDF5 reader open
+//! them: `/Header` attributes (`NumPart_ThisFile`, `BoxSize`, `Time`, ...), the gas in
+//! `/PartType0` (`Coordinates`, `Velocities`, `Masses`, `SmoothingLength`, `Density`,
+//! `InternalEnergy`, `ParticleIDs`, plus our own fields), unit attributes in `/Units` as SWIFT
+//! writes them, and everything a restart needs in `/Phasma` (the scene file as TOML text, the step,
+//! the next timestep). Every array is stored in full (f64) precision, in the particles' current
+//! order, so a restart continues bit for bit. Files are written to a temporary name and renamed.
+
+use crate::boundary::Domain;
+use crate::dim::Vector;
+use crate::integrate::{Simulation, StepState};
+use crate::particles::{ParticleKind, Particles};
+use hdf5::types::VarLenUnicode;
+use hdf5_metno as hdf5;
+use std::path::{Path, PathBuf};
+use std::str::FromStr;
+
+/// What a snapshot holds besides the particles.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SnapshotHeader {
+    pub dimension: usize,
+    pub time: f64,
+    pub state: StepState,
+    pub scene_name: String,
+    /// The full scene file the run was started with.
+    pub scene_toml: String,
+    pub kernel: String,
+    pub hfact: f64,
+    pub gamma: f64,
+    /// Index of this snapshot in the run (NAME_00003.h5 has 3).
+    pub dump_index: usize,
+    /// Frames written so far (the next frame's index).
+    pub frame_index: usize,
+    pub code_version: String,
+}
+
+/// A copy of the full state, taken between steps, to be written by the output thread.
+pub struct SnapshotData<V: Vector> {
+    pub header: SnapshotHeader,
+    pub particles: Particles<V>,
+    pub domain: Domain<V>,
+}
+
+impl<V: Vector> SnapshotData<V> {
+    pub fn capture(
+        sim: &Simulation<V>,
+        scene_name: &str,
+        scene_toml: &str,
+        dump_index: usize,
+        frame_index: usize,
+    ) -> Self {
+        SnapshotData {
+            header: SnapshotHeader {
+                dimension: V::DIM,
+                time: sim.time,
+                state: sim.step_state(),
+                scene_name: scene_name.into(),
+                scene_toml: scene_toml.into(),
+                kernel: sim.hydro.kernel.name().into(),
+                hfact: sim.hydro.hfact,
+                gamma: sim.eos.gamma(),
+                dump_index,
+                frame_index,
+                code_version: env!("CARGO_PKG_VERSION").into(),
+            },
+            particles: sim.particles.clone(),
+            domain: sim.domain,
+        }
+    }
+}
+
+fn h5err(path: &Path, what: &str) -> impl Fn(hdf5::Error) -> String + use<> {
+    let p = path.display().to_string();
+    let what = what.to_string();
+    move |e| format!("{p}: {what}: {e}")
+}
+
+/// Vectors as an N × 3 array (zeros beyond the dimension), row-major.
+fn flatten3<V: Vector>(v: &[V]) -> Vec<f64> {
+    let mut out = Vec::with_capacity(3 * v.len());
+    for x in v {
+        for k in 0..3 {
+            out.push(if k < V::DIM { x[k] } else { 0.0 });
+        }
+    }
+    out
+}
+
+fn unflatten3<V: Vector>(flat: &[f64]) -> Vec<V> {
+    flat.chunks_exact(3)
+        .map(|c| {
+            let mut v = V::ZERO;
+            for k in 0..V::DIM {
+                v[k] = c[k];
+            }
+            v
+        })
+        .collect()
+}
+
+fn text(s: &str) -> Result<VarLenUnicode, String> {
+    VarLenUnicode::from_str(s).map_err(|e| format!("cannot store text in HDF5: {e}"))
+}
+
+/// Writes `data` to `path` atomically (a temporary file in the same folder, then a rename).
+pub fn write<V: Vector>(path: &Path, data: &SnapshotData<V>) -> Result<(), String> {
+    let tmp = temporary_name(path);
+    let result = write_file(&tmp, data);
+    match result {
+        Ok(()) => std::fs::rename(&tmp, path)
+            .map_err(|e| format!("cannot rename {} to {}: {e}", tmp.display(), path.display())),
+        Err(e) => {
+            let _ = std::fs::remove_file(&tmp);
+            Err(e)
+        }
+    }
+}
+
+fn temporary_name(path: &Path) -> PathBuf {
+    let name = path
+        .file_name()
+        .map_or("snapshot".into(), |n| n.to_string_lossy().into_owned());
+    path.with_file_name(format!(".{name}.tmp"))
+}
+
+fn write_file<V: Vector>(path: &Path, data: &SnapshotData<V>) -> Result<(), String> {
+    let e = |what: &str| h5err(path, what);
+    let p = &data.particles;
+    let h = &data.header;
+    let n = p.len();
+    let file = hdf5::File::create(path).map_err(e("cannot create the file"))?;
+
+    let header = file.create_group("Header").map_err(e("Header"))?;
+    let counts = [n as u32, 0, 0, 0, 0, 0];
+    for name in ["NumPart_ThisFile", "NumPart_Total"] {
+        header
+            .new_attr::<u32>()
+            .shape(6)
+            .create(name)
+            .and_then(|a| a.write_raw(&counts[..]))
+            .map_err(e(name))?;
+    }
+    let high = [(n as u64 >> 32) as u32, 0, 0, 0, 0, 0];
+    header
+        .new_attr::<u32>()
+        .shape(6)
+        .create("NumPart_Total_HighWord")
+        .and_then(|a| a.write_raw(&high[..]))
+        .map_err(e("NumPart_Total_HighWord"))?;
+    header
+        .new_attr::<f64>()
+        .shape(6)
+        .create("MassTable")
+        .and_then(|a| a.write_raw(&[0.0f64; 6][..]))
+        .map_err(e("MassTable"))?;
+    let size = data.domain.size();
+    let box_size = (0..V::DIM)
+        .map(|k| size[k])
+        .filter(|s| s.is_finite())
+        .fold(0.0, f64::max);
+    let scalars_f64 = [
+        ("Time", h.time),
+        ("Redshift", 0.0),
+        ("BoxSize", box_size),
+        ("Omega0", 0.0),
+        ("OmegaLambda", 0.0),
+        ("HubbleParam", 1.0),
+    ];
+    for (name, value) in scalars_f64 {
+        header
+            .new_attr::<f64>()
+            .create(name)
+            .and_then(|a| a.write_scalar(&value))
+            .map_err(e(name))?;
+    }
+    let scalars_i32 = [
+        ("NumFilesPerSnapshot", 1),
+        ("Flag_DoublePrecision", 1),
+        ("Flag_Entropy_ICs", 0),
+        ("Flag_Sfr", 0),
+        ("Flag_Cooling", 0),
+        ("Flag_Feedback", 0),
+        ("Dimension", V::DIM as i32),
+    ];
+    for (name, value) in scalars_i32 {
+        header
+            .new_attr::<i32>()
+            .create(name)
+            .and_then(|a| a.write_scalar(&value))
+            .map_err(e(name))?;
+    }
+
+    // Code units (dimensionless scenes): SWIFT's attribute names, all 1 in cgs.
+    let units = file.create_group("Units").map_err(e("Units"))?;
+    for name in [
+        "Unit length in cgs (U_L)",
+        "Unit mass in cgs (U_M)",
+        "Unit time in cgs (U_t)",
+        "Unit current in cgs (U_I)",
+        "Unit temperature in cgs (U_T)",
+    ] {
+        units
+            .new_attr::<f64>()
+            .create(name)
+            .and_then(|a| a.write_scalar(&1.0))
+            .map_err(e(name))?;
+    }
+
+    let ours = file.create_group("Phasma").map_err(e("Phasma"))?;
+    let texts = [
+        ("Code", "Phasma".to_string()),
+        ("CodeVersion", h.code_version.clone()),
+        ("Scene", h.scene_name.clone()),
+        ("SceneFile", h.scene_toml.clone()),
+        ("Kernel", h.kernel.clone()),
+    ];
+    for (name, value) in &texts {
+        ours.new_attr::<VarLenUnicode>()
+            .create(*name)
+            .and_then(|a| a.write_scalar(&text(value).map_err(hdf5::Error::from)?))
+            .map_err(e(name))?;
+    }
+    let reals = [
+        ("Time", h.time),
+        ("DtNext", h.state.dt_next),
+        ("DtSwitch", h.state.dt_switch.unwrap_or(f64::NAN)),
+        ("Hfact", h.hfact),
+        ("Gamma", h.gamma),
+    ];
+    for (name, value) in reals {
+        ours.new_attr::<f64>()
+            .create(name)
+            .and_then(|a| a.write_scalar(&value))
+            .map_err(e(name))?;
+    }
+    let integers = [
+        ("Step", h.state.steps),
+        ("Dimension", V::DIM as u64),
+        ("DumpIndex", h.dump_index as u64),
+        ("FrameIndex", h.frame_index as u64),
+    ];
+    for (name, value) in integers {
+        ours.new_attr::<u64>()
+            .create(name)
+            .and_then(|a| a.write_scalar(&value))
+            .map_err(e(name))?;
+    }
+    let corner =
+        |c: V| -> [f64; 3] { std::array::from_fn(|k| if k < V::DIM { c[k] } else { 0.0 }) };
+    for (name, value) in [
+        ("BoxMin", corner(data.domain.min)),
+        ("BoxMax", corner(data.domain.max)),
+    ] {
+        ours.new_attr::<f64>()
+            .shape(3)
+            .create(name)
+            .and_then(|a| a.write_raw(&value[..]))
+            .map_err(e(name))?;
+    }
+    let periodic = data.domain.periodic.map(i32::from);
+    ours.new_attr::<i32>()
+        .shape(3)
+        .create("Periodic")
+        .and_then(|a| a.write_raw(&periodic[..]))
+        .map_err(e("Periodic"))?;
+
+    let gas = file.create_group("PartType0").map_err(e("PartType0"))?;
+    let vectors = [
+        ("Coordinates", &p.x),
+        ("Velocities", &p.v),
+        ("Accelerations", &p.a),
+    ];
+    for (name, v) in vectors {
+        gas.new_dataset::<f64>()
+            .shape([n, 3])
+            .create(name)
+            .and_then(|d| d.write_raw(&flatten3(v)[..]))
+            .map_err(e(name))?;
+    }
+    for (name, values) in real_fields(p) {
+        if let Some(values) = values {
+            gas.new_dataset::<f64>()
+                .shape(n)
+                .create(name)
+                .and_then(|d| d.write_raw(values))
+                .map_err(e(name))?;
+        }
+    }
+    let ids: Vec<u64> = p.id.iter().map(|&i| i as u64).collect();
+    gas.new_dataset::<u64>()
+        .shape(n)
+        .create("ParticleIDs")
+        .and_then(|d| d.write_raw(&ids[..]))
+        .map_err(e("ParticleIDs"))?;
+    if let Some(kind) = &p.kind {
+        let kinds: Vec<u8> = kind.iter().map(|&k| k as u8).collect();
+        gas.new_dataset::<u8>()
+            .shape(n)
+            .create("ParticleKind")
+            .and_then(|d| d.write_raw(&kinds[..]))
+            .map_err(e("ParticleKind"))?;
+    }
+    file.flush().map_err(e("flush"))?;
+    Ok(())
+}
+
+/// The per-particle reals and their dataset names (absent optional arrays are `None`).
+fn real_fields<V: Vector>(p: &Particles<V>) -> [(&'static str, Option<&[f64]>); 14] {
+    [
+        ("Masses", Some(p.m.as_slice())),
+        ("SmoothingLength", Some(p.h.as_slice())),
+        ("Density", Some(p.rho.as_slice())),
+        ("Pressure", Some(p.p.as_slice())),
+        ("SoundSpeed", Some(p.cs.as_slice())),
+        ("GradHTerm", Some(p.omega.as_slice())),
+        ("VelocityDivergence", Some(p.divv.as_slice())),
+        ("VelocityCurl", Some(p.curlv.as_slice())),
+        ("SignalSpeed", Some(p.vsig.as_slice())),
+        ("InternalEnergy", p.u.as_deref()),
+        ("InternalEnergyRate", p.du.as_deref()),
+        ("ViscosityAlpha", p.alpha.as_deref()),
+        ("VelocityDivergencePrevious", p.divv_prev.as_deref()),
+        ("VelocityDivergenceRate", p.divv_rate.as_deref()),
+    ]
+}
+
+/// The header of a snapshot, without reading the particles.
+pub fn read_header(path: &Path) -> Result<SnapshotHeader, String> {
+    let e = |what: &str| h5err(path, what);
+    let file = hdf5::File::open(path).map_err(e("cannot open as HDF5"))?;
+    let ours = file.group("Phasma").map_err(e(
+        "no /Phasma group: not a Phasma snapshot (a restart needs one written by phasma run)",
+    ))?;
+    let text = |name: &str| -> Result<String, String> {
+        ours.attr(name)
+            .and_then(|a| a.read_scalar::<VarLenUnicode>())
+            .map(|s| s.as_str().to_string())
+            .map_err(e(&format!("attribute /Phasma/{name}")))
+    };
+    let real = |name: &str| -> Result<f64, String> {
+        ours.attr(name)
+            .and_then(|a| a.read_scalar::<f64>())
+            .map_err(e(&format!("attribute /Phasma/{name}")))
+    };
+    let int = |name: &str| -> Result<u64, String> {
+        ours.attr(name)
+            .and_then(|a| a.read_scalar::<u64>())
+            .map_err(e(&format!("attribute /Phasma/{name}")))
+    };
+    let dt_switch = real("DtSwitch")?;
+    Ok(SnapshotHeader {
+        dimension: int("Dimension")? as usize,
+        time: real("Time")?,
+        state: StepState {
+            time: real("Time")?,
+            steps: int("Step")?,
+            dt_next: real("DtNext")?,
+            dt_switch: if dt_switch.is_nan() {
+                None
+            } else {
+                Some(dt_switch)
+            },
+        },
+        scene_name: text("Scene")?,
+        scene_toml: text("SceneFile")?,
+        kernel: text("Kernel")?,
+        hfact: real("Hfact")?,
+        gamma: real("Gamma")?,
+        dump_index: int("DumpIndex")? as usize,
+        frame_index: int("FrameIndex")? as usize,
+        code_version: text("CodeVersion")?,
+    })
+}
+
+/// Reads the particles of a snapshot written by [`write`], in their stored order.
+pub fn read_particles<V: Vector>(path: &Path) -> Result<Particles<V>, String> {
+    let e = |what: &str| h5err(path, what);
+    let file = hdf5::File::open(path).map_err(e("cannot open as HDF5"))?;
+    let gas = file.group("PartType0").map_err(e("no /PartType0 group"))?;
+    let n = gas
+        .dataset("Masses")
+        .map_err(e("PartType0/Masses"))?
+        .shape()
+        .first()
+        .copied()
+        .unwrap_or(0);
+    let vector = |name: &str| -> Result<Vec<V>, String> {
+        let d = gas.dataset(name).map_err(e(&format!("PartType0/{name}")))?;
+        if d.shape() != [n, 3] {
+            return Err(format!(
+                "{}: PartType0/{name} has shape {:?}, expected [{n}, 3]",
+                path.display(),
+                d.shape()
+            ));
+        }
+        let flat: Vec<f64> = d.read_raw().map_err(e(&format!("PartType0/{name}")))?;
+        Ok(unflatten3(&flat))
+    };
+    let optional = |name: &str| -> Result<Option<Vec<f64>>, String> {
+        if !gas.link_exists(name) {
+            return Ok(None);
+        }
+        let d = gas.dataset(name).map_err(e(&format!("PartType0/{name}")))?;
+        let values: Vec<f64> = d.read_raw().map_err(e(&format!("PartType0/{name}")))?;
+        if values.len() != n {
+            return Err(format!(
+                "{}: PartType0/{name} has {} values for {n} particles",
+                path.display(),
+                values.len()
+            ));
+        }
+        Ok(Some(values))
+    };
+    let required = |name: &str| -> Result<Vec<f64>, String> {
+        optional(name)?.ok_or_else(|| format!("{}: PartType0/{name} is missing", path.display()))
+    };
+    let ids: Vec<u64> = gas
+        .dataset("ParticleIDs")
+        .and_then(|d| d.read_raw())
+        .map_err(e("PartType0/ParticleIDs"))?;
+    if ids.len() != n {
+        return Err(format!(
+            "{}: PartType0/ParticleIDs has {} values for {n} particles",
+            path.display(),
+            ids.len()
+        ));
+    }
+    let kind = if gas.link_exists("ParticleKind") {
+        let raw: Vec<u8> = gas
+            .dataset("ParticleKind")
+            .and_then(|d| d.read_raw())
+            .map_err(e("PartType0/ParticleKind"))?;
+        let kinds: Result<Vec<ParticleKind>, String> = raw
+            .iter()
+            .map(|&k| match k {
+                1 => Ok(ParticleKind::Gas),
+                3 => Ok(ParticleKind::Boundary),
+                other => Err(format!(
+                    "{}: PartType0/ParticleKind holds {other}, expected 1 (gas) or 3 (boundary)",
+                    path.display()
+                )),
+            })
+            .collect();
+        Some(kinds?)
+    } else {
+        None
+    };
+    let mut p = Particles::new(
+        vector("Coordinates")?,
+        required("Masses")?,
+        required("SmoothingLength")?,
+    );
+    p.v = vector("Velocities")?;
+    p.a = vector("Accelerations")?;
+    p.rho = required("Density")?;
+    p.p = required("Pressure")?;
+    p.cs = required("SoundSpeed")?;
+    p.omega = required("GradHTerm")?;
+    p.divv = required("VelocityDivergence")?;
+    p.curlv = required("VelocityCurl")?;
+    p.vsig = required("SignalSpeed")?;
+    p.u = optional("InternalEnergy")?;
+    p.du = optional("InternalEnergyRate")?;
+    p.alpha = optional("ViscosityAlpha")?;
+    p.divv_prev = optional("VelocityDivergencePrevious")?;
+    p.divv_rate = optional("VelocityDivergenceRate")?;
+    p.kind = kind;
+    p.id = ids
+        .iter()
+        .map(|&i| {
+            u32::try_from(i)
+                .map_err(|_| format!("{}: particle ID {i} is too large", path.display()))
+        })
+        .collect::<Result<_, _>>()?;
+    Ok(p)
+}

@@ -1,0 +1,84 @@
+//! The time series of a run, `DIR/NAME.ev`: a header line of column names, then one row of
+//! whitespace-separated diagnostics per step, as PHANTOM's .ev files.
+
+use crate::diagnostics::Diagnostics;
+use std::fs::{File, OpenOptions};
+use std::io::{BufWriter, Write};
+use std::path::{Path, PathBuf};
+
+pub struct EvFile {
+    path: PathBuf,
+    out: BufWriter<File>,
+    pub rows: usize,
+}
+
+impl EvFile {
+    /// A new file (or, with `append`, the end of an existing one: a restart continues it).
+    pub fn open(path: &Path, append: bool) -> Result<EvFile, String> {
+        let exists = path.exists();
+        let file = if append {
+            OpenOptions::new().create(true).append(true).open(path)
+        } else {
+            File::create(path)
+        }
+        .map_err(|e| format!("cannot write {}: {e}", path.display()))?;
+        let mut ev = EvFile {
+            path: path.to_path_buf(),
+            out: BufWriter::new(file),
+            rows: 0,
+        };
+        if !(append && exists) {
+            ev.line(&format!("# {}", Diagnostics::HEADER))?;
+        }
+        Ok(ev)
+    }
+
+    fn line(&mut self, text: &str) -> Result<(), String> {
+        writeln!(self.out, "{text}")
+            .map_err(|e| format!("cannot write {}: {e}", self.path.display()))
+    }
+
+    pub fn row(&mut self, d: &Diagnostics) -> Result<(), String> {
+        self.rows += 1;
+        self.line(&d.row())
+    }
+
+    pub fn flush(&mut self) -> Result<(), String> {
+        self.out
+            .flush()
+            .map_err(|e| format!("cannot write {}: {e}", self.path.display()))
+    }
+}
+
+/// Reads an .ev file back: the column names and the rows.
+pub fn read(path: &Path) -> Result<(Vec<String>, Vec<Vec<f64>>), String> {
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| format!("cannot read {}: {e}", path.display()))?;
+    let mut lines = text.lines();
+    let header = lines
+        .next()
+        .and_then(|l| l.strip_prefix('#'))
+        .ok_or_else(|| {
+            format!(
+                "{}: the first line must be '# column names'",
+                path.display()
+            )
+        })?;
+    let names: Vec<String> = header.split_whitespace().map(str::to_string).collect();
+    let mut rows = Vec::new();
+    for (k, line) in lines.enumerate() {
+        let row: Result<Vec<f64>, _> = line.split_whitespace().map(str::parse::<f64>).collect();
+        let row = row.map_err(|e| format!("{} line {}: {e}", path.display(), k + 2))?;
+        if row.len() != names.len() {
+            return Err(format!(
+                "{} line {}: {} columns, the header names {}",
+                path.display(),
+                k + 2,
+                row.len(),
+                names.len()
+            ));
+        }
+        rows.push(row);
+    }
+    Ok((names, rows))
+}

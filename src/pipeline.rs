@@ -1,0 +1,650 @@
+//! The in-situ pipeline behind `phasma run`: step the scene and, at their cadences, hand copies
+//! of the state to an output thread that draws the renders, writes HDF5 snapshots and logs to
+//! rerun while the solver goes on; write the .ev time series every step; at the end make the
+//! movies and `summary.json`.
+//!
+//! Stepping lands exactly on snapshot times (as PHANTOM's dumps), and renders are taken at the
+//! first step at or after each render time, so renders never change the run. A stop request
+//! (Ctrl-C) or a non-finite value ends the run after a final snapshot.
+
+use crate::diagnostics::Diagnostics;
+use crate::dim::Vector;
+use crate::integrate::Simulation;
+use crate::output::frames::{self, FrameData};
+use crate::output::movie::{self, Movie};
+use crate::output::recording::Recording;
+use crate::output::render_spec::{Quantity, RenderKind};
+use crate::output::snapshot::{self, SnapshotData};
+use crate::output::timeseries::EvFile;
+use crate::scene_file::SceneFile;
+use crate::scenes::{AnySimulation, ExactProfile, Scene};
+use crate::with_simulation;
+use indicatif::{ProgressBar, ProgressStyle};
+use std::io::IsTerminal;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::mpsc::{Receiver, SyncSender, sync_channel};
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
+
+/// What `phasma run` was asked for.
+#[derive(Clone, Debug, Default)]
+pub struct RunRequest {
+    /// Built-in scene name or scene file (ignored on restart: the snapshot holds the scene).
+    pub scene: String,
+    /// `key=value` overrides.
+    pub sets: Vec<String>,
+    /// Output folder (default `out/NAME`).
+    pub out: Option<PathBuf>,
+    /// Continue from this snapshot.
+    pub restart: Option<PathBuf>,
+    pub threads: Option<usize>,
+    /// Show the progress bar (when stderr is a terminal).
+    pub progress: bool,
+    pub rerun_file: Option<PathBuf>,
+    /// Stream to a viewer: `Some(None)` for the default address.
+    pub rerun_connect: Option<Option<String>>,
+}
+
+/// How the run ended.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Ending {
+    Finished,
+    /// Stopped by a request (Ctrl-C) after writing a final snapshot.
+    Interrupted,
+}
+
+/// What the run did, as written to `summary.json`.
+#[derive(Clone, Debug)]
+pub struct RunSummary {
+    pub ending: Ending,
+    pub out_dir: PathBuf,
+    pub json: serde_json::Value,
+    pub snapshots: Vec<PathBuf>,
+    pub frames: usize,
+    pub movies: Vec<Movie>,
+    pub last_snapshot: Option<PathBuf>,
+}
+
+/// Work for the output thread.
+type Job = Box<dyn FnOnce(&mut OutputThread) + Send>;
+
+/// State of the output thread.
+struct OutputThread {
+    dir: PathBuf,
+    pool: rayon::ThreadPool,
+    recording: Option<Arc<Recording>>,
+    errors: Vec<String>,
+    frames: usize,
+    /// Time spent drawing and writing (the thread's busy time).
+    busy: Duration,
+    /// The L1 error of the last profile frame of each render that had an analytic curve.
+    l1: Vec<(String, f64)>,
+    snapshots: Vec<PathBuf>,
+}
+
+struct Output {
+    sender: Option<SyncSender<Job>>,
+    thread: Option<std::thread::JoinHandle<OutputThread>>,
+}
+
+impl Output {
+    fn start(state: OutputThread) -> Output {
+        // Two jobs in flight at most: if drawing falls behind, the solver waits rather than the
+        // queue growing without bound.
+        let (sender, receiver): (SyncSender<Job>, Receiver<Job>) = sync_channel(2);
+        let thread = std::thread::Builder::new()
+            .name("phasma-output".into())
+            .spawn(move || {
+                let mut state = state;
+                for job in receiver {
+                    let t0 = Instant::now();
+                    job(&mut state);
+                    state.busy += t0.elapsed();
+                }
+                state
+            })
+            .expect("cannot start the output thread");
+        Output {
+            sender: Some(sender),
+            thread: Some(thread),
+        }
+    }
+
+    fn send(&self, job: Job) {
+        if let Some(s) = &self.sender {
+            // A send fails only if the thread died; its panic is reported at `finish`.
+            let _ = s.send(job);
+        }
+    }
+
+    fn finish(mut self) -> Result<OutputThread, String> {
+        drop(self.sender.take());
+        self.thread
+            .take()
+            .expect("finished once")
+            .join()
+            .map_err(|_| "the output thread panicked".to_string())
+    }
+}
+
+/// Runs a request to its end (or until `stop` is set).
+pub fn run(req: &RunRequest, stop: &AtomicBool) -> Result<RunSummary, String> {
+    let (mut config, restart_header) = match &req.restart {
+        Some(path) => {
+            let header = snapshot::read_header(path)?;
+            let label = format!("{} (its stored scene file)", path.display());
+            let config =
+                SceneFile::from_text(&label, &header.scene_toml, &header.scene_name, &req.sets)
+                    .map_err(|e| e.to_string())?;
+            (config, Some((path.clone(), header)))
+        }
+        None => (
+            SceneFile::load(&req.scene, &req.sets).map_err(|e| e.to_string())?,
+            None,
+        ),
+    };
+    let dim = config.scene.dimension();
+    for spec in &config.renders {
+        frames::check_spec(spec, dim)?;
+    }
+    let threads = req.threads.unwrap_or(config.threads);
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .thread_name(|i| format!("phasma-solver-{i}"))
+        .build()
+        .map_err(|e| format!("cannot start the solver threads: {e}"))?;
+    let render_pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .thread_name(|i| format!("phasma-render-{i}"))
+        .build()
+        .map_err(|e| format!("cannot start the render threads: {e}"))?;
+    let out_dir = req
+        .out
+        .clone()
+        .unwrap_or_else(|| Path::new("out").join(&config.name));
+    std::fs::create_dir_all(&out_dir)
+        .map_err(|e| format!("cannot create the output folder {}: {e}", out_dir.display()))?;
+    let scene_toml = config.to_toml();
+    crate::output::write_text_atomic(&out_dir.join(format!("{}.toml", config.name)), &scene_toml)?;
+    let recording = match (&req.rerun_file, &req.rerun_connect) {
+        (Some(f), _) => Some(Arc::new(Recording::save(
+            f,
+            config.output.rerun_max_points,
+        )?)),
+        (None, Some(addr)) => Some(Arc::new(Recording::connect(
+            addr.as_deref(),
+            config.output.rerun_max_points,
+        )?)),
+        (None, None) => None,
+    };
+    pool.install(|| {
+        let mut sim = config.scene.build()?;
+        with_simulation!(&mut sim, s => s.timestep = config.timestep);
+        if let Some((path, header)) = &restart_header {
+            if header.dimension != dim {
+                return Err(format!(
+                    "{}: the snapshot is {}D but its scene builds {dim}D",
+                    path.display(),
+                    header.dimension
+                ));
+            }
+            with_simulation!(&mut sim, s => {
+                let particles = snapshot::read_particles(path)?;
+                s.restore(particles, header.state)
+                    .map_err(|e| format!("cannot restart from {}: {e}", path.display()))?;
+            });
+        }
+        let output = Output::start(OutputThread {
+            dir: out_dir.clone(),
+            pool: render_pool,
+            recording: recording.clone(),
+            errors: Vec::new(),
+            frames: 0,
+            busy: Duration::ZERO,
+            l1: Vec::new(),
+            snapshots: Vec::new(),
+        });
+        let ctx = Context {
+            config: &config,
+            scene_toml: &scene_toml,
+            out_dir: &out_dir,
+            output: &output,
+            recording: recording.as_deref(),
+            stop,
+            progress: req.progress,
+            restart: restart_header
+                .as_ref()
+                .map(|(_, h)| (h.dump_index, h.frame_index)),
+        };
+        let wall = Instant::now();
+        let driven = with_simulation!(&mut sim, s => drive(s, &ctx));
+        let wall = wall.elapsed();
+        let mut outputs = output.finish()?;
+        outputs.recording = None;
+        let mut driven = driven?;
+        if !outputs.errors.is_empty() {
+            return Err(outputs.errors.join("\n"));
+        }
+        let mut movies = Vec::new();
+        if config.output.movie && outputs.frames > 0 {
+            for spec in &config.renders {
+                let m = movie::make(&out_dir, &spec.name, config.output.fps, true)?;
+                tracing::info!(
+                    "movie {} ({} frames, {})",
+                    m.path.display(),
+                    m.frames,
+                    m.format
+                );
+                movies.push(m);
+            }
+        }
+        // The queued snapshots came first; the final one (written directly) last.
+        let queued = std::mem::take(&mut outputs.snapshots);
+        driven.snapshots.splice(0..0, queued);
+        if let Some(rec) = recording {
+            match Arc::try_unwrap(rec) {
+                Ok(rec) => rec.finish()?,
+                Err(_) => return Err("the rerun recording is still in use".into()),
+            }
+        }
+        let json = summary_json(
+            &config,
+            &sim,
+            &driven,
+            &outputs,
+            &movies,
+            wall,
+            threads_used(threads),
+            req,
+        );
+        crate::output::write_text_atomic(
+            &out_dir.join("summary.json"),
+            &serde_json::to_string_pretty(&json).expect("JSON values serialise"),
+        )?;
+        Ok(RunSummary {
+            ending: driven.ending,
+            out_dir: out_dir.clone(),
+            json,
+            last_snapshot: driven.snapshots.last().cloned(),
+            snapshots: driven.snapshots,
+            frames: outputs.frames,
+            movies,
+        })
+    })
+}
+
+fn threads_used(requested: usize) -> usize {
+    if requested == 0 {
+        std::thread::available_parallelism().map_or(1, |n| n.get())
+    } else {
+        requested
+    }
+}
+
+struct Context<'a> {
+    config: &'a SceneFile,
+    scene_toml: &'a str,
+    out_dir: &'a Path,
+    output: &'a Output,
+    recording: Option<&'a Recording>,
+    stop: &'a AtomicBool,
+    progress: bool,
+    /// (index of the snapshot restarted from, frames written before it).
+    restart: Option<(usize, usize)>,
+}
+
+/// What the stepping loop did.
+struct Driven {
+    ending: Ending,
+    /// Snapshots written synchronously (final and fault snapshots).
+    snapshots: Vec<PathBuf>,
+    ev_rows: usize,
+    /// Wall time the solver thread spent copying state for the output thread and waiting for it.
+    handoff: Duration,
+    steps: u64,
+    start: Diagnostics,
+}
+
+/// The next multiple of `every` strictly after `t` (∞ when `every` is 0).
+fn next_multiple(t: f64, every: f64) -> f64 {
+    if every > 0.0 {
+        ((t / every + 1e-9).floor() + 1.0) * every
+    } else {
+        f64::INFINITY
+    }
+}
+
+/// The first particle (by ID) with a non-finite position, velocity, h, ρ or u.
+fn first_non_finite<V: Vector>(sim: &Simulation<V>) -> Option<(u32, &'static str, f64)> {
+    use rayon::prelude::*;
+    let p = &sim.particles;
+    let bad = |i: usize| -> Option<(&'static str, f64)> {
+        for k in 0..V::DIM {
+            if !p.x[i][k].is_finite() {
+                return Some(("position", p.x[i][k]));
+            }
+            if !p.v[i][k].is_finite() {
+                return Some(("velocity", p.v[i][k]));
+            }
+        }
+        if !p.h[i].is_finite() {
+            return Some(("smoothing length", p.h[i]));
+        }
+        if !p.rho[i].is_finite() {
+            return Some(("density", p.rho[i]));
+        }
+        if let Some(u) = &p.u
+            && !u[i].is_finite()
+        {
+            return Some(("thermal energy", u[i]));
+        }
+        None
+    };
+    (0..p.len())
+        .into_par_iter()
+        .filter_map(|i| bad(i).map(|(q, v)| (p.id[i], q, v)))
+        .min_by_key(|b| b.0)
+}
+
+fn drive<V: Vector>(sim: &mut Simulation<V>, ctx: &Context) -> Result<Driven, String> {
+    let cfg = ctx.config;
+    let out = &cfg.output;
+    let t_end = cfg.scene.t_end();
+    let name = &cfg.name;
+    let quantities: Vec<Quantity> = cfg.renders.iter().map(|r| r.quantity).collect();
+    let restarted = ctx.restart.is_some();
+    let (mut dump_index, mut frame_index) = match ctx.restart {
+        Some((d, f)) => (d + 1, f),
+        None => (0, 0),
+    };
+    let ev_path = ctx.out_dir.join(format!("{name}.ev"));
+    let mut ev = EvFile::open(&ev_path, restarted)?;
+    sim.initialise();
+    let start = sim.diagnostics();
+    let mut handoff = Duration::ZERO;
+    let mut snapshots = Vec::new();
+    let snapshot_path = |k: usize| ctx.out_dir.join(format!("{name}_{k:05}.h5"));
+
+    let queue_snapshot = |sim: &Simulation<V>, k: usize, frames: usize, handoff: &mut Duration| {
+        let t0 = Instant::now();
+        let data = SnapshotData::capture(sim, cfg.scene.name(), ctx.scene_toml, k, frames);
+        let path = snapshot_path(k);
+        ctx.output.send(Box::new(
+            move |o: &mut OutputThread| match snapshot::write(&path, &data) {
+                Ok(()) => {
+                    tracing::debug!("snapshot {}", path.display());
+                    o.snapshots.push(path);
+                }
+                Err(e) => o.errors.push(e),
+            },
+        ));
+        *handoff += t0.elapsed();
+    };
+    let queue_frame = |sim: &Simulation<V>, index: usize, handoff: &mut Duration| {
+        if cfg.renders.is_empty() {
+            return;
+        }
+        let t0 = Instant::now();
+        let data = Arc::new(FrameData::capture(sim, &quantities));
+        let specs = cfg.renders.clone();
+        let exact: Vec<Option<ExactProfile>> = specs
+            .iter()
+            .map(|s| {
+                if s.kind == RenderKind::Profile && s.exact {
+                    cfg.scene.exact_profile(s.quantity, sim.time)
+                } else {
+                    None
+                }
+            })
+            .collect();
+        ctx.output.send(Box::new(move |o: &mut OutputThread| {
+            let dir = o.dir.clone();
+            let results: Vec<_> = o.pool.install(|| {
+                specs
+                    .iter()
+                    .zip(&exact)
+                    .map(|(spec, ex)| (spec, frames::draw(spec, &data, ex.as_ref(), index, &dir)))
+                    .collect()
+            });
+            for (spec, r) in results {
+                match r {
+                    Ok(frame) => {
+                        if let Some(l1) = frame.l1 {
+                            o.l1.retain(|(n, _)| n != &spec.name);
+                            o.l1.push((spec.name.clone(), l1));
+                        }
+                        if let Some(rec) = &o.recording
+                            && let Err(e) =
+                                rec.image(&spec.name, data.step, data.time, &frame.image)
+                        {
+                            o.errors.push(e);
+                        }
+                    }
+                    Err(e) => o.errors.push(e),
+                }
+            }
+            if let Some(rec) = &o.recording
+                && let Err(e) = rec.particles(&data)
+            {
+                o.errors.push(e);
+            }
+            o.frames += 1;
+        }));
+        *handoff += t0.elapsed();
+    };
+
+    let mut last_frame_time = f64::NAN;
+    if !restarted {
+        ev.row(&start)?;
+        queue_snapshot(sim, dump_index, frame_index, &mut handoff);
+        dump_index += 1;
+        if out.render_every > 0.0 || out.render_every_steps > 0 {
+            queue_frame(sim, frame_index, &mut handoff);
+            frame_index += 1;
+            last_frame_time = sim.time;
+        }
+    }
+    if let Some(rec) = ctx.recording {
+        rec.diagnostics(&start)?;
+    }
+    let bar = progress_bar(ctx.progress, t_end, sim.time);
+    let mut next_dump = next_multiple(sim.time, out.dump_every);
+    let mut next_render = next_multiple(sim.time, out.render_every);
+    let mut last_dump_time = if restarted { sim.time } else { f64::NAN };
+    let mut ending = Ending::Finished;
+    let steps_at_start = sim.steps;
+    let near = |t: f64, target: f64| t >= target * (1.0 - 1e-12) - 1e-300;
+    while !near(sim.time, t_end) {
+        let t_stop = next_dump.min(t_end);
+        sim.step(t_stop);
+        let d = *sim
+            .history
+            .last()
+            .expect("every step records its diagnostics");
+        ev.row(&d)?;
+        if let Some(rec) = ctx.recording {
+            rec.diagnostics(&d)?;
+        }
+        if let Some((id, what, value)) = first_non_finite(sim) {
+            let path = snapshot_path(dump_index);
+            let data = SnapshotData::capture(
+                sim,
+                cfg.scene.name(),
+                ctx.scene_toml,
+                dump_index,
+                frame_index,
+            );
+            let written = snapshot::write(&path, &data);
+            ev.flush()?;
+            bar.abandon();
+            return Err(format!(
+                "non-finite {what} ({value}) of particle {id} at step {} (t = {:.6e}); {}",
+                sim.steps,
+                sim.time,
+                match written {
+                    Ok(()) => format!("the state is in {}", path.display()),
+                    Err(e) => format!("and the snapshot could not be written: {e}"),
+                }
+            ));
+        }
+        let by_steps =
+            out.render_every_steps > 0 && sim.steps.is_multiple_of(out.render_every_steps as u64);
+        if near(sim.time, next_render) || by_steps {
+            queue_frame(sim, frame_index, &mut handoff);
+            frame_index += 1;
+            last_frame_time = sim.time;
+            next_render = next_multiple(sim.time, out.render_every);
+        }
+        if near(sim.time, next_dump) && !near(sim.time, t_end) {
+            queue_snapshot(sim, dump_index, frame_index, &mut handoff);
+            ev.flush()?;
+            dump_index += 1;
+            last_dump_time = sim.time;
+            next_dump = next_multiple(sim.time, out.dump_every);
+        }
+        bar.set_position((1000.0 * sim.time / t_end).round() as u64);
+        bar.set_message(format!(
+            "t = {:.4e}  dt = {:.3e}  step {}",
+            sim.time, d.dt, sim.steps
+        ));
+        if ctx.stop.load(Ordering::Relaxed) {
+            ending = Ending::Interrupted;
+            break;
+        }
+    }
+    bar.finish_and_clear();
+    // The final state: a last frame (unless one was just drawn) and always a snapshot (unless
+    // one was just written).
+    let renders_on = out.render_every > 0.0 || out.render_every_steps > 0;
+    if ending == Ending::Finished && renders_on && last_frame_time != sim.time {
+        queue_frame(sim, frame_index, &mut handoff);
+        frame_index += 1;
+    }
+    if last_dump_time != sim.time {
+        let path = snapshot_path(dump_index);
+        let data = SnapshotData::capture(
+            sim,
+            cfg.scene.name(),
+            ctx.scene_toml,
+            dump_index,
+            frame_index,
+        );
+        snapshot::write(&path, &data)?;
+        snapshots.push(path);
+    }
+    ev.flush()?;
+    Ok(Driven {
+        ending,
+        snapshots,
+        ev_rows: ev.rows,
+        handoff,
+        steps: sim.steps - steps_at_start,
+        start,
+    })
+}
+
+fn progress_bar(wanted: bool, t_end: f64, t: f64) -> ProgressBar {
+    if !wanted || !std::io::stderr().is_terminal() {
+        return ProgressBar::hidden();
+    }
+    let bar = ProgressBar::new(1000);
+    bar.set_style(
+        ProgressStyle::with_template(
+            "{spinner} [{elapsed_precise}] {wide_bar} {percent:>3}%  {msg}  ({per_sec}, eta {eta})",
+        )
+        .expect("valid progress template"),
+    );
+    bar.set_position((1000.0 * t / t_end).round() as u64);
+    bar
+}
+
+#[allow(clippy::too_many_arguments)]
+fn summary_json(
+    config: &SceneFile,
+    sim: &AnySimulation,
+    driven: &Driven,
+    outputs: &OutputThread,
+    movies: &[Movie],
+    wall: Duration,
+    threads: usize,
+    req: &RunRequest,
+) -> serde_json::Value {
+    use serde_json::json;
+    let n = sim.len();
+    let end = with_simulation!(sim, s => s.diagnostics());
+    let start = &driven.start;
+    let rel = |a: f64, b: f64| {
+        if b != 0.0 {
+            (a - b).abs() / b.abs()
+        } else {
+            (a - b).abs()
+        }
+    };
+    let scale = start.momentum_scale.max(end.momentum_scale).max(1e-300);
+    let particle_steps = n as f64 * driven.steps as f64;
+    let seconds = wall.as_secs_f64();
+    let errors: serde_json::Map<String, serde_json::Value> = config
+        .scene
+        .errors(sim)
+        .into_iter()
+        .chain(
+            outputs
+                .l1
+                .iter()
+                .map(|(name, v)| (format!("L1_frame_{name}"), *v)),
+        )
+        .map(|(k, v)| (k, json!(v)))
+        .collect();
+    let scene: &dyn Scene = config.scene.as_ref();
+    json!({
+        "scene": scene.name(),
+        "name": config.name,
+        "dimension": sim.dimension(),
+        "particles": n,
+        "steps": driven.steps,
+        "time": end.time,
+        "ending": match driven.ending { Ending::Finished => "finished", Ending::Interrupted => "interrupted" },
+        "restarted_from": req.restart.as_ref().map(|p| p.display().to_string()),
+        "threads": threads,
+        "wall_seconds": seconds,
+        "particle_steps_per_second": if seconds > 0.0 { particle_steps / seconds } else { 0.0 },
+        "ns_per_particle_step": if particle_steps > 0.0 { seconds * 1e9 / particle_steps } else { 0.0 },
+        "conservation": {
+            "mass_relative_error": rel(end.mass, start.mass),
+            "energy_relative_error": rel(end.total_energy, start.total_energy),
+            "momentum_error_over_sum_m_abs_v": (end.momentum - start.momentum).length() / scale,
+            "angular_momentum_change": (end.angular_momentum - start.angular_momentum).length(),
+        },
+        "errors": errors,
+        "outputs": {
+            "directory": outputs.dir.display().to_string(),
+            "frames": outputs.frames,
+            "snapshots": outputs.snapshots.len() + driven.snapshots.len(),
+            "ev_rows": driven.ev_rows,
+            "movies": movies.iter().map(|m| json!({"path": m.path.display().to_string(), "frames": m.frames, "format": m.format})).collect::<Vec<_>>(),
+        },
+        "output_overhead": {
+            "solver_handoff_seconds": driven.handoff.as_secs_f64(),
+            "output_thread_busy_seconds": outputs.busy.as_secs_f64(),
+            "handoff_fraction_of_wall": if seconds > 0.0 { driven.handoff.as_secs_f64() / seconds } else { 0.0 },
+        },
+    })
+}
+
+/// Installs the Ctrl-C handler: the first press asks the run to stop after a final snapshot; a
+/// second one exits at once.
+pub fn install_interrupt_handler() -> Result<&'static AtomicBool, String> {
+    static STOP: AtomicBool = AtomicBool::new(false);
+    static PRESSES: Mutex<u32> = Mutex::new(0);
+    ctrlc::set_handler(|| {
+        let mut presses = PRESSES.lock().unwrap_or_else(|e| e.into_inner());
+        *presses += 1;
+        if *presses > 1 {
+            std::process::exit(130);
+        }
+        STOP.store(true, Ordering::SeqCst);
+    })
+    .map_err(|e| format!("cannot install the Ctrl-C handler: {e}"))?;
+    Ok(&STOP)
+}

@@ -1,0 +1,296 @@
+//! Scene files: every choice of a run in one TOML file, read with range checks and written back
+//! complete and commented (`phasma scenes --write NAME`).
+//!
+//! A file names the built-in initial conditions it starts from (`scene = "sod"`); every other key
+//! has a default, so `scene = "sod"` alone is a valid file. `--set key=value` overrides any key.
+
+use crate::integrate::TimestepOptions;
+use crate::options::{self, Options, OptionsError, Range, Source, Visitor};
+use crate::output::render_spec::RenderSpec;
+use crate::scenes::{
+    Scene, kelvin_helmholtz::KelvinHelmholtz, sedov::Sedov, sod::Sod, visit_physics,
+};
+use std::path::Path;
+
+/// How often the run writes what.
+#[derive(Clone, Debug, PartialEq)]
+pub struct OutputOptions {
+    /// Simulation time between HDF5 snapshots (0: only the first and the last).
+    pub dump_every: f64,
+    /// Simulation time between renders (0: none by time).
+    pub render_every: f64,
+    /// Also render every this many steps (0: off).
+    pub render_every_steps: usize,
+    /// Make a movie of each render's frames at the end of the run.
+    pub movie: bool,
+    /// Frames per second of the movies.
+    pub fps: usize,
+    /// Most particles logged as points to rerun per frame (a random subset above it).
+    pub rerun_max_points: usize,
+}
+
+impl OutputOptions {
+    fn for_scene(scene: &dyn Scene) -> Self {
+        let (dump_every, render_every) = scene.default_cadence();
+        OutputOptions {
+            dump_every,
+            render_every,
+            render_every_steps: 0,
+            movie: true,
+            fps: 10,
+            rerun_max_points: 100_000,
+        }
+    }
+}
+
+impl Options for OutputOptions {
+    fn visit(&mut self, v: &mut Visitor) {
+        v.real(
+            "dump_every",
+            &mut self.dump_every,
+            Range::NON_NEGATIVE,
+            "simulation time between HDF5 snapshots (0: the first and last only)",
+        );
+        v.real(
+            "render_every",
+            &mut self.render_every,
+            Range::NON_NEGATIVE,
+            "simulation time between frames of every render (0: none by time)",
+        );
+        v.count(
+            "render_every_steps",
+            &mut self.render_every_steps,
+            0,
+            usize::MAX >> 1,
+            "also a frame every this many steps (0: off)",
+        );
+        v.flag(
+            "movie",
+            &mut self.movie,
+            "make a movie of each render at the end (MP4 with ffmpeg, else animated PNG)",
+        );
+        v.count("fps", &mut self.fps, 1, 120, "movie frames per second");
+        v.count(
+            "rerun_max_points",
+            &mut self.rerun_max_points,
+            0,
+            100_000_000,
+            "most particles logged to rerun as points per frame (a fixed random subset above it)",
+        );
+    }
+}
+
+/// A whole scene file.
+pub struct SceneFile {
+    /// The name outputs are written under (the file's stem, or the built-in name).
+    pub name: String,
+    pub scene: Box<dyn Scene>,
+    pub timestep: TimestepOptions,
+    pub output: OutputOptions,
+    pub renders: Vec<RenderSpec>,
+    /// Threads for the solver (0: all cores); the command line's `--threads` wins.
+    pub threads: usize,
+}
+
+/// The built-in scenes and their one-line descriptions (`phasma scenes`).
+pub fn built_in(name: &str) -> Option<Box<dyn Scene>> {
+    match name {
+        "sod" => Some(Box::new(Sod::default())),
+        "sedov" => Some(Box::new(Sedov::default())),
+        "kelvin-helmholtz" | "kh" => Some(Box::new(KelvinHelmholtz::default())),
+        _ => None,
+    }
+}
+
+fn unknown_scene(name: &str) -> String {
+    format!(
+        "unknown scene '{name}' (built-in scenes: {})",
+        crate::scenes::BUILT_IN
+            .iter()
+            .map(|(n, _)| *n)
+            .collect::<Vec<_>>()
+            .join(", ")
+    )
+}
+
+impl SceneFile {
+    /// A built-in scene with every default.
+    pub fn built_in(name: &str) -> Result<SceneFile, String> {
+        let scene = built_in(name).ok_or_else(|| unknown_scene(name))?;
+        Ok(SceneFile::defaults(scene.name().to_string(), scene))
+    }
+
+    fn defaults(name: String, scene: Box<dyn Scene>) -> SceneFile {
+        SceneFile {
+            name,
+            output: OutputOptions::for_scene(scene.as_ref()),
+            renders: scene.default_renders(),
+            scene,
+            timestep: TimestepOptions::default(),
+            threads: 0,
+        }
+    }
+
+    /// `what` is a built-in scene name or a path to a TOML file; `sets` are `key=value`
+    /// overrides. Every fault is reported, and nothing runs if there is one.
+    pub fn load(what: &str, sets: &[String]) -> Result<SceneFile, OptionsError> {
+        let path = Path::new(what);
+        let looks_like_file = what.ends_with(".toml") || path.exists();
+        let (source, name) = if looks_like_file {
+            let text = std::fs::read_to_string(path)
+                .map_err(|e| OptionsError(vec![format!("cannot read scene file {what}: {e}")]))?;
+            let stem = path
+                .file_stem()
+                .map_or("scene".into(), |s| s.to_string_lossy().into_owned());
+            (Source::parse(what, &text)?, stem)
+        } else {
+            if built_in(what).is_none() {
+                return Err(OptionsError(vec![unknown_scene(what)]));
+            }
+            (
+                Source::parse(
+                    &format!("built-in scene {what}"),
+                    &format!("scene = \"{what}\"\n"),
+                )?,
+                what.to_string(),
+            )
+        };
+        Self::from_source(source.with_overrides(sets)?, &name)
+    }
+
+    /// Reads a scene from TOML text (e.g. the copy stored in a snapshot).
+    pub fn from_text(
+        label: &str,
+        text: &str,
+        name: &str,
+        sets: &[String],
+    ) -> Result<SceneFile, OptionsError> {
+        Self::from_source(Source::parse(label, text)?.with_overrides(sets)?, name)
+    }
+
+    fn from_source(source: Source, name: &str) -> Result<SceneFile, OptionsError> {
+        let scene_name = source.top_level_str("scene").ok_or_else(|| {
+            OptionsError(vec![format!(
+                "{}: needs a line scene = \"NAME\" naming the built-in initial conditions ({})",
+                source.name,
+                crate::scenes::BUILT_IN
+                    .iter()
+                    .map(|(n, _)| *n)
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            )])
+        })?;
+        let mut scene = built_in(&scene_name).ok_or_else(|| {
+            OptionsError(vec![format!(
+                "{}: {}",
+                source.name,
+                unknown_scene(&scene_name)
+            )])
+        })?;
+        // The dimension decides the default renders and cadence: read [setup] alone first (its
+        // faults are reported by the full read below), then the whole file over those defaults.
+        let _ = source.read(&mut SetupOnly(scene.as_mut()));
+        let mut file = SceneFile::defaults(name.to_string(), scene);
+        source.read(&mut file)?;
+        Ok(file)
+    }
+
+    /// The complete scene file, every default written out with its comment.
+    pub fn to_toml(&mut self) -> String {
+        let heading = format!(
+            "Phasma scene file: {} (written by phasma {}).\n\
+             Every key is optional: a missing key takes the value shown here.\n\
+             Run it with: phasma run FILE.toml [--set section.key=value ...]",
+            self.scene.name(),
+            env!("CARGO_PKG_VERSION")
+        );
+        options::write(self, &heading)
+    }
+}
+
+/// Reads only `[setup]` and `time.t_end`, which the default renders and cadence depend on.
+struct SetupOnly<'a>(&'a mut dyn Scene);
+
+impl Options for SetupOnly<'_> {
+    fn visit(&mut self, v: &mut Visitor) {
+        v.section("setup", "", |v| self.0.visit_setup(v));
+        let t_end = self.0.physics().t_end;
+        v.section("time", "", |v| v.real("t_end", t_end, Range::POSITIVE, ""));
+    }
+}
+
+impl Options for SceneFile {
+    fn visit(&mut self, v: &mut Visitor) {
+        let mut scene_name = self.scene.name().to_string();
+        v.text(
+            "scene",
+            &mut scene_name,
+            &format!(
+                "built-in initial conditions: {}",
+                crate::scenes::BUILT_IN
+                    .iter()
+                    .map(|(n, _)| *n)
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            ),
+        );
+        v.count(
+            "threads",
+            &mut self.threads,
+            0,
+            4096,
+            "solver threads (0: all cores; --threads overrides)",
+        );
+        let scene = self.scene.as_mut();
+        v.section(
+            "setup",
+            &format!("Initial conditions of the {} scene", scene.name()),
+            |v| scene.visit_setup(v),
+        );
+        visit_physics(scene.physics(), v);
+        let t_end = scene.physics().t_end;
+        let ts = &mut self.timestep;
+        v.section(
+            "time",
+            "Time integration (kick-drift-kick leapfrog, global step)",
+            |v| {
+                v.real("t_end", t_end, Range::POSITIVE, "end time");
+                v.real(
+                    "courant",
+                    &mut ts.courant,
+                    Range::open_closed(0.0, 1.0),
+                    "Courant number C_cour in dt = C_cour h/v_sig",
+                );
+                v.real(
+                    "force",
+                    &mut ts.force,
+                    Range::open_closed(0.0, 1.0),
+                    "force criterion C_force in dt = C_force sqrt(h/|a|)",
+                );
+                v.real(
+                    "dt_max",
+                    &mut ts.dt_max,
+                    Range::POSITIVE.or_infinite(),
+                    "largest step allowed (inf: no limit)",
+                );
+            },
+        );
+        let out = &mut self.output;
+        v.section("output", "What the run writes, and how often", |v| {
+            out.visit(v)
+        });
+        v.list(
+            "render",
+            "Renders made during the run, one [[render]] table each (frames NAME_00042.png).\n\
+             Remove them all for a run without pictures.",
+            &mut self.renders,
+        );
+        if v.is_reading() {
+            let mut names: Vec<&str> = self.renders.iter().map(|r| r.name.as_str()).collect();
+            names.sort();
+            if let Some(w) = names.windows(2).find(|w| w[0] == w[1]) {
+                v.invalid("render", &format!("two renders are called '{}'", w[0]));
+            }
+        }
+    }
+}

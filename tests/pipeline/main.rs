@@ -1,0 +1,9 @@
+//! Tests of what a user touches: scene files, a run's outputs, snapshots and restarts, the rerun
+//! recording and interrupting a run.
+
+mod common;
+mod interrupt;
+mod recording;
+mod runs;
+mod scene_files;
+mod snapshots;

@@ -1,0 +1,146 @@
+//! A short run writes what it should: frames that decode, snapshots, .ev rows, movies and the
+//! summary; a non-finite state stops the run with an error naming the particle.
+
+use crate::common::{SMALL_SOD, fresh_dir, run};
+use phasma::output::{movie, snapshot, timeseries};
+
+#[test]
+fn a_short_run_writes_the_expected_frames_snapshots_and_rows() {
+    let dir = fresh_dir("short-sod");
+    let summary = run("sod", SMALL_SOD, &dir);
+    // Frames at t = 0, 0.01, ..., 0.05: six per render, three renders (ρ, v, P profiles).
+    assert_eq!(summary.frames, 6);
+    for name in ["density", "velocity", "pressure"] {
+        let frames = movie::frames(&dir, name).unwrap();
+        assert_eq!(frames.len(), 6, "{name}: {frames:?}");
+        for f in &frames {
+            let img = image::open(f).unwrap_or_else(|e| panic!("{}: {e}", f.display()));
+            assert!(img.width() >= 200 && img.height() >= 150);
+        }
+        // No ffmpeg on the test machines: the movie is an animated PNG with every frame.
+        let m = summary
+            .movies
+            .iter()
+            .find(|m| {
+                m.path.ends_with(format!("{name}.mp4")) || m.path.ends_with(format!("{name}.apng"))
+            })
+            .expect("a movie per render");
+        assert_eq!(m.frames, 6);
+        if m.format == "animated PNG" {
+            let decoder = png::Decoder::new(std::io::BufReader::new(
+                std::fs::File::open(&m.path).unwrap(),
+            ));
+            let reader = decoder.read_info().unwrap();
+            let anim = reader.info().animation_control().expect("an APNG has acTL");
+            assert_eq!(anim.num_frames, 6);
+        }
+    }
+    // Snapshots at t = 0, 0.025 and the end.
+    let snaps: Vec<_> = (0..3).map(|k| dir.join(format!("sod_{k:05}.h5"))).collect();
+    let times: Vec<f64> = snaps
+        .iter()
+        .map(|p| snapshot::read_header(p).unwrap().time)
+        .collect();
+    assert_eq!(times[0], 0.0);
+    assert!((times[1] - 0.025).abs() < 1e-12, "{times:?}");
+    assert!((times[2] - 0.05).abs() < 1e-12, "{times:?}");
+    assert!(!dir.join("sod_00003.h5").exists());
+    // One .ev row for the initial state and one per step.
+    let (names, rows) = timeseries::read(&dir.join("sod.ev")).unwrap();
+    assert_eq!(names[0], "time");
+    let steps = summary.json["steps"].as_u64().unwrap() as usize;
+    assert_eq!(rows.len(), steps + 1);
+    assert!((rows.last().unwrap()[0] - 0.05).abs() < 1e-12);
+    // Energy: the .ev's total agrees with the summary's conservation figure.
+    let etot = names.iter().position(|n| n == "etot").unwrap();
+    let drift = (rows.last().unwrap()[etot] / rows[0][etot] - 1.0).abs();
+    let reported = summary.json["conservation"]["energy_relative_error"]
+        .as_f64()
+        .unwrap();
+    assert!(
+        (drift - reported).abs() < 1e-9 * drift.max(1e-12) + 1e-12,
+        "{drift} vs {reported}"
+    );
+    assert!(reported < 1e-3, "energy drift {reported}");
+    // The summary holds the L1 errors against the exact solution, and they are small.
+    let l1 = summary.json["errors"]["L1_density"].as_f64().unwrap();
+    assert!(l1 > 0.0 && l1 < 0.05, "L1 {l1}");
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(json["particles"], summary.json["particles"]);
+    assert_eq!(json["outputs"]["frames"], 6);
+    assert!(dir.join("sod.toml").exists());
+    // No temporary files are left behind.
+    let leftovers: Vec<_> = std::fs::read_dir(&dir)
+        .unwrap()
+        .filter_map(|e| e.ok())
+        .filter(|e| e.file_name().to_string_lossy().starts_with('.'))
+        .collect();
+    assert!(leftovers.is_empty(), "{leftovers:?}");
+}
+
+#[test]
+fn renders_every_n_steps_and_raw_grids() {
+    let dir = fresh_dir("steps-sedov");
+    let summary = run(
+        "sedov",
+        &[
+            "setup.dimension=2",
+            "setup.nx=16",
+            "time.t_end=0.004",
+            "output.render_every=0",
+            "output.render_every_steps=5",
+            "output.movie=false",
+        ],
+        &dir,
+    );
+    let steps = summary.json["steps"].as_u64().unwrap() as usize;
+    // Frame 0, one every 5 steps, and the final state if it did not fall on a multiple of 5.
+    let expected = 1 + steps / 5 + usize::from(!steps.is_multiple_of(5));
+    assert_eq!(summary.frames, expected, "{steps} steps");
+    assert!(summary.movies.is_empty());
+}
+
+#[test]
+fn the_column_density_frame_holds_the_mass_in_its_raw_grid() {
+    let dir = fresh_dir("raw-kh");
+    let path = dir.join("kh.toml");
+    std::fs::write(
+        &path,
+        "scene = \"kelvin-helmholtz\"\n[setup]\nn = 32\n[time]\nt_end = 0.01\n[output]\nmovie = false\n\
+         [[render]]\nname = \"sigma\"\ntype = \"column\"\nextent = [-0.25, 1.25, -0.25, 1.25]\npixels = [64, 64]\nraw = true\nstyle = \"bare\"\n",
+    )
+    .unwrap();
+    let summary = run(path.to_str().unwrap(), &[], &dir.join("out"));
+    assert!(summary.frames >= 2);
+    let ((w, h), data) =
+        phasma_render::output::read_npy(dir.join("out").join("sigma_00000.npy")).unwrap();
+    assert_eq!((w, h), (64, 64));
+    // The map reaches past every kernel's support, so it holds every particle's mass (Σ pixel
+    // × area), which the snapshot of the same moment gives independently.
+    let area = (1.5 / 64.0) * (1.5 / 64.0);
+    let in_map: f64 = data.iter().sum::<f64>() * area;
+    let particles =
+        snapshot::read_particles::<glam::DVec2>(&dir.join("out").join("kh_00000.h5")).unwrap();
+    let total: f64 = particles.m.iter().sum();
+    assert!(
+        (in_map / total - 1.0).abs() < 1e-9,
+        "map {in_map} against particles {total}"
+    );
+    assert!((total - 1.5).abs() < 1e-3, "mass {total}");
+    let img = image::open(dir.join("out").join("sigma_00000.png")).unwrap();
+    assert_eq!((img.width(), img.height()), (64, 64));
+}
+
+#[test]
+fn a_render_that_cannot_be_drawn_stops_the_run_before_it_starts() {
+    let dir = fresh_dir("bad-render");
+    let e = crate::common::try_run("sod", &["render.0.type=slice"], &dir)
+        .map(|_| ())
+        .unwrap_err();
+    assert_eq!(
+        e,
+        "render 'density': 1D data can only be drawn as a profile (type = \"profile\")"
+    );
+    assert!(!dir.join("sod.ev").exists());
+}

@@ -1,0 +1,248 @@
+//! HDF5 snapshots: the Gadget/SWIFT layout, a reload into the same arrays, and restarts that
+//! reach the same end state as an uninterrupted run, bit for bit.
+
+use crate::common::{SMALL_SOD, fresh_dir, run};
+use phasma::dim::Vector;
+use phasma::output::snapshot::{self, SnapshotData};
+use phasma::particles::Particles;
+use phasma::pipeline::RunRequest;
+use std::path::Path;
+use std::sync::atomic::AtomicBool;
+
+/// Every array of two particle sets is identical, bit for bit.
+fn assert_same<V: Vector>(a: &Particles<V>, b: &Particles<V>, what: &str) {
+    assert_eq!(a.len(), b.len(), "{what}: particle count");
+    let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+    let vbits = |v: &[V]| {
+        v.iter()
+            .flat_map(|x| (0..V::DIM).map(move |k| x[k].to_bits()))
+            .collect::<Vec<_>>()
+    };
+    assert_eq!(vbits(&a.x), vbits(&b.x), "{what}: positions");
+    assert_eq!(vbits(&a.v), vbits(&b.v), "{what}: velocities");
+    assert_eq!(vbits(&a.a), vbits(&b.a), "{what}: accelerations");
+    for (name, x, y) in [
+        ("m", &a.m, &b.m),
+        ("h", &a.h, &b.h),
+        ("rho", &a.rho, &b.rho),
+        ("p", &a.p, &b.p),
+        ("cs", &a.cs, &b.cs),
+        ("omega", &a.omega, &b.omega),
+        ("divv", &a.divv, &b.divv),
+        ("curlv", &a.curlv, &b.curlv),
+        ("vsig", &a.vsig, &b.vsig),
+    ] {
+        assert_eq!(bits(x), bits(y), "{what}: {name}");
+    }
+    for (name, x, y) in [
+        ("u", &a.u, &b.u),
+        ("du", &a.du, &b.du),
+        ("alpha", &a.alpha, &b.alpha),
+        ("divv_prev", &a.divv_prev, &b.divv_prev),
+        ("divv_rate", &a.divv_rate, &b.divv_rate),
+    ] {
+        assert_eq!(
+            x.as_deref().map(bits),
+            y.as_deref().map(bits),
+            "{what}: {name}"
+        );
+    }
+    assert_eq!(a.id, b.id, "{what}: ids");
+    assert_eq!(a.kind, b.kind, "{what}: kinds");
+}
+
+#[test]
+fn a_snapshot_reloads_into_the_same_arrays_in_the_gadget_layout() {
+    let dir = fresh_dir("reload");
+    let mut file = phasma::scene_file::SceneFile::load(
+        "sod",
+        &["setup.dimension=3".into(), "setup.nx_left=16".into()],
+    )
+    .unwrap();
+    let toml = file.to_toml();
+    let phasma::scenes::AnySimulation::Three(mut sim) = file.scene.build().unwrap() else {
+        panic!("3D");
+    };
+    for _ in 0..3 {
+        sim.step(1.0);
+    }
+    let path = dir.join("snap.h5");
+    snapshot::write(&path, &SnapshotData::capture(&sim, "sod", &toml, 7, 11)).unwrap();
+    let back = snapshot::read_particles::<glam::DVec3>(&path).unwrap();
+    assert_same(&sim.particles, &back, "reload");
+    let header = snapshot::read_header(&path).unwrap();
+    assert_eq!(header.state, sim.step_state());
+    assert_eq!((header.dump_index, header.frame_index), (7, 11));
+    assert_eq!(header.scene_toml, toml);
+    assert_eq!(header.dimension, 3);
+
+    // The Gadget/SWIFT names and shapes that h5py, yt and SPLASH look for.
+    let f = hdf5_metno::File::open(&path).unwrap();
+    let h = f.group("Header").unwrap();
+    let n = sim.particles.len();
+    let counts: Vec<u32> = h.attr("NumPart_ThisFile").unwrap().read_raw().unwrap();
+    assert_eq!(counts, vec![n as u32, 0, 0, 0, 0, 0]);
+    let time: f64 = h.attr("Time").unwrap().read_scalar().unwrap();
+    assert_eq!(time, sim.time);
+    let dim: i32 = h.attr("Dimension").unwrap().read_scalar().unwrap();
+    assert_eq!(dim, 3);
+    let box_size: f64 = h.attr("BoxSize").unwrap().read_scalar().unwrap();
+    assert!(box_size > 0.0);
+    for (name, shape) in [
+        ("Coordinates", vec![n, 3]),
+        ("Velocities", vec![n, 3]),
+        ("Masses", vec![n]),
+        ("SmoothingLength", vec![n]),
+        ("Density", vec![n]),
+        ("InternalEnergy", vec![n]),
+        ("ParticleIDs", vec![n]),
+    ] {
+        let d = f.dataset(&format!("PartType0/{name}")).unwrap();
+        assert_eq!(d.shape(), shape, "{name}");
+    }
+    // Unit attributes as SWIFT writes them.
+    let units = f.group("Units").unwrap();
+    let ul: f64 = units
+        .attr("Unit length in cgs (U_L)")
+        .unwrap()
+        .read_scalar()
+        .unwrap();
+    assert_eq!(ul, 1.0);
+}
+
+/// Runs `scene` to the end, then again from its snapshot `k`, and compares the final states.
+fn restart_matches(label: &str, scene: &str, sets: &[&str], k: usize) {
+    let full = fresh_dir(&format!("{label}-full"));
+    let summary = run(scene, sets, &full);
+    let final_snapshot = summary.last_snapshot.clone().expect("a final snapshot");
+    let name = summary.json["name"].as_str().unwrap().to_string();
+    let resumed = fresh_dir(&format!("{label}-resumed"));
+    let from = full.join(format!("{name}_{k:05}.h5"));
+    let stop = AtomicBool::new(false);
+    let again = phasma::pipeline::run(
+        &RunRequest {
+            restart: Some(from.clone()),
+            out: Some(resumed.clone()),
+            threads: Some(2),
+            ..RunRequest::default()
+        },
+        &stop,
+    )
+    .unwrap_or_else(|e| panic!("restart from {}: {e}", from.display()));
+    let resumed_final = again.last_snapshot.clone().unwrap();
+    assert_eq!(
+        final_snapshot.file_name(),
+        resumed_final.file_name(),
+        "the restart numbers its snapshots on from the one it started at"
+    );
+    let (a, b) = (
+        snapshot::read_header(&final_snapshot).unwrap(),
+        snapshot::read_header(&resumed_final).unwrap(),
+    );
+    assert_eq!(a.state, b.state, "{label}: step state");
+    compare_final(&final_snapshot, &resumed_final, a.dimension, label);
+    // The restarted run made the frames after the snapshot, with the same numbers.
+    assert_eq!(
+        summary.frames,
+        again.frames + snapshot::read_header(&from).unwrap().frame_index,
+        "{label}: frames"
+    );
+}
+
+fn compare_final(a: &Path, b: &Path, dim: usize, label: &str) {
+    match dim {
+        1 => assert_same(
+            &snapshot::read_particles::<phasma::dim::V1>(a).unwrap(),
+            &snapshot::read_particles::<phasma::dim::V1>(b).unwrap(),
+            label,
+        ),
+        2 => assert_same(
+            &snapshot::read_particles::<glam::DVec2>(a).unwrap(),
+            &snapshot::read_particles::<glam::DVec2>(b).unwrap(),
+            label,
+        ),
+        _ => assert_same(
+            &snapshot::read_particles::<glam::DVec3>(a).unwrap(),
+            &snapshot::read_particles::<glam::DVec3>(b).unwrap(),
+            label,
+        ),
+    }
+}
+
+#[test]
+fn a_restart_reaches_the_same_state_as_an_uninterrupted_run_sod_1d() {
+    restart_matches("restart-sod", "sod", SMALL_SOD, 1);
+}
+
+#[test]
+fn a_restart_reaches_the_same_state_as_an_uninterrupted_run_sedov_2d() {
+    // Periodic, with the switch, conductivity and the tree reordering in play.
+    restart_matches(
+        "restart-sedov",
+        "sedov",
+        &[
+            "setup.dimension=2",
+            "setup.nx=24",
+            "time.t_end=0.006",
+            "output.dump_every=0.002",
+            "output.render_every=0.001",
+            "output.movie=false",
+        ],
+        2,
+    );
+}
+
+#[test]
+fn a_non_finite_value_stops_the_run_naming_the_particle_quantity_and_step() {
+    // A snapshot whose particle 5 has a NaN thermal energy: the first step from it goes wrong.
+    let dir = fresh_dir("nan");
+    let summary = run("sod", SMALL_SOD, &dir);
+    let first = dir.join("sod_00001.h5");
+    let header = snapshot::read_header(&first).unwrap();
+    let mut p = snapshot::read_particles::<phasma::dim::V1>(&first).unwrap();
+    let i = p.id.iter().position(|&id| id == 20).unwrap();
+    p.u.as_mut().unwrap()[i] = f64::NAN;
+    let file =
+        phasma::scene_file::SceneFile::from_text("s", &header.scene_toml, "sod", &[]).unwrap();
+    let phasma::scenes::AnySimulation::One(sim) = file.scene.build().unwrap() else {
+        panic!("1D")
+    };
+    let bad = dir.join("bad.h5");
+    let mut data = SnapshotData::capture(&sim, "sod", &header.scene_toml, 1, header.frame_index);
+    data.header.state = header.state;
+    data.header.time = header.time;
+    data.particles = p;
+    snapshot::write(&bad, &data).unwrap();
+    let out = fresh_dir("nan-out");
+    let stop = AtomicBool::new(false);
+    let e = phasma::pipeline::run(
+        &RunRequest {
+            restart: Some(bad),
+            out: Some(out.clone()),
+            threads: Some(1),
+            ..RunRequest::default()
+        },
+        &stop,
+    )
+    .map(|_| ())
+    .unwrap_err();
+    // The NaN reaches the neighbours of particle 20 within the step; the lowest such ID is named.
+    let prefix = "non-finite thermal energy (NaN) of particle ";
+    assert!(e.starts_with(prefix), "{e}");
+    let id: u32 = e[prefix.len()..]
+        .split(' ')
+        .next()
+        .unwrap()
+        .parse()
+        .unwrap();
+    assert!((16..=20).contains(&id), "{e}");
+    assert!(
+        e.contains(&format!(" at step {} (t = ", header.state.steps + 1)),
+        "{e}"
+    );
+    // The bad state was saved to inspect.
+    assert!(e.contains("the state is in"), "{e}");
+    let saved = out.join("sod_00002.h5");
+    assert!(snapshot::read_header(&saved).is_ok());
+    drop(summary);
+}
