@@ -247,3 +247,76 @@ pub fn run_all(quick: bool) -> Result<(), String> {
     }
     Ok(())
 }
+
+/// `phasma bench pipeline`: the wall time of a scene run with its default outputs (renders,
+/// snapshots, movies) against the same run with none, medians of `runs` alternating runs in this
+/// process. Prints both and the overhead ratio.
+pub fn pipeline_overhead(
+    scene: &str,
+    sets: &[String],
+    runs: usize,
+    threads: usize,
+) -> Result<(), String> {
+    use crate::pipeline::{RunRequest, run};
+    let dir = std::env::temp_dir().join("phasma-bench-pipeline");
+    let quiet: Vec<String> = [
+        "output.render_every=0",
+        "output.render_every_steps=0",
+        "output.dump_every=0",
+        "output.movie=false",
+    ]
+    .iter()
+    .map(|s| s.to_string())
+    .collect();
+    let stop = std::sync::atomic::AtomicBool::new(false);
+    let timed = |extra: &[String]| -> Result<(f64, serde_json::Value), String> {
+        let _ = std::fs::remove_dir_all(&dir);
+        let mut all = sets.to_vec();
+        all.extend_from_slice(extra);
+        let t0 = Instant::now();
+        let summary = run(
+            &RunRequest {
+                scene: scene.into(),
+                sets: all,
+                out: Some(dir.clone()),
+                threads: Some(threads),
+                ..RunRequest::default()
+            },
+            &stop,
+        )?;
+        Ok((t0.elapsed().as_secs_f64(), summary.json))
+    };
+    let (mut with, mut without) = (Vec::new(), Vec::new());
+    let mut last = serde_json::Value::Null;
+    for _ in 0..runs.max(1) {
+        let (t, json) = timed(&[])?;
+        with.push(t);
+        last = json;
+        without.push(timed(&quiet)?.0);
+    }
+    let median = |v: &mut Vec<f64>| {
+        v.sort_by(f64::total_cmp);
+        v[v.len() / 2]
+    };
+    let (w, wo) = (median(&mut with), median(&mut without));
+    let _ = std::fs::remove_dir_all(&dir);
+    println!(
+        "{scene}: {} particles, {} steps, {} frames, {} snapshots, {threads} threads",
+        last["particles"], last["steps"], last["outputs"]["frames"], last["outputs"]["snapshots"]
+    );
+    println!(
+        "wall with the default outputs {w:.3} s, without {wo:.3} s (medians of {}): overhead {:+.1}%",
+        with.len(),
+        100.0 * (w / wo - 1.0)
+    );
+    println!(
+        "output thread busy {:.3} s; solver waiting on or copying for it {:.3} s",
+        last["output_overhead"]["output_thread_busy_seconds"]
+            .as_f64()
+            .unwrap_or(f64::NAN),
+        last["output_overhead"]["solver_handoff_seconds"]
+            .as_f64()
+            .unwrap_or(f64::NAN)
+    );
+    Ok(())
+}

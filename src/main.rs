@@ -25,7 +25,7 @@ enum Command {
     /// snapshots, NAME.ev and summary.json under out/NAME.
     Run {
         /// Built-in scene (see `phasma scenes`) or scene file.
-        #[arg(default_value = "sod")]
+        #[arg(default_value = "sedov")]
         scene: String,
         /// Override any key of the scene file, e.g. --set time.t_end=0.1 --set setup.dimension=3.
         #[arg(long = "set", value_name = "KEY=VALUE")]
@@ -84,6 +84,18 @@ enum BenchCommand {
         case: Option<String>,
         /// Threads for `--case`.
         #[arg(long, default_value_t = 1)]
+        threads: usize,
+    },
+    /// Wall time of a scene with its default outputs against the same run without any.
+    Pipeline {
+        #[arg(default_value = "sedov")]
+        scene: String,
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        sets: Vec<String>,
+        /// Runs of each (medians are reported).
+        #[arg(long, default_value_t = 3)]
+        runs: usize,
+        #[arg(long, default_value_t = 2)]
         threads: usize,
     },
 }
@@ -152,8 +164,9 @@ fn run(req: RunRequest) -> Result<ExitCode, String> {
 fn main() -> ExitCode {
     let cli = Cli::parse();
     init_logging(cli.quiet);
+    // `phasma` alone runs the default scene (the README's first command).
     let command = cli.command.unwrap_or(Command::Run {
-        scene: "sod".into(),
+        scene: "sedov".into(),
         sets: Vec::new(),
         out: None,
         restart: None,
@@ -184,16 +197,21 @@ fn main() -> ExitCode {
         Command::Movie { frames, fps, apng } => {
             movie(&frames, fps, apng).map(|()| ExitCode::SUCCESS)
         }
-        Command::Bench {
-            what:
-                BenchCommand::Solver {
-                    quick,
-                    case,
-                    threads,
-                },
-        } => match case {
-            Some(name) => phasma::bench::run_case(&name, threads, quick),
-            None => phasma::bench::run_all(quick),
+        Command::Bench { what } => match what {
+            BenchCommand::Solver {
+                quick,
+                case,
+                threads,
+            } => match case {
+                Some(name) => phasma::bench::run_case(&name, threads, quick),
+                None => phasma::bench::run_all(quick),
+            },
+            BenchCommand::Pipeline {
+                scene,
+                sets,
+                runs,
+                threads,
+            } => phasma::bench::pipeline_overhead(&scene, &sets, runs, threads),
         }
         .map(|()| ExitCode::SUCCESS),
     };

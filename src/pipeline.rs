@@ -404,7 +404,16 @@ fn drive<V: Vector>(sim: &mut Simulation<V>, ctx: &Context) -> Result<Driven, St
                 specs
                     .iter()
                     .zip(&exact)
-                    .map(|(spec, ex)| (spec, frames::draw(spec, &data, ex.as_ref(), index, &dir)))
+                    .map(|(spec, ex)| {
+                        let t0 = Instant::now();
+                        let r = frames::draw(spec, &data, ex.as_ref(), index, &dir);
+                        tracing::debug!(
+                            "frame {index} of {} in {:.1} ms",
+                            spec.name,
+                            1e3 * t0.elapsed().as_secs_f64()
+                        );
+                        (spec, r)
+                    })
                     .collect()
             });
             for (spec, r) in results {

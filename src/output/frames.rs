@@ -27,8 +27,16 @@ pub struct FrameData {
     pub m: Vec<f64>,
     pub h: Vec<f64>,
     pub rho: Vec<f64>,
-    /// Particle IDs (for a stable subset in the rerun log).
+    /// Particle IDs of the first `real` entries (for a stable subset in the rerun log).
     pub id: Vec<u32>,
+    /// How many entries are particles; the rest are periodic images of them.
+    pub real: usize,
+    /// Which axes are periodic, and the box.
+    pub periodic: [bool; 3],
+    pub box_min: DVec3,
+    pub box_max: DVec3,
+    /// The kernel's support radius in units of h.
+    pub reach: f64,
     /// The other quantities the renders asked for.
     pub fields: Vec<(Quantity, Vec<f64>)>,
 }
@@ -63,9 +71,11 @@ impl FrameData {
                 .collect(),
             None => (0..p.len()).collect(),
         };
+        let copies: Vec<(usize, V)> = gas.iter().map(|&i| (i, V::ZERO)).collect();
+        let domain = &sim.domain;
         let axis = |k: usize| -> Vec<f64> {
             if k < V::DIM {
-                gas.iter().map(|&i| p.x[i][k]).collect()
+                copies.iter().map(|&(i, s)| p.x[i][k] + s[k]).collect()
             } else {
                 Vec::new()
             }
@@ -73,9 +83,17 @@ impl FrameData {
         let mut fields = Vec::new();
         for &q in quantities {
             if q != Quantity::Density && !fields.iter().any(|(f, _)| *f == q) {
-                fields.push((q, gas.iter().map(|&i| value(sim, q, i)).collect()));
+                fields.push((q, copies.iter().map(|&(i, _)| value(sim, q, i)).collect()));
             }
         }
+        let corner = |c: V| {
+            DVec3::new(
+                c[0],
+                if V::DIM > 1 { c[1] } else { 0.0 },
+                if V::DIM > 2 { c[2] } else { 0.0 },
+            )
+        };
+        let periodic = std::array::from_fn(|k| k < V::DIM && domain.is_periodic(k));
         FrameData {
             dim: V::DIM,
             time: sim.time,
@@ -84,12 +102,86 @@ impl FrameData {
             x: axis(0),
             y: axis(1),
             z: axis(2),
-            m: gas.iter().map(|&i| p.m[i]).collect(),
-            h: gas.iter().map(|&i| p.h[i]).collect(),
-            rho: gas.iter().map(|&i| p.rho[i]).collect(),
+            m: copies.iter().map(|&(i, _)| p.m[i]).collect(),
+            h: copies.iter().map(|&(i, _)| p.h[i]).collect(),
+            rho: copies.iter().map(|&(i, _)| p.rho[i]).collect(),
             id: gas.iter().map(|&i| p.id[i]).collect(),
+            real: gas.len(),
+            periodic,
+            box_min: corner(domain.min),
+            box_max: corner(domain.max),
+            reach: sim.hydro.kernel.radius(),
             fields,
         }
+    }
+
+    /// The box (lower, upper corner) when every axis is periodic: the natural extent of a map.
+    fn box_extent(&self) -> Option<(DVec3, DVec3)> {
+        (0..self.dim)
+            .all(|k| self.periodic[k])
+            .then_some((self.box_min, self.box_max))
+    }
+
+    /// A copy with the periodic images, in the periodic axes flagged in `axes`, of the particles
+    /// within a kernel support of a face: maps of a periodic box are then complete up to its
+    /// edges. Projections ask for the two in-plane axes only (images along the line of sight
+    /// would count mass twice); slices for all.
+    pub fn with_periodic_images(&self, axes: [bool; 3]) -> Option<FrameData> {
+        let axes: [bool; 3] = std::array::from_fn(|k| axes[k] && self.periodic[k]);
+        if !axes.iter().any(|&a| a) {
+            return None;
+        }
+        let size = self.box_max - self.box_min;
+        let mut out = self.clone();
+        let coords = |d: &FrameData, i: usize| {
+            [
+                d.x[i],
+                d.y.get(i).copied().unwrap_or(0.0),
+                d.z.get(i).copied().unwrap_or(0.0),
+            ]
+        };
+        for i in 0..self.real {
+            let (x, r) = (coords(self, i), self.reach * self.h[i]);
+            // Per axis the shift this particle may need: +L near the lower face, −L near the
+            // upper one; every combination of the needed shifts but none is an image.
+            let shift: [f64; 3] = std::array::from_fn(|k| {
+                if !axes[k] {
+                    0.0
+                } else if x[k] - self.box_min[k] < r {
+                    size[k]
+                } else if self.box_max[k] - x[k] < r {
+                    -size[k]
+                } else {
+                    0.0
+                }
+            });
+            for combo in 1..8usize {
+                if (0..3).any(|k| (combo >> k) & 1 == 1 && shift[k] == 0.0) {
+                    continue;
+                }
+                let s: [f64; 3] =
+                    std::array::from_fn(|k| if (combo >> k) & 1 == 1 { shift[k] } else { 0.0 });
+                out.x.push(x[0] + s[0]);
+                if self.dim >= 2 {
+                    out.y.push(x[1] + s[1]);
+                }
+                if self.dim >= 3 {
+                    out.z.push(x[2] + s[2]);
+                }
+                out.m.push(self.m[i]);
+                out.h.push(self.h[i]);
+                out.rho.push(self.rho[i]);
+                for (f, (_, src)) in out.fields.iter_mut().zip(&self.fields) {
+                    f.1.push(src[i]);
+                }
+            }
+        }
+        Some(out)
+    }
+
+    /// The particles themselves, without their periodic images.
+    pub fn real(&self) -> usize {
+        self.real
     }
 
     pub fn len(&self) -> usize {
@@ -169,10 +261,27 @@ fn view_for(spec: &RenderSpec, data: &FrameData) -> View {
         Some([x0, x1, y0, y1]) => ([x0, x1], [y0, y1]),
         None => {
             let (mut lo, mut hi) = (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY));
-            for i in 0..data.len() {
-                let r = rotation * data.position(i);
-                lo = lo.min(r);
-                hi = hi.max(r);
+            match data.box_extent() {
+                // A periodic box: its corners.
+                Some((a, b)) => {
+                    for k in 0..8 {
+                        let c = DVec3::new(
+                            if k & 1 == 0 { a.x } else { b.x },
+                            if k & 2 == 0 { a.y } else { b.y },
+                            if k & 4 == 0 { a.z } else { b.z },
+                        );
+                        let r = rotation * c;
+                        lo = lo.min(r);
+                        hi = hi.max(r);
+                    }
+                }
+                None => {
+                    for i in 0..data.real() {
+                        let r = rotation * data.position(i);
+                        lo = lo.min(r);
+                        hi = hi.max(r);
+                    }
+                }
             }
             if data.is_empty() {
                 (lo, hi) = (DVec3::splat(-0.5), DVec3::splat(0.5));
@@ -222,6 +331,19 @@ pub fn draw(
         return draw_profile(spec, data, exact, path);
     }
     let view = view_for(spec, data);
+    // Periodic images for axis-aligned views: in-plane axes for projections, all for slices.
+    let axis_aligned = spec.rotation == [0.0; 3];
+    let in_plane = match spec.plane {
+        Plane::Xy => [true, true, false],
+        Plane::Xz => [true, false, true],
+        Plane::Yz => [false, true, true],
+    };
+    let images = match spec.kind {
+        _ if !axis_aligned && spec.kind != RenderKind::Slice => None,
+        RenderKind::Slice => data.with_periodic_images([true; 3]),
+        _ => data.with_periodic_images(in_plane),
+    };
+    let data = images.as_ref().unwrap_or(data);
     let particles = data.particles();
     let quantity = || {
         data.quantity(spec.quantity).ok_or_else(|| {
@@ -312,12 +434,11 @@ fn draw_profile(
             spec.quantity.name()
         )
     })?;
+    let n = data.real();
+    let y = &y[..n];
     let (x, x_label): (Vec<f64>, &str) = match spec.profile_axis {
-        ProfileAxis::X => (data.x.clone(), "x"),
-        ProfileAxis::Radius => (
-            (0..data.len()).map(|i| data.position(i).length()).collect(),
-            "r",
-        ),
+        ProfileAxis::X => (data.x[..n].to_vec(), "x"),
+        ProfileAxis::Radius => ((0..n).map(|i| data.position(i).length()).collect(), "r"),
     };
     let exact_fn = exact.filter(|_| spec.exact);
     let f = exact_fn.map(|f| {

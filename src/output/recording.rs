@@ -118,7 +118,7 @@ mod enabled {
         /// Particle positions, coloured by log density on viridis.
         pub fn particles(&self, data: &FrameData) -> Result<(), String> {
             self.at(data.step, data.time);
-            let n = data.len();
+            let n = data.real();
             let chosen: Vec<usize> = (0..n)
                 .filter(|&i| in_subset(data.id[i], n, self.max_points))
                 .collect();

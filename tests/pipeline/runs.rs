@@ -108,7 +108,7 @@ fn the_column_density_frame_holds_the_mass_in_its_raw_grid() {
     std::fs::write(
         &path,
         "scene = \"kelvin-helmholtz\"\n[setup]\nn = 32\n[time]\nt_end = 0.01\n[output]\nmovie = false\n\
-         [[render]]\nname = \"sigma\"\ntype = \"column\"\nextent = [-0.25, 1.25, -0.25, 1.25]\npixels = [64, 64]\nraw = true\nstyle = \"bare\"\n",
+         [[render]]\nname = \"sigma\"\ntype = \"column\"\nextent = [0.0, 1.0, 0.0, 1.0]\npixels = [64, 64]\nraw = true\nstyle = \"bare\"\n",
     )
     .unwrap();
     let summary = run(path.to_str().unwrap(), &[], &dir.join("out"));
@@ -116,9 +116,10 @@ fn the_column_density_frame_holds_the_mass_in_its_raw_grid() {
     let ((w, h), data) =
         phasma_render::output::read_npy(dir.join("out").join("sigma_00000.npy")).unwrap();
     assert_eq!((w, h), (64, 64));
-    // The map reaches past every kernel's support, so it holds every particle's mass (Σ pixel
-    // × area), which the snapshot of the same moment gives independently.
-    let area = (1.5 / 64.0) * (1.5 / 64.0);
+    // The map is the periodic box, drawn with the periodic images of the particles near its
+    // faces: what spills out of one face comes back in at the other, so the map holds exactly
+    // the particles' mass (Σ pixel × area), which the snapshot of the same moment gives.
+    let area = (1.0 / 64.0) * (1.0 / 64.0);
     let in_map: f64 = data.iter().sum::<f64>() * area;
     let particles =
         snapshot::read_particles::<glam::DVec2>(&dir.join("out").join("kh_00000.h5")).unwrap();
@@ -143,4 +144,55 @@ fn a_render_that_cannot_be_drawn_stops_the_run_before_it_starts() {
         "render 'density': 1D data can only be drawn as a profile (type = \"profile\")"
     );
     assert!(!dir.join("sod.ev").exists());
+}
+
+#[test]
+fn a_column_density_of_a_periodic_box_counts_every_particle_once() {
+    // Images in the image plane complete the map at the box edges; none along the line of sight.
+    let dir = fresh_dir("column-3d");
+    let path = dir.join("box.toml");
+    std::fs::write(
+        &path,
+        "scene = \"sedov\"\n[setup]\nnx = 16\n[time]\nt_end = 1e-4\n[output]\nmovie = false\n\
+         [[render]]\nname = \"sigma\"\ntype = \"column\"\npixels = [96, 96]\nraw = true\n",
+    )
+    .unwrap();
+    run(path.to_str().unwrap(), &[], &dir.join("out"));
+    let out = dir.join("out");
+    let ((w, h), data) = phasma_render::output::read_npy(out.join("sigma_00000.npy")).unwrap();
+    let f = hdf5_metno::File::open(out.join("box_00000.h5")).unwrap();
+    let lo: Vec<f64> = f
+        .group("Phasma")
+        .unwrap()
+        .attr("BoxMin")
+        .unwrap()
+        .read_raw()
+        .unwrap();
+    let hi: Vec<f64> = f
+        .group("Phasma")
+        .unwrap()
+        .attr("BoxMax")
+        .unwrap()
+        .read_raw()
+        .unwrap();
+    let (lx, ly, lz) = (hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2]);
+    // The auto extent is the box, widened to square pixels.
+    let side = lx.max(ly);
+    let area = (side / w as f64) * (side / h as f64);
+    let particles = snapshot::read_particles::<glam::DVec3>(&out.join("box_00000.h5")).unwrap();
+    let total: f64 = particles.m.iter().sum();
+    if (lx - ly).abs() < 1e-12 {
+        let in_map: f64 = data.iter().sum::<f64>() * area;
+        assert!(
+            (in_map / total - 1.0).abs() < 1e-9,
+            "map {in_map}, particles {total}"
+        );
+    }
+    // Far from the blast the column is ρ L_z (ρ = 1): a particle and its line-of-sight image
+    // would make it larger near the faces.
+    let corner = data[2 * w + 2];
+    assert!(
+        (corner / lz - 1.0).abs() < 0.01,
+        "column {corner} against L_z = {lz}"
+    );
 }
