@@ -762,6 +762,9 @@ impl<'a> Visitor<'a> {
             self.path.push(i.to_string());
             if let Mode::Write { out, .. } = &mut self.mode {
                 let header = self.path[..self.path.len() - 1].join(".");
+                if i > 0 {
+                    out.push('\n');
+                }
                 let _ = writeln!(out, "[[{header}]]");
             }
             item.visit(self);

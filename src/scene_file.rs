@@ -61,7 +61,7 @@ impl Options for OutputOptions {
             "render_every_steps",
             &mut self.render_every_steps,
             0,
-            usize::MAX >> 1,
+            1_000_000_000,
             "also a frame every this many steps (0: off)",
         );
         v.flag(

@@ -239,14 +239,14 @@ impl Options for RenderSpec {
             "extent",
             &mut self.extent,
             "auto",
-            "[xmin, xmax, ymin, ymax] of the image plane in code units, or \"auto\" (the particles' extent)",
+            "[xmin, xmax, ymin, ymax] of the image plane in code units, or \"auto\" (the periodic box, else the particles' extent)",
         );
         v.counts(
             "pixels",
             &mut self.pixels,
             16,
             8192,
-            "map pixels across and up (profiles: plot width and height)",
+            "map pixels across and up (profiles: the plot's width; its height is 3/4 of it)",
         );
         v.real(
             "slice_z",
