@@ -258,7 +258,7 @@ fn movie(frames: &std::path::Path, fps: usize, apng: bool) -> Result<(), String>
     if !(1..=120).contains(&fps) {
         return Err(format!("--fps {fps}: must be 1 to 120"));
     }
-    let m = phasma::output::movie::make(dir, &prefix, fps, !apng)?;
+    let m = phasma::output::movie::make(dir, &prefix, fps, !apng, usize::MAX)?;
     println!("{} ({} frames, {})", m.path.display(), m.frames, m.format);
     Ok(())
 }

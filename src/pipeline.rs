@@ -229,7 +229,13 @@ pub fn run(req: &RunRequest, stop: &AtomicBool) -> Result<RunSummary, String> {
         let mut movies = Vec::new();
         if config.output.movie && outputs.frames > 0 {
             for spec in &config.renders {
-                let m = movie::make(&out_dir, &spec.name, config.output.fps, true)?;
+                let m = movie::make(
+                    &out_dir,
+                    &spec.name,
+                    config.output.fps,
+                    true,
+                    driven.frame_end,
+                )?;
                 tracing::info!(
                     "movie {} ({} frames, {})",
                     m.path.display(),
@@ -304,6 +310,8 @@ struct Driven {
     handoff: Duration,
     steps: u64,
     start: Diagnostics,
+    /// One past the last frame index of the run.
+    frame_end: usize,
 }
 
 /// The next multiple of `every` strictly after `t` (∞ when `every` is 0).
@@ -550,6 +558,7 @@ fn drive<V: Vector>(sim: &mut Simulation<V>, ctx: &Context) -> Result<Driven, St
         handoff,
         steps: sim.steps - steps_at_start,
         start,
+        frame_end: frame_index,
     })
 }
 

@@ -16,6 +16,12 @@ pub struct Movie {
 
 /// The frames `prefix_NNNNN.png` in `dir`, in order.
 pub fn frames(dir: &Path, prefix: &str) -> Result<Vec<PathBuf>, String> {
+    frames_before(dir, prefix, usize::MAX)
+}
+
+/// The frames `prefix_NNNNN.png` with NNNNN < `end`, in order (a run's own frames: an earlier,
+/// longer run may have left higher numbers in the same folder).
+pub fn frames_before(dir: &Path, prefix: &str, end: usize) -> Result<Vec<PathBuf>, String> {
     let entries =
         std::fs::read_dir(dir).map_err(|e| format!("cannot list {}: {e}", dir.display()))?;
     let mut frames: Vec<(u64, PathBuf)> = entries
@@ -27,7 +33,8 @@ pub fn frames(dir: &Path, prefix: &str) -> Result<Vec<PathBuf>, String> {
                 .strip_prefix('_')?
                 .strip_suffix(".png")?;
             if digits.len() == 5 && digits.bytes().all(|b| b.is_ascii_digit()) {
-                Some((digits.parse().ok()?, e.path()))
+                let index: usize = digits.parse().ok()?;
+                (index < end).then(|| (index as u64, e.path()))
             } else {
                 None
             }
@@ -45,10 +52,16 @@ pub fn have_ffmpeg() -> bool {
         .is_ok_and(|o| o.status.success())
 }
 
-/// Makes the movie of `dir/prefix_*.png`: `dir/prefix.mp4` with ffmpeg, else `dir/prefix.apng`.
-/// `prefer_ffmpeg = false` forces the animated PNG.
-pub fn make(dir: &Path, prefix: &str, fps: usize, prefer_ffmpeg: bool) -> Result<Movie, String> {
-    let frames = frames(dir, prefix)?;
+/// Makes the movie of the frames `dir/prefix_NNNNN.png` numbered below `end`: `dir/prefix.mp4`
+/// with ffmpeg, else `dir/prefix.apng`. `prefer_ffmpeg = false` forces the animated PNG.
+pub fn make(
+    dir: &Path,
+    prefix: &str,
+    fps: usize,
+    prefer_ffmpeg: bool,
+    end: usize,
+) -> Result<Movie, String> {
+    let frames = frames_before(dir, prefix, end)?;
     if frames.is_empty() {
         return Err(format!(
             "no frames {prefix}_NNNNN.png in {} to make a movie of",

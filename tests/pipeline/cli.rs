@@ -1,0 +1,108 @@
+//! The `phasma` binary: listing and writing scenes, running a written scene file with --set,
+//! errors on stderr with a failing exit code, and `phasma movie`.
+
+use crate::common::fresh_dir;
+use std::process::{Command, Output};
+
+fn phasma(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_phasma"))
+        .args(args)
+        .output()
+        .expect("run phasma")
+}
+
+fn stdout(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stdout).into_owned()
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+#[test]
+fn scenes_lists_every_built_in_scene_with_a_description() {
+    let o = phasma(&["scenes"]);
+    assert!(o.status.success());
+    let text = stdout(&o);
+    for (name, what) in phasma::scenes::BUILT_IN {
+        assert!(text.contains(name) && text.contains(what), "{text}");
+    }
+}
+
+#[test]
+fn a_written_scene_file_runs_from_the_command_line() {
+    let dir = fresh_dir("cli-write");
+    let file = dir.join("sod.toml");
+    let o = phasma(&["scenes", "--write", "sod", "-o", file.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let out = dir.join("out");
+    let o = phasma(&[
+        "--quiet",
+        "run",
+        file.to_str().unwrap(),
+        "--set",
+        "time.t_end=0.02",
+        "--set",
+        "output.render_every=0.01",
+        "--threads",
+        "1",
+        "-o",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(stdout(&o).contains("L1_density"), "{}", stdout(&o));
+    // Frames at t = 0, 0.01, 0.02 for each of the three profiles; a movie of each.
+    assert_eq!(
+        phasma::output::movie::frames(&out, "density")
+            .unwrap()
+            .len(),
+        3
+    );
+    assert!(out.join("density.apng").exists() || out.join("density.mp4").exists());
+    // The stored scene file is the written one with the overrides applied.
+    let stored = std::fs::read_to_string(out.join("sod.toml")).unwrap();
+    assert!(stored.contains("t_end = 0.02"), "{stored}");
+
+    // `phasma movie` remakes a movie from the frames, here forced to an animated PNG.
+    let o = phasma(&[
+        "movie",
+        out.join("velocity").to_str().unwrap(),
+        "--apng",
+        "--fps",
+        "5",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(
+        stdout(&o).contains("3 frames, animated PNG"),
+        "{}",
+        stdout(&o)
+    );
+}
+
+#[test]
+fn a_bad_scene_file_fails_before_running_with_the_message_on_stderr() {
+    let dir = fresh_dir("cli-bad");
+    let file = dir.join("bad.toml");
+    std::fs::write(&file, "scene = \"sod\"\n[time]\nt_end = -1\n").unwrap();
+    let out = dir.join("out");
+    let o = phasma(&["run", file.to_str().unwrap(), "-o", out.to_str().unwrap()]);
+    assert!(!o.status.success());
+    let text = stderr(&o);
+    assert!(
+        text.contains(&format!(
+            "phasma: {} line 3: time.t_end = -1: out of range: must be > 0",
+            file.display()
+        )),
+        "{text}"
+    );
+    assert!(!out.exists(), "nothing is written when the scene is bad");
+    let o = phasma(&["run", "no-such-scene"]);
+    assert!(!o.status.success());
+    assert!(
+        stderr(&o).contains(
+            "unknown scene 'no-such-scene' (built-in scenes: sod, sedov, kelvin-helmholtz)"
+        ),
+        "{}",
+        stderr(&o)
+    );
+}
