@@ -3,11 +3,15 @@
 //!     CARGO_TARGET_DIR=/work/target-render cargo bench -p phasma-render --bench plummer
 //!     … -- --quick          (N = 1e5 only)
 //!     … -- --n 1000000 --res 1024 --runs 5   (one size)
+//!     … -- --lattice-only   (only the lattice case below)
 //!
 //! Set-up (not timed): N equal-mass particles from a fixed seed, ρ = 32 m / (4π/3 r₃₂³) with r₃₂
 //! the distance to the 32nd nearest neighbour (kd-tree below), h = 1.2 (m/ρ)^(1/3).
 //! Timed: one `column_density` (projection along z) or `slice_density` (z = 0) call over ±6.5 in
 //! x and y, fast and exact modes, 1 and 2 threads; the median of several runs is reported.
+//!
+//! Last, a uniform cubic lattice of 36³ = 46 656 particles filling [0, 1]³ (h = 1.2 × spacing,
+//! about 17 pixels), seen whole on 512² pixels: a projection along z and the slice z = 0.5.
 
 use phasma_render::{Mode, Particles, RenderOptions, View, column_density, slice_density};
 use std::time::Instant;
@@ -220,11 +224,18 @@ fn main() {
     let runs = arg("--runs").unwrap_or(5);
     let threads_list: Vec<usize> = arg("--threads").map(|t| vec![t]).unwrap_or(vec![1, 2]);
     let only_fast = args.iter().any(|a| a == "--fast-only");
+    let lattice_only = args.iter().any(|a| a == "--lattice-only");
+    let modes: &[Mode] = if only_fast {
+        &[Mode::Fast]
+    } else {
+        &[Mode::Fast, Mode::Exact]
+    };
+    let tile = arg("--tile");
     println!(
         "| N | pixels | mode | render | threads | median wall time [s] | fastest [s] | CPU time per run [s] | particles/s (median) | mass in image |"
     );
     println!("|---|---|---|---|---|---|---|---|---|---|");
-    for &n in &sizes {
+    for &n in sizes.iter().filter(|_| !lattice_only) {
         let d = setup(n);
         let p = Particles::new_3d(&d.x, &d.y, &d.z, &d.m, &d.h);
         for &res in &resolutions {
@@ -236,50 +247,107 @@ fn main() {
                     .sum();
             let rows: f64 = d.h.iter().map(|h| 4.0 * h / dx + 1.0).sum();
             eprintln!("{res}²: projected footprints cover {touched:.3e} pixels in {rows:.3e} rows");
-            let modes: &[Mode] = if only_fast {
-                &[Mode::Fast]
-            } else {
-                &[Mode::Fast, Mode::Exact]
+            let case = Case {
+                label: format!("{n:.0e}"),
+                p: &p,
+                view: &view,
+                slice_z: 0.0,
+                res,
             };
-            for &mode in modes {
-                for kind in ["projection", "slice z=0"] {
-                    for &threads in &threads_list {
-                        let pool = rayon::ThreadPoolBuilder::new()
-                            .num_threads(threads)
-                            .build()
-                            .unwrap();
-                        let mut opts = RenderOptions::default().with_mode(mode);
-                        if let Some(t) = arg("--tile") {
-                            opts.tile = t;
-                        }
-                        let mut times = Vec::new();
-                        let cpu0 = cpu_seconds();
-                        let mut mass = 0.0;
-                        for _ in 0..runs {
-                            let t = Instant::now();
-                            let g = pool.install(|| {
-                                if kind == "projection" {
-                                    column_density(&p, &view, &opts)
-                                } else {
-                                    slice_density(&p, &view.clone().with_slice(0.0), &opts)
-                                }
-                            });
-                            times.push(t.elapsed().as_secs_f64());
-                            mass = g.unwrap().integral();
-                        }
-                        let cpu = (cpu_seconds() - cpu0) / runs as f64;
-                        let fastest = times.iter().copied().fold(f64::INFINITY, f64::min);
-                        let tm = median(times);
-                        let mass_str = if kind == "projection" {
-                            format!("{mass:.9}")
-                        } else {
-                            "–".into()
-                        };
-                        println!(
-                            "| {n:.0e} | {res}² | {mode:?} | {kind} | {threads} | {tm:.3} | {fastest:.3} | {cpu:.3} | {:.2e} | {mass_str} |",
-                            n as f64 / tm
-                        );
+            case.time(modes, &threads_list, runs, tile);
+        }
+    }
+    // A uniform cubic lattice of 36³ = 46 656 particles in [0, 1]³, h = 1.2 × spacing, seen whole
+    // on 512² pixels: h ≈ 17 pixels for every particle (the in-situ Sedov frames' regime).
+    let d = lattice(36);
+    let p = Particles::new_3d(&d.x, &d.y, &d.z, &d.m, &d.h);
+    let res = 512;
+    let view = View::new([0.0, 1.0], [0.0, 1.0], res, res);
+    let case = Case {
+        label: "4.7e4 lattice".into(),
+        p: &p,
+        view: &view,
+        slice_z: 0.5,
+        res,
+    };
+    case.time(modes, &threads_list, runs, tile);
+}
+
+/// 36³-style cubic lattice in [0, 1]³: n³ particles at the cell centres, total mass 1.
+fn lattice(n: usize) -> Data {
+    let s = 1.0 / n as f64;
+    let (mut x, mut y, mut z) = (vec![], vec![], vec![]);
+    for k in 0..n {
+        for j in 0..n {
+            for i in 0..n {
+                x.push((i as f64 + 0.5) * s);
+                y.push((j as f64 + 0.5) * s);
+                z.push((k as f64 + 0.5) * s);
+            }
+        }
+    }
+    let np = x.len();
+    Data {
+        x,
+        y,
+        z,
+        m: vec![1.0 / np as f64; np],
+        h: vec![1.2 * s; np],
+    }
+}
+
+/// One data set and view, timed as a projection and a slice in each mode and thread count.
+struct Case<'a> {
+    label: String,
+    p: &'a Particles<'a>,
+    view: &'a View,
+    slice_z: f64,
+    res: usize,
+}
+
+impl Case<'_> {
+    fn time(&self, modes: &[Mode], threads_list: &[usize], runs: usize, tile: Option<usize>) {
+        let (n, res) = (self.p.len(), self.res);
+        for &mode in modes {
+            for kind in ["projection", "slice"] {
+                for &threads in threads_list {
+                    let pool = rayon::ThreadPoolBuilder::new()
+                        .num_threads(threads)
+                        .build()
+                        .unwrap();
+                    let mut opts = RenderOptions::default().with_mode(mode);
+                    if let Some(t) = tile {
+                        opts.tile = t;
                     }
+                    let mut times = Vec::new();
+                    let cpu0 = cpu_seconds();
+                    let mut mass = 0.0;
+                    let cut = self.view.clone().with_slice(self.slice_z);
+                    for _ in 0..runs {
+                        let t = Instant::now();
+                        let g = pool.install(|| {
+                            if kind == "projection" {
+                                column_density(self.p, self.view, &opts)
+                            } else {
+                                slice_density(self.p, &cut, &opts)
+                            }
+                        });
+                        times.push(t.elapsed().as_secs_f64());
+                        mass = g.unwrap().integral();
+                    }
+                    let cpu = (cpu_seconds() - cpu0) / runs as f64;
+                    let fastest = times.iter().copied().fold(f64::INFINITY, f64::min);
+                    let tm = median(times);
+                    let (kind, mass_str) = if kind == "projection" {
+                        (kind.to_string(), format!("{mass:.9}"))
+                    } else {
+                        (format!("slice z={}", self.slice_z), "–".into())
+                    };
+                    println!(
+                        "| {} | {res}² | {mode:?} | {kind} | {threads} | {tm:.3} | {fastest:.3} | {cpu:.3} | {:.2e} | {mass_str} |",
+                        self.label,
+                        n as f64 / tm
+                    );
                 }
             }
         }
