@@ -11,6 +11,7 @@ pub mod dim;
 pub mod eos;
 pub mod exact;
 pub mod hydro;
+pub mod input;
 pub mod integrate;
 pub mod lattice;
 pub mod options;

@@ -106,3 +106,24 @@ fn a_bad_scene_file_fails_before_running_with_the_message_on_stderr() {
         stderr(&o)
     );
 }
+
+#[cfg(feature = "rerun")]
+#[test]
+fn streaming_to_a_viewer_that_is_not_there_is_an_error_not_a_hang() {
+    let dir = fresh_dir("cli-connect");
+    let o = phasma(&[
+        "--quiet",
+        "run",
+        "sod",
+        "--rerun-connect",
+        "127.0.0.1:9",
+        "-o",
+        dir.to_str().unwrap(),
+    ]);
+    assert!(!o.status.success());
+    assert!(
+        stderr(&o).contains("no rerun viewer is listening at 127.0.0.1:9"),
+        "{}",
+        stderr(&o)
+    );
+}

@@ -4,6 +4,7 @@
 mod cli;
 mod common;
 mod interrupt;
+mod phantom_dumps;
 mod recording;
 mod runs;
 mod scene_files;
