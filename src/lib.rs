@@ -19,6 +19,7 @@ pub mod output;
 pub mod parallel;
 pub mod particles;
 pub mod pipeline;
+pub mod render_files;
 pub mod scene_file;
 pub mod scenes;
 pub mod tree;

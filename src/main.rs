@@ -55,6 +55,36 @@ enum Command {
         #[arg(long, short, requires = "write")]
         out: Option<PathBuf>,
     },
+    /// Render PHANTOM dumps or Phasma snapshots (one frame per file and render, then movies).
+    Render {
+        /// Files to render: PHANTOM dumps (full or small) or Phasma HDF5 snapshots.
+        #[arg(required = true)]
+        files: Vec<PathBuf>,
+        /// Render options, the keys of a scene file's [[render]] table, e.g. --set type=slice
+        /// --set quantity=density --set plane=xz (default: a log column-density map).
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        sets: Vec<String>,
+        /// A TOML file of [[render]] tables (several renders per file).
+        #[arg(long, value_name = "FILE.toml")]
+        renders: Option<PathBuf>,
+        /// Output folder.
+        #[arg(long, short, default_value = "out/render")]
+        out: PathBuf,
+        /// PHANTOM particle types to draw (gas, dust, boundary, star, ..., all; default gas).
+        #[arg(long = "type", value_name = "TYPE")]
+        types: Vec<String>,
+        /// No movie, even with several files.
+        #[arg(long)]
+        no_movie: bool,
+        #[arg(long, default_value_t = 10)]
+        fps: usize,
+        /// Print each file's header and arrays instead of rendering.
+        #[arg(long)]
+        list: bool,
+        /// Threads (default: all cores).
+        #[arg(long)]
+        threads: Option<usize>,
+    },
     /// Make the movie of a render's frames: DIR/NAME_*.png -> DIR/NAME.mp4 (or .apng).
     Movie {
         /// DIR/NAME, e.g. out/sod/density.
@@ -194,6 +224,30 @@ fn main() -> ExitCode {
             rerun_connect: rerun_connect.map(|a| if a.is_empty() { None } else { Some(a) }),
         }),
         Command::Scenes { write, out } => scenes(write, out).map(|()| ExitCode::SUCCESS),
+        Command::Render {
+            files,
+            sets,
+            renders,
+            out,
+            types,
+            no_movie,
+            fps,
+            list,
+            threads,
+        } => render(
+            phasma::render_files::RenderRequest {
+                files,
+                sets,
+                render_file: renders,
+                out,
+                types,
+                movie: !no_movie,
+                fps,
+            },
+            list,
+            threads,
+        )
+        .map(|()| ExitCode::SUCCESS),
         Command::Movie { frames, fps, apng } => {
             movie(&frames, fps, apng).map(|()| ExitCode::SUCCESS)
         }
@@ -244,6 +298,33 @@ fn scenes(write: Option<String>, out: Option<PathBuf>) -> Result<(), String> {
             }
         }
     }
+}
+
+fn render(
+    req: phasma::render_files::RenderRequest,
+    list: bool,
+    threads: Option<usize>,
+) -> Result<(), String> {
+    if list {
+        for f in &req.files {
+            print!("{}", phasma::render_files::list(f)?);
+        }
+        return Ok(());
+    }
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads.unwrap_or(0))
+        .build()
+        .map_err(|e| format!("cannot start the threads: {e}"))?;
+    let done = pool.install(|| phasma::render_files::run(&req))?;
+    println!(
+        "wrote {} frames in {}",
+        done.frames.len(),
+        req.out.display()
+    );
+    for m in done.movies {
+        println!("{} ({} frames, {})", m.path.display(), m.frames, m.format);
+    }
+    Ok(())
 }
 
 fn movie(frames: &std::path::Path, fps: usize, apng: bool) -> Result<(), String> {

@@ -37,8 +37,44 @@ pub struct FrameData {
     pub box_max: DVec3,
     /// The kernel's support radius in units of h.
     pub reach: f64,
+    /// Physical units of the data, where known (PHANTOM dumps carry them).
+    pub units: Option<Units>,
     /// The other quantities the renders asked for.
     pub fields: Vec<(Quantity, Vec<f64>)>,
+}
+
+/// Physical units of a data set: how axes are labelled and how column densities are converted.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Units {
+    /// The length unit's name for axis labels ("au", "pc", "cm"...).
+    pub length: String,
+    /// Column density in g cm⁻² per code unit (umass / udist²).
+    pub column_density_cgs: f64,
+}
+
+impl Units {
+    /// Names the length unit `udist` (cm) when it is a familiar one (to 1e-4), else in cm.
+    pub fn from_cgs(udist: f64, umass: f64) -> Units {
+        const KNOWN: &[(&str, f64)] = &[
+            ("cm", 1.0),
+            ("m", 1e2),
+            ("km", 1e5),
+            ("R_⊙", 6.957e10),
+            ("au", 1.495978707e13),
+            ("ly", 9.4607304725808e17),
+            ("pc", 3.0856775814913673e18),
+            ("kpc", 3.0856775814913673e21),
+            ("Mpc", 3.085_677_581_491_367e24),
+        ];
+        let length = KNOWN
+            .iter()
+            .find(|(_, v)| (udist / v - 1.0).abs() < 1e-4)
+            .map_or_else(|| format!("{udist:.4e} cm"), |(n, _)| n.to_string());
+        Units {
+            length,
+            column_density_cgs: umass / (udist * udist),
+        }
+    }
 }
 
 /// The value of `q` for particle `i`.
@@ -111,6 +147,7 @@ impl FrameData {
             box_min: corner(domain.min),
             box_max: corner(domain.max),
             reach: sim.hydro.kernel.radius(),
+            units: None,
             fields,
         }
     }
@@ -305,16 +342,24 @@ fn view_for(spec: &RenderSpec, data: &FrameData) -> View {
         .with_slice(spec.slice_z)
 }
 
-fn axis_names(spec: &RenderSpec) -> (&'static str, &'static str) {
-    if spec.rotation != [0.0; 3] {
-        return ("x'", "y'");
-    }
-    match spec.plane {
-        Plane::Xy => ("x", "y"),
-        Plane::Xz => ("x", "z"),
-        Plane::Yz => ("y", "z"),
+fn axis_names(spec: &RenderSpec, units: Option<&Units>) -> (String, String) {
+    let (x, y) = if spec.rotation != [0.0; 3] {
+        ("x'", "y'")
+    } else {
+        match spec.plane {
+            Plane::Xy => ("x", "y"),
+            Plane::Xz => ("x", "z"),
+            Plane::Yz => ("y", "z"),
+        }
+    };
+    match units {
+        Some(u) => (format!("{x} [{}]", u.length), format!("{y} [{}]", u.length)),
+        None => (x.into(), y.into()),
     }
 }
+
+/// Decades shown on a log colour scale whose limits are automatic.
+pub const MAX_DECADES: i32 = 4;
 
 /// Draws `spec` from `data` into `dir/NAME_{index:05}.png` (and .npy if asked), atomically.
 pub fn draw(
@@ -356,16 +401,19 @@ pub fn draw(
     };
     let (grid, bar) = match spec.kind {
         RenderKind::Column => {
-            let g = phasma_render::column_density(&particles, &view, &opts).map_err(fail)?;
-            (
-                g,
-                if data.dim == 3 {
-                    "column density"
-                } else {
-                    "surface density"
-                }
-                .to_string(),
-            )
+            let mut g = phasma_render::column_density(&particles, &view, &opts).map_err(fail)?;
+            if let Some(u) = &data.units {
+                g.data.iter_mut().for_each(|v| *v *= u.column_density_cgs);
+            }
+            let what = if data.dim == 3 {
+                "column density"
+            } else {
+                "surface density"
+            };
+            match &data.units {
+                Some(_) => (g, format!("{what} [g cm⁻²]")),
+                None => (g, what.to_string()),
+            }
         }
         RenderKind::Projection => {
             let g = phasma_render::project(&particles, quantity()?, spec.weighting, &view, &opts)
@@ -396,13 +444,20 @@ pub fn draw(
     if spec.log {
         colours = colours.log();
     }
-    if let Some([lo, hi]) = spec.limits {
-        colours = colours.with_limits(Limits::Fixed(lo, hi));
+    match spec.limits {
+        Some([lo, hi]) => colours = colours.with_limits(Limits::Fixed(lo, hi)),
+        // A log scale from percentiles would reach down into the kernel tails at the edge of
+        // the matter: show at most MAX_DECADES below the top.
+        None if spec.log => {
+            let (lo, hi) = colours.resolve(&grid).map_err(fail)?;
+            colours = colours.with_limits(Limits::Fixed(lo.max(hi * 10f64.powi(-MAX_DECADES)), hi));
+        }
+        None => {}
     }
     let image = match spec.style {
         FrameStyle::Publication => {
-            let (xl, yl) = axis_names(spec);
-            let ann = Annotation::new(xl, yl, &bar).with_time(data.time);
+            let (xl, yl) = axis_names(spec, data.units.as_ref());
+            let ann = Annotation::new(&xl, &yl, &bar).with_time(data.time);
             phasma_render::figure(&grid, &colours, &ann, spec.figure_width as u32)
                 .map_err(fail)?
                 .0

@@ -53,6 +53,8 @@ mod enabled {
     pub struct Recording {
         rec: rerun::RecordingStream,
         max_points: usize,
+        /// Streaming to a viewer (not a file).
+        streaming: bool,
     }
 
     fn fail(e: impl std::fmt::Display) -> String {
@@ -65,7 +67,11 @@ mod enabled {
             let rec = rerun::RecordingStreamBuilder::new("phasma")
                 .save(path)
                 .map_err(|e| format!("cannot record to {}: {e}", path.display()))?;
-            Ok(Recording { rec, max_points })
+            Ok(Recording {
+                rec,
+                max_points,
+                streaming: false,
+            })
         }
 
         /// Streams to a viewer at `addr` (host:port, default 127.0.0.1:9876).
@@ -75,10 +81,35 @@ mod enabled {
                 Some(a) if a.contains("://") => a.to_string(),
                 Some(a) => format!("rerun+http://{a}/proxy"),
             };
+            // The stream would block the run once its buffers fill if nobody listens: check
+            // that a viewer is there first.
+            let host_port = url
+                .split("://")
+                .nth(1)
+                .and_then(|rest| rest.split('/').next())
+                .unwrap_or_default()
+                .to_string();
+            let reachable = std::net::ToSocketAddrs::to_socket_addrs(&host_port)
+                .ok()
+                .and_then(|mut a| a.next())
+                .is_some_and(|a| {
+                    std::net::TcpStream::connect_timeout(&a, std::time::Duration::from_secs(3))
+                        .is_ok()
+                });
+            if !reachable {
+                return Err(format!(
+                    "no rerun viewer is listening at {host_port} (start one with `rerun`, or \
+                     record to a file with --rerun FILE.rrd)"
+                ));
+            }
             let rec = rerun::RecordingStreamBuilder::new("phasma")
                 .connect_grpc_opts(url.clone())
                 .map_err(|e| format!("cannot connect to a rerun viewer at {url}: {e}"))?;
-            Ok(Recording { rec, max_points })
+            Ok(Recording {
+                rec,
+                max_points,
+                streaming: true,
+            })
         }
 
         fn at(&self, step: u64, time: f64) {
@@ -162,7 +193,14 @@ mod enabled {
 
         /// Waits until everything logged has been written or sent.
         pub fn finish(self) -> Result<(), String> {
-            self.rec.flush_blocking().map_err(fail)
+            if self.streaming {
+                // A viewer that went away must not hang the end of the run.
+                self.rec
+                    .flush_with_timeout(std::time::Duration::from_secs(60))
+                    .map_err(fail)
+            } else {
+                self.rec.flush_blocking().map_err(fail)
+            }
         }
     }
 }

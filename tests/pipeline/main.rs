@@ -6,6 +6,7 @@ mod common;
 mod interrupt;
 mod phantom_dumps;
 mod recording;
+mod render_command;
 mod runs;
 mod scene_files;
 mod snapshots;

@@ -254,13 +254,10 @@ fn to_big_endian(bytes: &[u8], d: &Dump) -> Vec<u8> {
     }
     sizes.push(4); // number of blocks
     k += 1;
-    let nblocks = d.blocks.len();
-    for _ in 0..nblocks {
-        sizes.push(0); // block header: i64 + 8 × i32, handled below
-        k += 1;
-    }
-    for (b, block) in d.blocks.iter().enumerate() {
-        let _ = b;
+    // Block headers (an i64 and 8 × i32): marked 0, handled below.
+    sizes.extend(std::iter::repeat_n(0, d.blocks.len()));
+    k += d.blocks.len();
+    for block in &d.blocks {
         for a in &block.arrays {
             sizes.push(1);
             sizes.push(match a.values.type_name() {

@@ -1,0 +1,434 @@
+//! `phasma render FILES…`: render PHANTOM dumps or Phasma's HDF5 snapshots without running
+//! anything, with the same render options as scene files; one frame per file and render,
+//! files drawn in parallel, then a movie of each render.
+
+use crate::dim::Vector;
+use crate::input::phantom::{self, Dump};
+use crate::options::{Options, Source, Visitor};
+use crate::output::frames::{self, FrameData, Units};
+use crate::output::movie::{self, Movie};
+use crate::output::render_spec::{Quantity, RenderSpec};
+use crate::output::snapshot;
+use glam::DVec3;
+use phasma_render::Kernel;
+use rayon::prelude::*;
+use std::path::{Path, PathBuf};
+
+/// What `phasma render` was asked for.
+#[derive(Clone, Debug, Default)]
+pub struct RenderRequest {
+    pub files: Vec<PathBuf>,
+    /// `key=value` options of a single render (the keys of a `[[render]]` table).
+    pub sets: Vec<String>,
+    /// A TOML file of `[[render]]` tables (instead of, or before, `sets`).
+    pub render_file: Option<PathBuf>,
+    pub out: PathBuf,
+    /// Particle types to draw from PHANTOM dumps (names as `phantom::type_name`); gas if empty.
+    pub types: Vec<String>,
+    pub movie: bool,
+    pub fps: usize,
+}
+
+/// The renders of a request: a `[[render]]` list from a file, or one render from `--set`.
+struct Renders(Vec<RenderSpec>, bool);
+
+impl Options for Renders {
+    fn visit(&mut self, v: &mut Visitor) {
+        if self.1 {
+            v.list("render", "renders", &mut self.0);
+        } else {
+            self.0[0].visit(v);
+        }
+    }
+}
+
+fn default_render() -> RenderSpec {
+    let mut spec = RenderSpec::column("column");
+    spec.log = true;
+    spec
+}
+
+/// The render specs of a request.
+pub fn specs(req: &RenderRequest) -> Result<Vec<RenderSpec>, String> {
+    match &req.render_file {
+        Some(path) => {
+            let text = std::fs::read_to_string(path)
+                .map_err(|e| format!("cannot read {}: {e}", path.display()))?;
+            let source = Source::parse(&path.display().to_string(), &text)
+                .and_then(|s| s.with_overrides(&req.sets))
+                .map_err(|e| e.to_string())?;
+            let mut renders = Renders(Vec::new(), true);
+            source.read(&mut renders).map_err(|e| e.to_string())?;
+            if renders.0.is_empty() {
+                return Err(format!("{}: no [[render]] tables", path.display()));
+            }
+            Ok(renders.0)
+        }
+        None => {
+            let source = Source::parse("the command line", "")
+                .and_then(|s| s.with_overrides(&req.sets))
+                .map_err(|e| e.to_string())?;
+            let mut renders = Renders(vec![default_render()], false);
+            source.read(&mut renders).map_err(|e| e.to_string())?;
+            Ok(renders.0)
+        }
+    }
+}
+
+/// True when `path` looks like an HDF5 file (its signature), rather than a PHANTOM dump.
+fn is_hdf5(path: &Path) -> bool {
+    use std::io::Read;
+    let mut sig = [0u8; 8];
+    std::fs::File::open(path)
+        .and_then(|mut f| f.read_exact(&mut sig))
+        .is_ok_and(|()| sig == *b"\x89HDF\r\n\x1a\n")
+}
+
+/// The particles of a PHANTOM dump of the chosen types, as render data (in the dump's units,
+/// column densities converted to g cm⁻²).
+pub fn from_phantom(dump: &Dump, types: &[i64]) -> Result<FrameData, String> {
+    let e = |err: phantom::DumpError| err.to_string();
+    let itype = dump.itype().map_err(e)?;
+    let keep: Vec<usize> = (0..itype.len())
+        .filter(|&i| types.contains(&itype[i]))
+        .collect();
+    let h_all = dump.array("h").map_err(e)?;
+    // Accreted or dead particles have h ≤ 0: they are not drawn.
+    let keep: Vec<usize> = keep.into_iter().filter(|&i| h_all[i] > 0.0).collect();
+    let pick = |v: &[f64]| -> Vec<f64> { keep.iter().map(|&i| v[i]).collect() };
+    let x = pick(&dump.array("x").map_err(e)?);
+    let y = pick(&dump.array("y").map_err(e)?);
+    let z = pick(&dump.array("z").map_err(e)?);
+    let m = pick(&dump.masses().map_err(e)?);
+    let rho = pick(&dump.densities().map_err(e)?);
+    let h = pick(&h_all);
+    let optional = |tag: &str| dump.array(tag).ok().map(|v| pick(&v));
+    let mut fields = Vec::new();
+    if let Some(u) = optional("u") {
+        let gamma = dump.real("gamma").unwrap_or(5.0 / 3.0);
+        let p: Vec<f64> = u
+            .iter()
+            .zip(&rho)
+            .map(|(u, r)| (gamma - 1.0) * r * u)
+            .collect();
+        let cs: Vec<f64> = u
+            .iter()
+            .map(|u| (gamma * (gamma - 1.0) * u).max(0.0).sqrt())
+            .collect();
+        fields.push((Quantity::Pressure, p));
+        fields.push((Quantity::SoundSpeed, cs));
+        fields.push((Quantity::ThermalEnergy, u));
+    }
+    if let (Some(vx), Some(vy), Some(vz)) = (optional("vx"), optional("vy"), optional("vz")) {
+        let speed: Vec<f64> = (0..vx.len())
+            .map(|i| DVec3::new(vx[i], vy[i], vz[i]).length())
+            .collect();
+        fields.push((Quantity::Speed, speed));
+        fields.push((Quantity::Vx, vx));
+        fields.push((Quantity::Vy, vy));
+        fields.push((Quantity::Vz, vz));
+    }
+    for (tag, q) in [("alpha", Quantity::Alpha), ("divv", Quantity::DivV)] {
+        if let Some(v) = optional(tag) {
+            fields.push((q, v));
+        }
+    }
+    fields.push((Quantity::SmoothingLength, h.clone()));
+    let hfact = dump.real("hfact").unwrap_or(1.2);
+    let (udist, umass, _) = dump.units();
+    let n = x.len();
+    Ok(FrameData {
+        dim: 3,
+        time: dump.time().map_err(e)?,
+        step: 0,
+        kernel: kernel_for_hfact(hfact),
+        x,
+        y,
+        z,
+        m,
+        h,
+        rho,
+        id: keep.iter().map(|&i| i as u32).collect(),
+        real: n,
+        periodic: [false; 3],
+        box_min: DVec3::ZERO,
+        box_max: DVec3::ZERO,
+        reach: kernel_for_hfact(hfact).radius(),
+        units: (udist != 1.0 || umass != 1.0).then(|| Units::from_cgs(udist, umass)),
+        fields,
+    })
+}
+
+/// PHANTOM dumps do not name their kernel; its hfact tells the usual choice (1.2 with the cubic
+/// spline, 1.0 with the quintic, 1.3–1.6 with Wendland C4), as SPLASH guesses too.
+fn kernel_for_hfact(hfact: f64) -> Kernel {
+    if hfact < 1.1 {
+        Kernel::QuinticM6
+    } else if hfact > 1.25 {
+        Kernel::WendlandC4
+    } else {
+        Kernel::CubicM4
+    }
+}
+
+/// A Phasma HDF5 snapshot as render data (the gas: fixed boundary particles are left out).
+pub fn from_snapshot(path: &Path) -> Result<FrameData, String> {
+    use crate::particles::ParticleKind;
+    let header = snapshot::read_header(path)?;
+    let kernel: Kernel = header
+        .kernel
+        .parse()
+        .map_err(|_| format!("{}: unknown kernel '{}'", path.display(), header.kernel))?;
+    macro_rules! load {
+        ($v:ty) => {{
+            let p = snapshot::read_particles::<$v>(path)?;
+            let keep: Vec<usize> = (0..p.len())
+                .filter(|&i| {
+                    p.kind
+                        .as_ref()
+                        .is_none_or(|k| k[i] != ParticleKind::Boundary)
+                })
+                .collect();
+            let dim = <$v as Vector>::DIM;
+            let axis = |k: usize| -> Vec<f64> {
+                if k < dim {
+                    keep.iter().map(|&i| p.x[i][k]).collect()
+                } else {
+                    Vec::new()
+                }
+            };
+            let pick = |v: &[f64]| -> Vec<f64> { keep.iter().map(|&i| v[i]).collect() };
+            let mut fields = vec![
+                (Quantity::Pressure, pick(&p.p)),
+                (Quantity::SoundSpeed, pick(&p.cs)),
+                (Quantity::SmoothingLength, pick(&p.h)),
+                (Quantity::DivV, pick(&p.divv)),
+                (
+                    Quantity::Speed,
+                    keep.iter().map(|&i| p.v[i].length()).collect(),
+                ),
+            ];
+            for (k, q) in [Quantity::Vx, Quantity::Vy, Quantity::Vz]
+                .into_iter()
+                .enumerate()
+            {
+                fields.push((
+                    q,
+                    keep.iter()
+                        .map(|&i| if k < dim { p.v[i][k] } else { 0.0 })
+                        .collect(),
+                ));
+            }
+            if let Some(u) = &p.u {
+                fields.push((Quantity::ThermalEnergy, pick(u)));
+            }
+            if let Some(a) = &p.alpha {
+                fields.push((Quantity::Alpha, pick(a)));
+            }
+            FrameData {
+                dim,
+                time: header.time,
+                step: header.state.steps,
+                kernel,
+                x: axis(0),
+                y: axis(1),
+                z: axis(2),
+                m: pick(&p.m),
+                h: pick(&p.h),
+                rho: pick(&p.rho),
+                id: keep.iter().map(|&i| p.id[i]).collect(),
+                real: keep.len(),
+                periodic: [false; 3],
+                box_min: DVec3::ZERO,
+                box_max: DVec3::ZERO,
+                reach: kernel.radius(),
+                units: None,
+                fields,
+            }
+        }};
+    }
+    let mut data = match header.dimension {
+        1 => load!(crate::dim::V1),
+        2 => load!(glam::DVec2),
+        3 => load!(glam::DVec3),
+        d => return Err(format!("{}: dimension {d}", path.display())),
+    };
+    // The box, for periodic images and the default extent.
+    let f = hdf5_metno::File::open(path).map_err(|e| format!("{}: {e}", path.display()))?;
+    if let Ok(group) = f.group("Phasma") {
+        let read = |name: &str| -> Option<Vec<f64>> { group.attr(name).ok()?.read_raw().ok() };
+        let periodic: Option<Vec<i32>> =
+            group.attr("Periodic").ok().and_then(|a| a.read_raw().ok());
+        if let (Some(lo), Some(hi), Some(per)) = (read("BoxMin"), read("BoxMax"), periodic)
+            && lo.len() == 3
+            && hi.len() == 3
+            && per.len() == 3
+        {
+            data.box_min = DVec3::new(lo[0], lo[1], lo[2]);
+            data.box_max = DVec3::new(hi[0], hi[1], hi[2]);
+            data.periodic = std::array::from_fn(|k| k < data.dim && per[k] != 0);
+        }
+    }
+    Ok(data)
+}
+
+/// Reads any supported file as render data.
+pub fn load(path: &Path, types: &[i64]) -> Result<FrameData, String> {
+    if is_hdf5(path) {
+        from_snapshot(path)
+    } else {
+        from_phantom(&Dump::read(path).map_err(|e| e.to_string())?, types)
+    }
+}
+
+/// Parses particle type names ("gas", "dust", ..., or "all") into PHANTOM type numbers.
+pub fn parse_types(names: &[String]) -> Result<Vec<i64>, String> {
+    if names.is_empty() {
+        return Ok(vec![1]);
+    }
+    let mut out = Vec::new();
+    for n in names {
+        if n == "all" {
+            return Ok((1..=64).collect());
+        }
+        match (1..=7).find(|&t| phantom::type_name(t) == n.as_str()) {
+            Some(t) => out.push(t),
+            None => {
+                return Err(format!(
+                    "--type {n}: unknown particle type (gas, boundary, star, dark matter, bulge, dust, dead, or all)"
+                ));
+            }
+        }
+    }
+    Ok(out)
+}
+
+/// What `phasma render` made.
+pub struct Rendered {
+    pub frames: Vec<PathBuf>,
+    pub movies: Vec<Movie>,
+}
+
+/// Renders every file with every spec: frame k of render NAME is file k (in the order given).
+pub fn run(req: &RenderRequest) -> Result<Rendered, String> {
+    if req.files.is_empty() {
+        return Err("no files to render".into());
+    }
+    let specs = specs(req)?;
+    let types = parse_types(&req.types)?;
+    std::fs::create_dir_all(&req.out)
+        .map_err(|e| format!("cannot create {}: {e}", req.out.display()))?;
+    let results: Vec<Result<Vec<PathBuf>, String>> = req
+        .files
+        .par_iter()
+        .enumerate()
+        .map(|(k, path)| {
+            let data = load(path, &types)?;
+            if data.is_empty() {
+                return Err(format!(
+                    "{}: no particles of the chosen types",
+                    path.display()
+                ));
+            }
+            let mut written = Vec::new();
+            for spec in &specs {
+                frames::check_spec(spec, data.dim)?;
+                let f = frames::draw(spec, &data, None, k, &req.out)
+                    .map_err(|e| format!("{}: {e}", path.display()))?;
+                written.push(f.path);
+            }
+            Ok(written)
+        })
+        .collect();
+    let mut written = Vec::new();
+    for r in results {
+        written.extend(r?);
+    }
+    let mut movies = Vec::new();
+    if req.movie && req.files.len() > 1 {
+        for spec in &specs {
+            movies.push(movie::make(
+                &req.out,
+                &spec.name,
+                req.fps,
+                true,
+                req.files.len(),
+            )?);
+        }
+    }
+    Ok(Rendered {
+        frames: written,
+        movies,
+    })
+}
+
+/// `phasma render --list`: the header and the arrays of a file, as text.
+pub fn list(path: &Path) -> Result<String, String> {
+    use std::fmt::Write;
+    let mut s = String::new();
+    if is_hdf5(path) {
+        let h = snapshot::read_header(path)?;
+        let _ = writeln!(
+            s,
+            "{}: Phasma snapshot {} of scene {}",
+            path.display(),
+            h.dump_index,
+            h.scene_name
+        );
+        let _ = writeln!(
+            s,
+            "dimension {}, time {}, step {}, kernel {}, hfact {}, gamma {}",
+            h.dimension, h.time, h.state.steps, h.kernel, h.hfact, h.gamma
+        );
+        let f = hdf5_metno::File::open(path).map_err(|e| format!("{}: {e}", path.display()))?;
+        let gas = f
+            .group("PartType0")
+            .map_err(|e| format!("{}: {e}", path.display()))?;
+        for name in gas.member_names().unwrap_or_default() {
+            if let Ok(d) = gas.dataset(&name) {
+                let _ = writeln!(s, "  PartType0/{name} {:?}", d.shape());
+            }
+        }
+        return Ok(s);
+    }
+    let d = Dump::read(path).map_err(|e| e.to_string())?;
+    let _ = writeln!(
+        s,
+        "{}: PHANTOM {} dump, {}-endian, default real*{}",
+        path.display(),
+        if d.full { "full" } else { "small" },
+        if d.big_endian { "big" } else { "little" },
+        d.default_real
+    );
+    let _ = writeln!(s, "file id: {}", d.file_id);
+    let (ud, um, ut) = d.units();
+    let _ = writeln!(s, "units: udist {ud} cm, umass {um} g, utime {ut} s");
+    let counts: Vec<String> = d
+        .npartoftype()
+        .iter()
+        .enumerate()
+        .filter(|(_, n)| **n > 0)
+        .map(|(t, n)| format!("{n} {}", phantom::type_name(t as i64 + 1)))
+        .collect();
+    let _ = writeln!(s, "particles: {}", counts.join(", "));
+    let _ = writeln!(s, "header:");
+    for (tag, v) in &d.header {
+        let _ = match v {
+            phantom::HeaderValue::Int(i) => writeln!(s, "  {tag} = {i}"),
+            phantom::HeaderValue::Real(x) => writeln!(s, "  {tag} = {x}"),
+        };
+    }
+    for (b, block) in d.blocks.iter().enumerate() {
+        let _ = writeln!(s, "block {} ({} entries):", b + 1, block.length);
+        for a in &block.arrays {
+            let _ = writeln!(
+                s,
+                "  {:16} {} × {}",
+                a.tag,
+                a.values.type_name(),
+                a.values.len()
+            );
+        }
+    }
+    Ok(s)
+}
