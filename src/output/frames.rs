@@ -512,3 +512,17 @@ fn draw_profile(
     phasma_render::output::write_png(&path, &image).map_err(fail)?;
     Ok(RenderedFrame { path, image, l1 })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::Units;
+
+    #[test]
+    fn familiar_length_units_are_named_and_column_densities_converted() {
+        let au = Units::from_cgs(1.495978707e13, 1.98847e33);
+        assert_eq!(au.length, "au");
+        assert!((au.column_density_cgs - 1.98847e33 / 1.495978707e13f64.powi(2)).abs() < 1e-6);
+        assert_eq!(Units::from_cgs(3.0856775814913673e18, 1.0).length, "pc");
+        assert_eq!(Units::from_cgs(2.0e10, 1.0).length, "2.0000e10 cm");
+    }
+}

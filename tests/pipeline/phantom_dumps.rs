@@ -301,3 +301,46 @@ fn to_big_endian(bytes: &[u8], d: &Dump) -> Vec<u8> {
     }
     out
 }
+
+#[test]
+fn thousands_of_damaged_dumps_give_errors_never_panics() {
+    // A seeded xorshift drives the damage: bit flips, overwritten markers and counts, and cuts,
+    // on each real dump. (The cargo-fuzz target in fuzz/ explores further.)
+    let mut state = 0x2545_F491_4F6C_DD1Du64;
+    let mut next = move || {
+        state ^= state << 13;
+        state ^= state >> 7;
+        state ^= state << 17;
+        state
+    };
+    for name in ["dustywave_00005_small", "sedov_n10560_00000"] {
+        let original = std::fs::read(dump_path(name)).unwrap();
+        for _ in 0..400 {
+            let mut bytes = original.clone();
+            match next() % 4 {
+                0 => {
+                    for _ in 0..1 + next() % 8 {
+                        let i = (next() as usize) % bytes.len();
+                        bytes[i] ^= 1 << (next() % 8);
+                    }
+                }
+                1 => {
+                    // A 4-byte field in the first 4 kB (markers, counts, tags) set to garbage.
+                    let i = (next() as usize) % 4096.min(bytes.len() - 4);
+                    bytes[i..i + 4].copy_from_slice(&(next() as u32).to_le_bytes());
+                }
+                2 => bytes.truncate((next() as usize) % bytes.len()),
+                _ => {
+                    let i = (next() as usize) % 4096.min(bytes.len() - 4);
+                    bytes[i..i + 4].copy_from_slice(&[0xff, 0xff, 0xff, 0x7f]);
+                }
+            }
+            // Either a dump or an error: what matters is that it returns.
+            if let Ok(d) = Dump::parse(Path::new(name), &bytes) {
+                let _ = d.masses();
+                let _ = d.densities();
+                let _ = d.npartoftype();
+            }
+        }
+    }
+}
