@@ -46,6 +46,8 @@ pub struct Profile {
     /// Cumulative plane integral ∫_{q² > s} g d²q as a function of s (same nodes): the integral of
     /// a slice at depth offset q₀ is `plane_integral(q₀²)` for 3D kernels.
     tail: Vec<f64>,
+    /// ∫_{q² > s} q² g d²q on the same nodes (for the footprint's second moment).
+    tail1: Vec<f64>,
     /// What the profile is (slices of 3D data have no fixed 2D shape, so no [`Cumulative`]).
     pub kind: ProfileKind,
     cumulative: OnceLock<Cumulative>,
@@ -148,10 +150,11 @@ impl Profile {
         // ∫ g d²q over q² > s = π ∫_s^{R²} g(u) du; integrate each table interval with
         // Gauss–Legendre on the exact function (not the interpolant) so the tail is exact.
         let mut tail = vec![0.0; TABLE_SIZE + 2];
+        let mut tail1 = vec![0.0; TABLE_SIZE + 2];
         let (gx, gw) = gauss_legendre(4);
         for k in (0..TABLE_SIZE).rev() {
             let (a, b) = (k as f64 / scale, (k + 1) as f64 / scale);
-            let mut s = 0.0;
+            let (mut s, mut s1) = (0.0, 0.0);
             for (x, w) in gx.iter().zip(&gw) {
                 let u = 0.5 * (a + b) + 0.5 * (b - a) * x;
                 let g = match kind {
@@ -160,8 +163,10 @@ impl Profile {
                     ProfileKind::Kernel2D => kernel.norm(2) * kernel.f(u.sqrt()),
                 };
                 s += w * g;
+                s1 += w * u * g;
             }
             tail[k] = tail[k + 1] + std::f64::consts::PI * 0.5 * (b - a) * s;
+            tail1[k] = tail1[k + 1] + std::f64::consts::PI * 0.5 * (b - a) * s1;
         }
         Profile {
             radius,
@@ -178,6 +183,7 @@ impl Profile {
             pairs32: Vec::new(),
             values,
             tail,
+            tail1,
             kind,
             cumulative: OnceLock::new(),
         }
@@ -228,6 +234,25 @@ impl Profile {
         let t = x - k as f64;
         // The tail is smooth in s; linear interpolation is accurate to ~1e-9 with these nodes.
         self.tail[k] + t * (self.tail[k + 1] - self.tail[k])
+    }
+
+    /// The second moment per axis, in units of h², of the footprint g(q² + s) over the plane
+    /// (s = q₀² for a slice at depth offset q₀, 0 otherwise): ½ ∫ q² g(q² + s) d²q / ∫ g(q² + s) d²q.
+    /// Where the footprint is vanishingly small (s within ~1e-3 of R²) it is taken as (R² − s)/10,
+    /// that of the shape (1 − q²/(R² − s))³ of a cut through the edge of the cubic kernel.
+    pub fn plane_variance(&self, s: f64) -> f64 {
+        let x = (s * self.scale).clamp(0.0, TABLE_SIZE as f64);
+        let k = x as usize;
+        let t = x - k as f64;
+        let m0 = self.tail[k] + t * (self.tail[k + 1] - self.tail[k]);
+        let m1 = self.tail1[k] + t * (self.tail1[k + 1] - self.tail1[k]);
+        // ∫ q² g(q² + s) d²q = ∫_{u > s} (u − s) g(u) d²u.
+        let edge = (self.radius2 - s).max(0.0) / 10.0;
+        if m0 > 1e-9 * self.tail[0] {
+            (0.5 * (m1 - s * m0) / m0).max(0.0)
+        } else {
+            edge
+        }
     }
 }
 
@@ -350,6 +375,43 @@ mod tests {
             }
             // F integrates to one over the plane.
             assert!((p.plane_integral(0.0) - 1.0).abs() < 1e-9, "{k}");
+        }
+    }
+
+    #[test]
+    fn plane_variance_matches_quadrature() {
+        // ½ ∫ q² g(q² + s) d²q / ∫ g(q² + s) d²q by the midpoint rule in q on the kernel itself;
+        // the projected profile's is the 3D kernel's variance per axis, (1/3) ∫ r² W d³r.
+        let moment = |g: &dyn Fn(f64) -> f64, r: f64| {
+            let n = 20000;
+            let dq = r / n as f64;
+            let (mut m0, mut m2) = (0.0, 0.0);
+            for i in 0..n {
+                let q = (i as f64 + 0.5) * dq;
+                m0 += g(q) * q;
+                m2 += g(q) * q * q * q;
+            }
+            0.5 * m2 / m0
+        };
+        for k in Kernel::ALL {
+            let r = k.radius();
+            let p = Profile::get(k, ProfileKind::Projected);
+            let want = 2.0 * moment(&|q| k.f(q) * q, r) / 3.0; // ⟨r²⟩/3 = (1/3)∫r⁴f / ∫r²f
+            let got = p.plane_variance(0.0);
+            assert!(
+                (got / want - 1.0).abs() < 1e-6,
+                "{k} projected: {got} vs {want}"
+            );
+            let p = Profile::get(k, ProfileKind::Kernel3D);
+            for q0 in [0.0, 0.4, 1.1, 0.8 * r] {
+                let a = (r * r - q0 * q0).sqrt();
+                let want = moment(&|q| k.f((q * q + q0 * q0).sqrt()), a);
+                let got = p.plane_variance(q0 * q0);
+                assert!(
+                    (got / want - 1.0).abs() < 1e-5,
+                    "{k} q0={q0}: {got} vs {want}"
+                );
+            }
         }
     }
 
