@@ -7,13 +7,15 @@
 //!
 //! Modules, one concern each: `kernel` (W), `tables` (profiles in q²), `view` (geometry),
 //! `particles` (input), `project` and `slice` (the sums), `splat` (one particle's footprint,
-//! exact pixel integration), `rows` (vectorised row spans), `tiles` (parallel deposit), `colour`
-//! (scaling and maps), `text` and `plot` (figures), `output` (files).
+//! exact pixel integration), `rows` (vectorised row spans), `tiles` (parallel deposit), `levels`
+//! (fast mode's coarse grids for large particles), `colour` (scaling and maps), `text` and `plot`
+//! (figures), `output` (files).
 
 pub mod colour;
 pub mod error;
 pub mod grid;
 pub mod kernel;
+mod levels;
 pub mod output;
 pub mod particles;
 pub mod plot;
@@ -30,6 +32,7 @@ pub use colour::{ColourScale, Limits, Scale};
 pub use error::{RenderError, Result};
 pub use grid::Grid;
 pub use kernel::{CubicM4, Kernel, KernelShape, QuinticM6, WendlandC4};
+pub use levels::H_MIN;
 pub use particles::{Particles, RenderOptions};
 pub use plot::{Annotation, Layout, LinePlot, Style1D, figure, line_plot, save};
 pub use project::{Weighting, column_density, project};

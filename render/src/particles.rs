@@ -145,6 +145,13 @@ pub struct RenderOptions {
     /// Tile side in pixels for the parallel deposit (speed only; results do not depend on it
     /// beyond rounding).
     pub tile: usize,
+    /// Fast mode only: `Some(H)` draws each particle whose smoothing length spans at least 2H
+    /// pixels on a coarser grid, with pixels 2^L times larger such that h spans H to 2H of them,
+    /// and interpolates the coarse grids back onto the image (bilinear, mass-conserving). The
+    /// work per large particle becomes ~H² instead of ~h², at a relative cost in accuracy of
+    /// ~(1/H)² (figures at [`H_MIN`](crate::H_MIN), the default). `None`: every particle is
+    /// sampled at every pixel centre of the image. Must be at least 1.
+    pub multilevel: Option<f64>,
 }
 
 impl Default for RenderOptions {
@@ -153,6 +160,7 @@ impl Default for RenderOptions {
             kernel: Kernel::CubicM4,
             mode: Mode::Fast,
             tile: DEFAULT_TILE,
+            multilevel: Some(crate::levels::H_MIN),
         }
     }
 }
@@ -165,6 +173,22 @@ impl RenderOptions {
     pub fn with_mode(mut self, mode: Mode) -> Self {
         self.mode = mode;
         self
+    }
+    /// See [`RenderOptions::multilevel`]; `None` gives the single-level fast mode.
+    pub fn with_multilevel(mut self, h_min: Option<f64>) -> Self {
+        self.multilevel = h_min;
+        self
+    }
+
+    pub(crate) fn validate(&self) -> Result<()> {
+        if let Some(h) = self.multilevel
+            && !(h.is_finite() && h >= 1.0)
+        {
+            return Err(RenderError::BadOption(format!(
+                "multilevel = {h}: the smoothing length must span at least 1 coarse pixel"
+            )));
+        }
+        Ok(())
     }
 }
 

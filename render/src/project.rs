@@ -46,9 +46,17 @@ fn grid(view: &View, data: Vec<f64>) -> Grid {
 pub fn column_density(p: &Particles, view: &View, opts: &RenderOptions) -> Result<Grid> {
     p.validate(false)?;
     view.validate()?;
+    opts.validate()?;
     let prof = profile_for(p, opts)?;
     let splats = make_splats::<1>(p, view, prof, false, |b, _| [p.mass[b]]);
-    let img = deposit(&splats, prof, &view.geom(), opts.mode, opts.tile);
+    let img = deposit(
+        &splats,
+        prof,
+        &view.geom(),
+        opts.mode,
+        opts.tile,
+        opts.multilevel,
+    );
     Ok(grid(view, img.into_iter().map(|[v]| v).collect()))
 }
 
@@ -63,13 +71,14 @@ pub fn project(
     let need_rho = weighting != Weighting::DensityWeighted;
     p.validate(need_rho)?;
     view.validate()?;
+    opts.validate()?;
     p.check_quantity(a)?;
     let prof = profile_for(p, opts)?;
     let g = view.geom();
     let data = match weighting {
         Weighting::ColumnIntegral => {
             let s = make_splats::<1>(p, view, prof, false, |b, _| [p.mass[b] / p.rho[b] * a[b]]);
-            deposit(&s, prof, &g, opts.mode, opts.tile)
+            deposit(&s, prof, &g, opts.mode, opts.tile, opts.multilevel)
                 .into_iter()
                 .map(|[v]| v)
                 .collect()
@@ -83,7 +92,7 @@ pub fn project(
                 };
                 [w * a[b], w]
             });
-            ratio(deposit(&s, prof, &g, opts.mode, opts.tile))
+            ratio(deposit(&s, prof, &g, opts.mode, opts.tile, opts.multilevel))
         }
     };
     Ok(grid(view, data))

@@ -25,6 +25,7 @@ fn profile_for(p: &Particles, opts: &RenderOptions) -> Result<&'static Profile> 
 pub fn slice_density(p: &Particles, view: &View, opts: &RenderOptions) -> Result<Grid> {
     p.validate(false)?;
     view.validate()?;
+    opts.validate()?;
     let prof = profile_for(p, opts)?;
     // The plane integral of m W(√(R² + dz²), h) is m/h · ∫ g(q² + q0²) d²q (2D: m).
     let dim = p.dim;
@@ -35,7 +36,14 @@ pub fn slice_density(p: &Particles, view: &View, opts: &RenderOptions) -> Result
             p.mass[b]
         }]
     });
-    let img = deposit(&s, prof, &view.geom(), opts.mode, opts.tile);
+    let img = deposit(
+        &s,
+        prof,
+        &view.geom(),
+        opts.mode,
+        opts.tile,
+        opts.multilevel,
+    );
     Ok(grid_for(view, img.into_iter().map(|[v]| v).collect()))
 }
 
@@ -49,6 +57,7 @@ pub fn slice(
 ) -> Result<Grid> {
     p.validate(true)?;
     view.validate()?;
+    opts.validate()?;
     p.check_quantity(a)?;
     let prof = profile_for(p, opts)?;
     let dim = p.dim;
@@ -62,10 +71,10 @@ pub fn slice(
             let v = vol(b, plane);
             [v * a[b], v]
         });
-        ratio(deposit(&s, prof, &g, opts.mode, opts.tile))
+        ratio(deposit(&s, prof, &g, opts.mode, opts.tile, opts.multilevel))
     } else {
         let s = make_splats::<1>(p, view, prof, true, |b, plane| [vol(b, plane) * a[b]]);
-        deposit(&s, prof, &g, opts.mode, opts.tile)
+        deposit(&s, prof, &g, opts.mode, opts.tile, opts.multilevel)
             .into_iter()
             .map(|[v]| v)
             .collect()

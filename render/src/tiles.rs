@@ -5,8 +5,10 @@
 //! same time are three tiles apart and their neighbourhoods never overlap. Larger particles are
 //! normalised in a parallel pre-pass and then drawn tile by tile, each task clipped to its own tile.
 //! The order in which any pixel receives its contributions is fixed (phase, tile, particle), so
-//! the image is bit-for-bit the same for any number of threads.
+//! the image is bit-for-bit the same for any number of threads. In fast mode, particles whose h
+//! spans many pixels are first sent to coarser grids (`levels`), each deposited the same way.
 
+use crate::levels;
 use crate::rows::{Spans, spans};
 use crate::splat::{Mode, Rect, Scratch, Splat, weights};
 use crate::tables::Profile;
@@ -126,12 +128,32 @@ unsafe fn add_spans_impl<const C: usize>(
 }
 
 /// Deposit every splat into a fresh nx × ny image of C channels (row-major, row 0 at the bottom).
+///
+/// In fast mode with `h_min` given, particles whose smoothing length spans at least 2·`h_min`
+/// pixels are drawn on coarser grids and interpolated back (see `levels`); exact mode, and fast
+/// mode with `h_min` = None, draw every particle on the image.
 pub(crate) fn deposit<const C: usize>(
     splats: &[Splat<C>],
     prof: &Profile,
     g: &Geom,
     mode: Mode,
     tile: usize,
+    h_min: Option<f64>,
+) -> Vec<[f64; C]> {
+    match (mode, h_min) {
+        (Mode::Fast, Some(h)) => levels::deposit(splats, prof, g, tile, h),
+        _ => deposit_grid(splats, prof, g, mode, tile, None),
+    }
+}
+
+/// Deposit into one grid: every splat, or (with `only`) those whose entry there is 0.
+pub(crate) fn deposit_grid<const C: usize>(
+    splats: &[Splat<C>],
+    prof: &Profile,
+    g: &Geom,
+    mode: Mode,
+    tile: usize,
+    only: Option<&[u8]>,
 ) -> Vec<[f64; C]> {
     let (nx, ny) = (g.nx, g.ny);
     let t = tile.max(8);
@@ -155,7 +177,11 @@ pub(crate) fn deposit<const C: usize>(
     const OFF: u32 = u32::MAX;
     let class: Vec<(u32, bool)> = splats
         .par_iter()
-        .map(|s| {
+        .enumerate()
+        .map(|(b, s)| {
+            if only.is_some_and(|lv| lv[b] != 0) {
+                return (OFF, false);
+            }
             let bb = s.bbox(prof, g);
             if bb.intersect(&image_rect).is_empty() || s.mass.iter().all(|&m| m == 0.0) {
                 return (OFF, false);

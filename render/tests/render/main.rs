@@ -6,6 +6,7 @@ mod common;
 mod dims;
 mod errors;
 mod fields;
+mod levels;
 mod modes;
 mod one_particle;
 mod png;

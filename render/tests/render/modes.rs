@@ -5,15 +5,22 @@ use phasma_render::*;
 
 #[test]
 fn fast_and_exact_agree_for_resolved_particles() {
-    // h from 20 to 38 pixels: the pixel average differs from the centre value by ~ (pixel/h)²/4.
+    // h from 20 to 38 pixels: the pixel average differs from the centre value by ~ (pixel/h)²/4
+    // when every particle is sampled at every pixel (single-level fast mode).
     let c = cloud(200, 0.16, 0.3, 7);
     let p = Particles::new_3d(&c.x, &c.y, &c.z, &c.m, &c.h);
     let view = View::square([0.0, 0.0], 1.0, 256);
-    let fast = column_density(&p, &view, &RenderOptions::default()).unwrap();
+    let single = RenderOptions::default().with_multilevel(None);
+    let fast = column_density(&p, &view, &single).unwrap();
     let exact =
         column_density(&p, &view, &RenderOptions::default().with_mode(Mode::Exact)).unwrap();
     let e = max_rel(&fast.data, &exact.data);
     assert!(e < 1e-3, "fast vs exact: {e}");
+    // The default multi-level fast mode draws them on grids of 4 pixels (h of 5 to 9.5 there):
+    // within 0.2 (4/h)² ≤ 6.4e-3 of a particle's peak (see H_MIN).
+    let fast = column_density(&p, &view, &RenderOptions::default()).unwrap();
+    let e = max_rel(&fast.data, &exact.data);
+    assert!(e < 6.4e-3, "multi-level fast vs exact: {e}");
 }
 
 /// The mean of F over the pixel ∩ support box by an N × N midpoint rule.

@@ -3,7 +3,13 @@
 use crate::common::FTable;
 use phasma_render::*;
 
-fn render_one(h_px: f64, offset: [f64; 2], mode: Mode, k: Kernel) -> (Grid, [f64; 3]) {
+fn render_one(
+    h_px: f64,
+    offset: [f64; 2],
+    mode: Mode,
+    k: Kernel,
+    levels: bool,
+) -> (Grid, [f64; 3]) {
     let dx = 1.0 / 64.0;
     let h = h_px * dx;
     // Enough pixels for the whole support, and a few more.
@@ -16,7 +22,10 @@ fn render_one(h_px: f64, offset: [f64; 2], mode: Mode, k: Kernel) -> (Grid, [f64
     let m = 2.5;
     let (px, py, pz, pm, ph) = ([pos[0]], [pos[1]], [pos[2]], [m], [h]);
     let p = Particles::new_3d(&px, &py, &pz, &pm, &ph);
-    let opts = RenderOptions::default().with_kernel(k).with_mode(mode);
+    let mut opts = RenderOptions::default().with_kernel(k).with_mode(mode);
+    if !levels {
+        opts = opts.with_multilevel(None);
+    }
     (column_density(&p, &view, &opts).unwrap(), pos)
 }
 
@@ -31,7 +40,7 @@ fn mass_is_conserved_for_any_h() {
                     if k != Kernel::CubicM4 && h_px > 40.0 {
                         continue; // the largest images once, for the default kernel
                     }
-                    let (g, _) = render_one(h_px, off, mode, k);
+                    let (g, _) = render_one(h_px, off, mode, k, true);
                     let total = g.integral();
                     assert!(
                         (total / 2.5 - 1.0).abs() < 1e-6,
@@ -44,14 +53,21 @@ fn mass_is_conserved_for_any_h() {
 }
 
 /// For h ≫ pixel both modes give the projected kernel at the pixel centres to 1e-3 of the peak
-/// (the pixel average differs from the centre value by ~ (pixel/h)²/4, so h ≥ 20 pixels).
+/// (the pixel average differs from the centre value by ~ (pixel/h)²/4, so h ≥ 20 pixels) when
+/// every particle is sampled on the image (`multilevel` off). The default multi-level fast mode
+/// draws these particles on grids of 2^L pixels with h of H_MIN to 2·H_MIN of them, within
+/// 0.2 (2^L / h)² of the peak (see `H_MIN`): 8e-3 here.
 #[test]
 fn resolved_profile_is_the_projected_kernel() {
     for k in Kernel::ALL {
         let truth = FTable::new(k);
-        for mode in [Mode::Fast, Mode::Exact] {
+        for (mode, levels) in [
+            (Mode::Fast, false),
+            (Mode::Exact, false),
+            (Mode::Fast, true),
+        ] {
             for h_px in [20.0, 40.0] {
-                let (g, pos) = render_one(h_px, [0.23, 0.4], mode, k);
+                let (g, pos) = render_one(h_px, [0.23, 0.4], mode, k, levels);
                 let h = h_px / 64.0;
                 let peak = 2.5 * truth.f(0.0) / (h * h);
                 let mut worst = 0.0f64;
@@ -63,9 +79,15 @@ fn resolved_profile_is_the_projected_kernel() {
                         worst = worst.max((g.at(i, j) - want).abs() / peak);
                     }
                 }
+                let l = (h_px / H_MIN).log2().floor();
+                let tol = if levels {
+                    0.2 * (2f64.powf(l) / h_px).powi(2)
+                } else {
+                    1e-3
+                };
                 assert!(
-                    worst < 1e-3,
-                    "{k} {mode:?} h={h_px}px: profile error {worst}"
+                    worst < tol,
+                    "{k} {mode:?} levels {levels} h={h_px}px: profile error {worst}"
                 );
             }
         }
