@@ -4,6 +4,7 @@
 //!     … -- --quick          (N = 1e5 only)
 //!     … -- --n 1000000 --res 1024 --runs 5   (one size)
 //!     … -- --lattice-only   (only the lattice case below)
+//!     … -- --single-level   (fast mode without the multi-level deposit; `--h-min H` to set H_MIN)
 //!
 //! Set-up (not timed): N equal-mass particles from a fixed seed, ρ = 32 m / (4π/3 r₃₂³) with r₃₂
 //! the distance to the 32nd nearest neighbour (kd-tree below), h = 1.2 (m/ρ)^(1/3).
@@ -231,6 +232,18 @@ fn main() {
         &[Mode::Fast, Mode::Exact]
     };
     let tile = arg("--tile");
+    // `--single-level`: every particle on the image (the fast mode before multi-level deposits);
+    // `--h-min H`: multi-level with this H_MIN.
+    let multilevel = if args.iter().any(|a| a == "--single-level") {
+        None
+    } else {
+        let h = args
+            .iter()
+            .position(|a| a == "--h-min")
+            .and_then(|i| args.get(i + 1))
+            .and_then(|v| v.parse::<f64>().ok());
+        Some(h.unwrap_or(phasma_render::H_MIN))
+    };
     println!(
         "| N | pixels | mode | render | threads | median wall time [s] | fastest [s] | CPU time per run [s] | particles/s (median) | mass in image |"
     );
@@ -254,7 +267,7 @@ fn main() {
                 slice_z: 0.0,
                 res,
             };
-            case.time(modes, &threads_list, runs, tile);
+            case.time(modes, &threads_list, runs, tile, multilevel);
         }
     }
     // A uniform cubic lattice of 36³ = 46 656 particles in [0, 1]³, h = 1.2 × spacing, seen whole
@@ -270,7 +283,7 @@ fn main() {
         slice_z: 0.5,
         res,
     };
-    case.time(modes, &threads_list, runs, tile);
+    case.time(modes, &threads_list, runs, tile, multilevel);
 }
 
 /// 36³-style cubic lattice in [0, 1]³: n³ particles at the cell centres, total mass 1.
@@ -306,7 +319,14 @@ struct Case<'a> {
 }
 
 impl Case<'_> {
-    fn time(&self, modes: &[Mode], threads_list: &[usize], runs: usize, tile: Option<usize>) {
+    fn time(
+        &self,
+        modes: &[Mode],
+        threads_list: &[usize],
+        runs: usize,
+        tile: Option<usize>,
+        multilevel: Option<f64>,
+    ) {
         let (n, res) = (self.p.len(), self.res);
         for &mode in modes {
             for kind in ["projection", "slice"] {
@@ -315,7 +335,9 @@ impl Case<'_> {
                         .num_threads(threads)
                         .build()
                         .unwrap();
-                    let mut opts = RenderOptions::default().with_mode(mode);
+                    let mut opts = RenderOptions::default()
+                        .with_mode(mode)
+                        .with_multilevel(multilevel);
                     if let Some(t) = tile {
                         opts.tile = t;
                     }
