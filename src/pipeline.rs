@@ -373,6 +373,13 @@ fn drive<V: Vector>(sim: &mut Simulation<V>, ctx: &Context) -> Result<Driven, St
     let mut handoff = Duration::ZERO;
     let mut snapshots = Vec::new();
     let snapshot_path = |k: usize| ctx.out_dir.join(format!("{name}_{k:05}.h5"));
+    // A snapshot written here and now (the final state, or a faulty one), not queued.
+    let write_now = |sim: &Simulation<V>, k: usize, frames: usize| {
+        let path = snapshot_path(k);
+        let data = SnapshotData::capture(sim, cfg.scene.name(), ctx.scene_toml, k, frames);
+        let written = snapshot::write(&path, &data);
+        (path, written)
+    };
 
     let queue_snapshot = |sim: &Simulation<V>, k: usize, frames: usize, handoff: &mut Duration| {
         let t0 = Instant::now();
@@ -484,15 +491,7 @@ fn drive<V: Vector>(sim: &mut Simulation<V>, ctx: &Context) -> Result<Driven, St
             rec.diagnostics(&d)?;
         }
         if let Some((id, what, value)) = first_non_finite(sim) {
-            let path = snapshot_path(dump_index);
-            let data = SnapshotData::capture(
-                sim,
-                cfg.scene.name(),
-                ctx.scene_toml,
-                dump_index,
-                frame_index,
-            );
-            let written = snapshot::write(&path, &data);
+            let (path, written) = write_now(sim, dump_index, frame_index);
             ev.flush()?;
             bar.abandon();
             return Err(format!(
@@ -539,15 +538,8 @@ fn drive<V: Vector>(sim: &mut Simulation<V>, ctx: &Context) -> Result<Driven, St
         frame_index += 1;
     }
     if last_dump_time != sim.time {
-        let path = snapshot_path(dump_index);
-        let data = SnapshotData::capture(
-            sim,
-            cfg.scene.name(),
-            ctx.scene_toml,
-            dump_index,
-            frame_index,
-        );
-        snapshot::write(&path, &data)?;
+        let (path, written) = write_now(sim, dump_index, frame_index);
+        written?;
         snapshots.push(path);
     }
     ev.flush()?;

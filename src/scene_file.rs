@@ -105,11 +105,7 @@ pub fn built_in(name: &str) -> Option<Box<dyn Scene>> {
 fn unknown_scene(name: &str) -> String {
     format!(
         "unknown scene '{name}' (built-in scenes: {})",
-        crate::scenes::BUILT_IN
-            .iter()
-            .map(|(n, _)| *n)
-            .collect::<Vec<_>>()
-            .join(", ")
+        crate::scenes::built_in_names()
     )
 }
 
@@ -173,11 +169,7 @@ impl SceneFile {
             OptionsError(vec![format!(
                 "{}: needs a line scene = \"NAME\" naming the built-in initial conditions ({})",
                 source.name,
-                crate::scenes::BUILT_IN
-                    .iter()
-                    .map(|(n, _)| *n)
-                    .collect::<Vec<_>>()
-                    .join(", ")
+                crate::scenes::built_in_names()
             )])
         })?;
         let mut scene = built_in(&scene_name).ok_or_else(|| {
@@ -227,11 +219,7 @@ impl Options for SceneFile {
             &mut scene_name,
             &format!(
                 "built-in initial conditions: {}",
-                crate::scenes::BUILT_IN
-                    .iter()
-                    .map(|(n, _)| *n)
-                    .collect::<Vec<_>>()
-                    .join(", ")
+                crate::scenes::built_in_names()
             ),
         );
         v.count(

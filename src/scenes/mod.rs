@@ -208,6 +208,15 @@ impl AnySimulation {
     }
 }
 
+/// The built-in scenes' names, comma-separated (for messages and comments).
+pub fn built_in_names() -> String {
+    BUILT_IN
+        .iter()
+        .map(|(n, _)| *n)
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
 /// The names and one-line descriptions of the built-in scenes.
 pub const BUILT_IN: &[(&str, &str)] = &[
     (
