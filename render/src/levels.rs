@@ -25,6 +25,9 @@
 //!   receives exactly the part of each such particle's multi-level footprint that lies on it:
 //!   two views side by side (split at a multiple of 2^L pixels) receive together exactly its
 //!   mass. That share differs from the single-level one by the level's interpolation error.
+//!   These particles use only levels whose pixels tile the image (2^L divides its width and
+//!   height), so that in a view of exactly one period of a periodic box a particle across one
+//!   edge and its periodic image across the other still put exactly its mass into the image.
 
 use crate::splat::{Mode, Rect, Splat};
 use crate::tables::Profile;
@@ -114,6 +117,15 @@ fn place<const C: usize>(s: &Splat<C>, prof: &Profile, g: &Geom, h_min: f64, top
     };
     let bb = s.bbox(prof, g);
     let outer = bb.intersect(&image) != bb;
+    if outer {
+        // Levels whose pixels tile the image exactly (2^L divides its width and height), so that
+        // a particle across one edge and its periodic image across the other, in a view of one
+        // period of a periodic box, are drawn on grids that coincide, and share its mass exactly.
+        l = l.min(g.nx.trailing_zeros().min(g.ny.trailing_zeros()));
+        if l == 0 {
+            return 0;
+        }
+    }
     (l * 2) as u8 + outer as u8
 }
 

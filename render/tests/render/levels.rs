@@ -138,6 +138,29 @@ fn views_side_by_side_share_a_particle_exactly() {
 }
 
 #[test]
+fn a_particle_and_its_periodic_image_fill_one_period_exactly() {
+    // A view of exactly one period, a particle across its right edge and its image one period
+    // to the left: the two put exactly its mass into the view, for widths with few or no factors
+    // of two (levels of the particles across the edge are limited to those that tile the view).
+    for n in [96, 100, 101, 128] {
+        let view = View::square([0.0, 0.0], 1.0, n);
+        let px = 2.0 / n as f64;
+        for k in KERNELS {
+            let opts = RenderOptions::default().with_kernel(k);
+            // (R h < n/2 pixels: the particle and one image cover the view, inside it in y.)
+            for h_px in [9.0, 15.5] {
+                let h = h_px * px;
+                let (x, y) = (1.0 - 0.4 * h, 0.01);
+                let a = one(&view, x, y, h, 1.0, &opts);
+                let b = one(&view, x - 2.0, y, h, 1.0, &opts);
+                let sum = a.0.integral() + b.0.integral();
+                assert!((sum - 1.0).abs() < 1e-12, "{k} {n}² h={h_px}px: {sum}");
+            }
+        }
+    }
+}
+
+#[test]
 fn share_of_a_particle_across_the_edge_matches_the_single_level_one() {
     // On-image mass of particles crossing the image's edge, against the single-level fast mode.
     let view = View::square([0.0, 0.0], 1.0, 128);
