@@ -31,7 +31,7 @@
 
 use crate::splat::{Mode, Rect, Splat};
 use crate::tables::Profile;
-use crate::tiles::deposit_grid;
+use crate::tiles::{deposit_grid, deposit_placed};
 use crate::view::Geom;
 use rayon::prelude::*;
 
@@ -283,23 +283,28 @@ pub(crate) fn deposit<const C: usize>(
     h_min: f64,
 ) -> Vec<[f64; C]> {
     let top = top_level(g);
-    let places: Vec<u8> = splats
-        .par_iter()
-        .map(|s| place(s, prof, g, h_min, top))
-        .collect();
+    let timing = std::env::var_os("PHASMA_RENDER_TIMING").is_some();
+    let t0 = std::time::Instant::now();
+    // The image's own particles first: their levels are found in the same pass as their tiles.
+    let (mut image, places) = deposit_placed(
+        splats,
+        prof,
+        g,
+        Mode::Fast,
+        tile,
+        Some(|s: &Splat<C>| place(s, prof, g, h_min, top)),
+    );
     let deepest = places.par_iter().map(|&p| p >> 1).max().unwrap_or(0) as u32;
     if deepest == 0 {
         // Only small particles: exactly the single-level deposit.
-        return deposit_grid(splats, prof, g, Mode::Fast, tile, None);
+        return image;
     }
-    let timing = std::env::var_os("PHASMA_RENDER_TIMING").is_some();
-    let t0 = std::time::Instant::now();
     // Splats per (level, grid), in input order.
     let mut lists: Vec<[Vec<Splat<C>>; 2]> = (0..=deepest).map(|_| [vec![], vec![]]).collect();
-    for (s, &p) in splats.iter().zip(&places) {
+    for (b, &p) in places.iter().enumerate() {
         let (l, outer) = ((p >> 1) as u32, p & 1 == 1);
         if l > 0 {
-            lists[l as usize][outer as usize].push(to_level(s, l, outer, prof, g));
+            lists[l as usize][outer as usize].push(to_level(&splats[b], l, outer, prof, g));
         }
     }
     if timing {
@@ -327,7 +332,7 @@ pub(crate) fn deposit<const C: usize>(
             let mut data = if here.is_empty() {
                 vec![[0.0; C]; gl.nx * gl.ny]
             } else {
-                deposit_grid(here, prof, &gl, Mode::Fast, (tile >> l).max(need), None)
+                deposit_grid(here, prof, &gl, Mode::Fast, (tile >> l).max(need))
             };
             if let Some(c) = from {
                 let (sx, sy) = stencils(g, l, outer);
@@ -337,7 +342,6 @@ pub(crate) fn deposit<const C: usize>(
         }
     }
     drop(lists);
-    let mut image = deposit_grid(splats, prof, g, Mode::Fast, tile, Some(&places));
     for outer in [false, true] {
         if let Some(c) = above[outer as usize].take() {
             let (sx, sy) = stencils(g, 0, outer);

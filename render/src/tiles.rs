@@ -142,19 +142,32 @@ pub(crate) fn deposit<const C: usize>(
 ) -> Vec<[f64; C]> {
     match (mode, h_min) {
         (Mode::Fast, Some(h)) => levels::deposit(splats, prof, g, tile, h),
-        _ => deposit_grid(splats, prof, g, mode, tile, None),
+        _ => deposit_grid(splats, prof, g, mode, tile),
     }
 }
 
-/// Deposit into one grid: every splat, or (with `only`) those whose entry there is 0.
+/// Deposit every splat into one grid.
 pub(crate) fn deposit_grid<const C: usize>(
     splats: &[Splat<C>],
     prof: &Profile,
     g: &Geom,
     mode: Mode,
     tile: usize,
-    only: Option<&[u8]>,
 ) -> Vec<[f64; C]> {
+    deposit_placed(splats, prof, g, mode, tile, None::<fn(&Splat<C>) -> u8>).0
+}
+
+/// Deposit into one grid those splats that `place` (if given) puts on it (code 0), the others
+/// skipped; returns the image and, with `place`, every splat's code (computed in the same pass
+/// over the splats as their tiles).
+pub(crate) fn deposit_placed<const C: usize, P: Fn(&Splat<C>) -> u8 + Sync>(
+    splats: &[Splat<C>],
+    prof: &Profile,
+    g: &Geom,
+    mode: Mode,
+    tile: usize,
+    place: Option<P>,
+) -> (Vec<[f64; C]>, Vec<u8>) {
     let (nx, ny) = (g.nx, g.ny);
     let t = tile.max(8);
     let (ntx, nty) = (nx.div_ceil(t), ny.div_ceil(t));
@@ -175,16 +188,16 @@ pub(crate) fn deposit_grid<const C: usize>(
 
     // Classify: home tile (or none if the footprint misses the image), small or big.
     const OFF: u32 = u32::MAX;
-    let class: Vec<(u32, bool)> = splats
+    let class: Vec<(u32, bool, u8)> = splats
         .par_iter()
-        .enumerate()
-        .map(|(b, s)| {
-            if only.is_some_and(|lv| lv[b] != 0) {
-                return (OFF, false);
+        .map(|s| {
+            let code = place.as_ref().map_or(0, |f| f(s));
+            if code != 0 {
+                return (OFF, false, code);
             }
             let bb = s.bbox(prof, g);
             if bb.intersect(&image_rect).is_empty() || s.mass.iter().all(|&m| m == 0.0) {
-                return (OFF, false);
+                return (OFF, false, 0);
             }
             let pi = (s.u.floor() as i64).clamp(0, nx as i64 - 1) as usize;
             let pj = (s.v.floor() as i64).clamp(0, ny as i64 - 1) as usize;
@@ -195,14 +208,19 @@ pub(crate) fn deposit_grid<const C: usize>(
                 && bb.i1 <= x0 + 2 * ti
                 && bb.j0 >= y0 - ti
                 && bb.j1 <= y0 + 2 * ti;
-            ((ty * ntx + tx) as u32, small)
+            ((ty * ntx + tx) as u32, small, 0)
         })
         .collect();
+    let places: Vec<u8> = if place.is_some() {
+        class.par_iter().map(|c| c.2).collect()
+    } else {
+        Vec::new()
+    };
 
     // Counting sort of small splats by tile; big ones listed apart (input order kept in both).
     let ntiles = ntx * nty;
     let mut start = vec![0usize; ntiles + 1];
-    for &(tid, small) in &class {
+    for &(tid, small, _) in &class {
         if small && tid != OFF {
             start[tid as usize + 1] += 1;
         }
@@ -213,7 +231,7 @@ pub(crate) fn deposit_grid<const C: usize>(
     let mut fill = start.clone();
     let mut order = vec![0u32; start[ntiles]];
     let mut big = Vec::new();
-    for (b, &(tid, small)) in class.iter().enumerate() {
+    for (b, &(tid, small, _)) in class.iter().enumerate() {
         if tid == OFF {
             continue;
         }
@@ -334,7 +352,7 @@ pub(crate) fn deposit_grid<const C: usize>(
         });
     }
     lap("big particles");
-    image
+    (image, places)
 }
 
 /// Whether the vectorised row spans serve: always in fast mode; in exact mode where h is at
