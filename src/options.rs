@@ -466,7 +466,12 @@ impl<'a> Visitor<'a> {
         let source: &'a Source = source;
         visited.insert(dotted);
         if let Some(i) = source.overrides.iter().rposition(|o| o.path == full) {
-            used_overrides[i] = true;
+            // The last --set of a key wins; the earlier ones were read too.
+            for (k, o) in source.overrides.iter().enumerate() {
+                if o.path == full {
+                    used_overrides[k] = true;
+                }
+            }
             let o = &source.overrides[i];
             return Some(Found {
                 value: &o.value,

@@ -396,6 +396,18 @@ fn drive<V: Vector>(sim: &mut Simulation<V>, ctx: &Context) -> Result<Driven, St
         ));
         *handoff += t0.elapsed();
     };
+    // The analytic profiles, made once (a similarity solution is tabulated when it is made).
+    let exact: Vec<Option<ExactProfile>> = cfg
+        .renders
+        .iter()
+        .map(|s| {
+            if s.kind == RenderKind::Profile && s.exact {
+                cfg.scene.exact_profile(s.quantity)
+            } else {
+                None
+            }
+        })
+        .collect();
     let queue_frame = |sim: &Simulation<V>, index: usize, handoff: &mut Duration| {
         if cfg.renders.is_empty() {
             return;
@@ -403,16 +415,7 @@ fn drive<V: Vector>(sim: &mut Simulation<V>, ctx: &Context) -> Result<Driven, St
         let t0 = Instant::now();
         let data = Arc::new(FrameData::capture(sim, &quantities));
         let specs = cfg.renders.clone();
-        let exact: Vec<Option<ExactProfile>> = specs
-            .iter()
-            .map(|s| {
-                if s.kind == RenderKind::Profile && s.exact {
-                    cfg.scene.exact_profile(s.quantity, sim.time)
-                } else {
-                    None
-                }
-            })
-            .collect();
+        let exact = exact.clone();
         ctx.output.send(Box::new(move |o: &mut OutputThread| {
             let dir = o.dir.clone();
             let results: Vec<_> = o.pool.install(|| {

@@ -106,9 +106,12 @@ impl ColourScale {
                         Scale::Log => (0.1, 1.0),
                     });
                 }
-                v.sort_by(f64::total_cmp);
-                let at = |p: f64| v[((p / 100.0) * (v.len() - 1) as f64).round() as usize];
-                (at(plo), at(phi))
+                // Two order statistics: selection, not a full sort.
+                let rank = |p: f64| ((p / 100.0) * (v.len() - 1) as f64).round() as usize;
+                let (klo, khi) = (rank(plo), rank(phi));
+                let hi = *v.select_nth_unstable_by(khi, f64::total_cmp).1;
+                let lo = *v[..=khi].select_nth_unstable_by(klo, f64::total_cmp).1;
+                (lo, hi)
             }
         };
         if !(lo.is_finite() && hi.is_finite()) || (self.scale == Scale::Log && lo <= 0.0) {
@@ -139,6 +142,25 @@ impl ColourScale {
         Some(t.clamp(0.0, 1.0))
     }
 
+    /// A function from value to colour for the limits (lo, hi), with the scale's constants
+    /// computed once: the same colours as [`ColourScale::colour`], for per-pixel loops.
+    pub fn colourer(&self, lo: f64, hi: f64) -> impl Fn(f64) -> [u8; 3] + Sync + '_ {
+        let (a, b) = match self.scale {
+            Scale::Linear => (lo, hi - lo),
+            Scale::Log => (lo.log10(), hi.log10() - lo.log10()),
+        };
+        move |v: f64| {
+            if !self.shown(v) {
+                return self.background;
+            }
+            let x = match self.scale {
+                Scale::Linear => v,
+                Scale::Log => v.log10(),
+            };
+            self.colour_at(((x - a) / b).clamp(0.0, 1.0))
+        }
+    }
+
     /// The colour at position t ∈ [0, 1] of the map.
     pub fn colour_at(&self, t: f64) -> [u8; 3] {
         self.map.rgb8(t, self.reversed)
@@ -156,9 +178,10 @@ impl ColourScale {
     pub fn to_image(&self, grid: &Grid) -> Result<(RgbImage, (f64, f64))> {
         let (lo, hi) = self.resolve(grid)?;
         let (w, h) = (grid.width as u32, grid.height as u32);
+        let colour = self.colourer(lo, hi);
         let img = RgbImage::from_fn(w, h, |x, y| {
             let j = grid.height - 1 - y as usize;
-            Rgb(self.colour(grid.at(x as usize, j), lo, hi))
+            Rgb(colour(grid.at(x as usize, j)))
         });
         Ok((img, (lo, hi)))
     }

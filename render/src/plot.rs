@@ -293,13 +293,19 @@ pub fn figure(
     let mut img = RgbImage::from_pixel(width, height as u32, Rgb(WHITE));
     let map = [left, top, left + mw, top + mh];
 
-    // The map, nearest grid cell per figure pixel.
+    // The map, nearest grid cell per figure pixel: each cell's colour computed once.
+    let colour = colours.colourer(lo, hi);
+    let cells: Vec<[u8; 3]> = grid.data.iter().map(|&v| colour(v)).collect();
+    let columns: Vec<usize> = (0..mw)
+        .map(|px| {
+            (((px as f64 + 0.5) / mw as f64 * grid.width as f64) as usize).min(grid.width - 1)
+        })
+        .collect();
     for py in 0..mh {
         let j = grid.height - 1 - ((py as f64 + 0.5) / mh as f64 * grid.height as f64) as usize;
-        for px in 0..mw {
-            let i = ((px as f64 + 0.5) / mw as f64 * grid.width as f64) as usize;
-            let c = colours.colour(grid.at(i.min(grid.width - 1), j), lo, hi);
-            img.put_pixel((left + px) as u32, (top + py) as u32, Rgb(c));
+        let row = &cells[j * grid.width..(j + 1) * grid.width];
+        for (px, &i) in columns.iter().enumerate() {
+            img.put_pixel((left + px as i64) as u32, (top + py) as u32, Rgb(row[i]));
         }
     }
     frame(&mut img, map, st.line, BLACK);
@@ -577,9 +583,14 @@ pub fn line_plot(p: &LinePlot, width: u32) -> Result<(RgbImage, Option<f64>)> {
     order.sort_by(|&a, &b| p.x[a].total_cmp(&p.x[b]));
     match p.style {
         Style1D::Points => {
+            // Many points of a profile land on the same spot: a disc drawn again within 1/8
+            // pixel of one already drawn changes nothing visible, so it is drawn once.
+            let mut drawn = std::collections::HashSet::new();
             for &b in &order {
                 let (x, y) = to_px(p.x[b], p.y[b]);
-                disc(&mut img, x, y, 2.5 * s as f64, blue);
+                if drawn.insert(((8.0 * x).round() as i64, (8.0 * y).round() as i64)) {
+                    disc(&mut img, x, y, 2.5 * s as f64, blue);
+                }
             }
         }
         Style1D::Line => {

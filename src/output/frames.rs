@@ -375,6 +375,7 @@ pub fn draw(
     if spec.kind == RenderKind::Profile {
         return draw_profile(spec, data, exact, path);
     }
+    let t0 = std::time::Instant::now();
     let view = view_for(spec, data);
     // Periodic images for axis-aligned views: in-plane axes for projections, all for slices.
     let axis_aligned = spec.rotation == [0.0; 3];
@@ -389,6 +390,7 @@ pub fn draw(
         _ => data.with_periodic_images(in_plane),
     };
     let data = images.as_ref().unwrap_or(data);
+    let t_images = t0.elapsed();
     let particles = data.particles();
     let quantity = || {
         data.quantity(spec.quantity).ok_or_else(|| {
@@ -440,6 +442,7 @@ pub fn draw(
         }
         RenderKind::Profile => unreachable!("drawn above"),
     };
+    let t_grid = t0.elapsed();
     let mut colours = ColourScale::named(&spec.colour_map).map_err(fail)?;
     if spec.log {
         colours = colours.log();
@@ -464,7 +467,16 @@ pub fn draw(
         }
         FrameStyle::Bare => phasma_render::plot::bare(&grid, &colours).map_err(fail)?,
     };
+    let t_image = t0.elapsed();
     phasma_render::output::write_png(&path, &image).map_err(fail)?;
+    tracing::trace!(
+        "{}: images {:.1} ms, grid {:.1} ms, picture {:.1} ms, PNG {:.1} ms",
+        spec.name,
+        1e3 * t_images.as_secs_f64(),
+        1e3 * (t_grid - t_images).as_secs_f64(),
+        1e3 * (t_image - t_grid).as_secs_f64(),
+        1e3 * (t0.elapsed() - t_image).as_secs_f64()
+    );
     if spec.raw {
         phasma_render::output::write_npy(path.with_extension("npy"), &grid).map_err(fail)?;
     }
@@ -496,9 +508,10 @@ fn draw_profile(
         ProfileAxis::Radius => ((0..n).map(|i| data.position(i).length()).collect(), "r"),
     };
     let exact_fn = exact.filter(|_| spec.exact);
+    let t = data.time;
     let f = exact_fn.map(|f| {
         let f = f.clone();
-        move |x: f64| f(x)
+        move |x: f64| f(x, t)
     });
     let plot = LinePlot {
         x: &x,

@@ -149,6 +149,9 @@ pub fn apng(dir: &Path, prefix: &str, frames: &[PathBuf], fps: usize) -> Result<
             .map_err(|e| format!("cannot read frame {}: {e}", p.display()))?
             .to_rgb8())
     };
+    // Decoding is the larger part of the work: all frames in parallel, in order, a bounded
+    // batch at a time so a long movie does not sit in memory whole.
+    use rayon::prelude::*;
     let first = read(&frames[0])?;
     let (w, h) = first.dimensions();
     let result = (|| -> Result<(), String> {
@@ -157,22 +160,28 @@ pub fn apng(dir: &Path, prefix: &str, frames: &[PathBuf], fps: usize) -> Result<
         let mut enc = png::Encoder::new(BufWriter::new(file), w, h);
         enc.set_color(png::ColorType::Rgb);
         enc.set_depth(png::BitDepth::Eight);
+        // fdeflate: several times faster than the default level at a similar size.
+        enc.set_compression(png::Compression::Fast);
         let fail = |e: png::EncodingError| format!("cannot encode {}: {e}", out.display());
         enc.set_animated(frames.len() as u32, 0).map_err(fail)?;
         enc.set_frame_delay(1, fps as u16).map_err(fail)?;
         let mut writer = enc.write_header().map_err(fail)?;
         writer.write_image_data(first.as_raw()).map_err(fail)?;
-        for f in &frames[1..] {
-            let img = read(f)?;
-            if img.dimensions() != (w, h) {
-                return Err(format!(
-                    "frame {} is {}×{}, the first frame {w}×{h}: a movie needs frames of one size",
-                    f.display(),
-                    img.width(),
-                    img.height()
-                ));
+        for batch in frames[1..].chunks(16) {
+            let images: Vec<Result<image::RgbImage, String>> =
+                batch.par_iter().map(|f| read(f)).collect();
+            for (f, img) in batch.iter().zip(images) {
+                let img = img?;
+                if img.dimensions() != (w, h) {
+                    return Err(format!(
+                        "frame {} is {}×{}, the first frame {w}×{h}: a movie needs frames of one size",
+                        f.display(),
+                        img.width(),
+                        img.height()
+                    ));
+                }
+                writer.write_image_data(img.as_raw()).map_err(fail)?;
             }
-            writer.write_image_data(img.as_raw()).map_err(fail)?;
         }
         writer.finish().map_err(fail)?;
         Ok(())

@@ -39,8 +39,8 @@ pub trait Scene: Send + Sync {
     fn default_cadence(&self) -> (f64, f64) {
         (self.t_end() / 4.0, self.t_end() / 50.0)
     }
-    /// The analytic solution of `quantity` at time `t` as a function of x (or r), for profiles.
-    fn exact_profile(&self, _quantity: Quantity, _t: f64) -> Option<ExactProfile> {
+    /// The analytic solution of `quantity` as a function of (x or r, t), for profiles.
+    fn exact_profile(&self, _quantity: Quantity) -> Option<ExactProfile> {
         None
     }
     /// Error measures against the analytic solution (name, value), for the run summary.
@@ -49,8 +49,8 @@ pub trait Scene: Send + Sync {
     }
 }
 
-/// An analytic profile q(x), shareable with the render thread.
-pub type ExactProfile = std::sync::Arc<dyn Fn(f64) -> f64 + Send + Sync>;
+/// An analytic profile q(x, t), made once per run and shared with the render thread.
+pub type ExactProfile = std::sync::Arc<dyn Fn(f64, f64) -> f64 + Send + Sync>;
 
 /// The choices of a dimension allowed by a scene, as a visitor check.
 pub(crate) fn check_dimension(v: &mut Visitor, scene: &str, dim: usize, allowed: &[usize]) {

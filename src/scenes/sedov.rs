@@ -295,12 +295,12 @@ impl crate::scenes::Scene for Sedov {
         }
     }
 
-    fn exact_profile(&self, quantity: Quantity, t: f64) -> Option<ExactProfile> {
+    fn exact_profile(&self, quantity: Quantity) -> Option<ExactProfile> {
         let exact = self.exact();
         let f: ExactProfile = match quantity {
-            Quantity::Density => std::sync::Arc::new(move |r| exact.profile(r, t).rho),
-            Quantity::Speed => std::sync::Arc::new(move |r| exact.profile(r, t).v),
-            Quantity::Pressure => std::sync::Arc::new(move |r| exact.profile(r, t).p),
+            Quantity::Density => std::sync::Arc::new(move |r, t| exact.profile(r, t).rho),
+            Quantity::Speed => std::sync::Arc::new(move |r, t| exact.profile(r, t).v),
+            Quantity::Pressure => std::sync::Arc::new(move |r, t| exact.profile(r, t).p),
             _ => return None,
         };
         Some(f)

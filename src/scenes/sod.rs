@@ -356,14 +356,14 @@ impl crate::scenes::Scene for Sod {
         (self.t_end / 4.0, self.t_end / 40.0)
     }
 
-    fn exact_profile(&self, quantity: Quantity, t: f64) -> Option<ExactProfile> {
+    fn exact_profile(&self, quantity: Quantity) -> Option<ExactProfile> {
         let exact = self.exact();
         let gamma = self.gamma;
         let f: ExactProfile = match quantity {
-            Quantity::Density => std::sync::Arc::new(move |x| exact.sample(x, t).rho),
-            Quantity::Vx => std::sync::Arc::new(move |x| exact.sample(x, t).v),
-            Quantity::Pressure => std::sync::Arc::new(move |x| exact.sample(x, t).p),
-            Quantity::ThermalEnergy => std::sync::Arc::new(move |x| {
+            Quantity::Density => std::sync::Arc::new(move |x, t| exact.sample(x, t).rho),
+            Quantity::Vx => std::sync::Arc::new(move |x, t| exact.sample(x, t).v),
+            Quantity::Pressure => std::sync::Arc::new(move |x, t| exact.sample(x, t).p),
+            Quantity::ThermalEnergy => std::sync::Arc::new(move |x, t| {
                 let s = exact.sample(x, t);
                 s.p / ((gamma - 1.0) * s.rho)
             }),

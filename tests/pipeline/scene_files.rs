@@ -86,6 +86,12 @@ fn set_overrides_any_key() {
 }
 
 #[test]
+fn the_last_set_of_a_key_wins() {
+    let f = load_text("scene = \"sod\"\n", &["time.t_end=0.3", "time.t_end=0.05"]).unwrap();
+    assert_eq!(f.scene.t_end(), 0.05);
+}
+
+#[test]
 fn an_unknown_key_names_the_key_the_line_and_a_near_miss() {
     let text = "scene = \"sod\"\n\n[hydro]\nkernal = \"cubic\"\n";
     let e = load_err(text, &[]);
