@@ -154,8 +154,11 @@ pub fn run(req: &RunRequest, stop: &AtomicBool) -> Result<RunSummary, String> {
         .thread_name(|i| format!("phasma-solver-{i}"))
         .build()
         .map_err(|e| format!("cannot start the solver threads: {e}"))?;
+    // A quarter of the solver's threads draw (at least one): drawing competes with the solver
+    // for the same cores, and fewer threads contend less (measured: BENCHMARKS.md).
+    let render_threads = (threads_used(threads) / 4).max(1);
     let render_pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(threads)
+        .num_threads(render_threads)
         .thread_name(|i| format!("phasma-render-{i}"))
         .build()
         .map_err(|e| format!("cannot start the render threads: {e}"))?;

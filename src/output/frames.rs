@@ -407,10 +407,11 @@ pub fn draw(
             if let Some(u) = &data.units {
                 g.data.iter_mut().for_each(|v| *v *= u.column_density_cgs);
             }
+            // In 2D the map is the simulation's own (per-area) density.
             let what = if data.dim == 3 {
                 "column density"
             } else {
-                "surface density"
+                "density"
             };
             match &data.units {
                 Some(_) => (g, format!("{what} [g cm⁻²]")),

@@ -7,7 +7,7 @@ use phasma_render::Weighting;
 /// What kind of picture.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum RenderKind {
-    /// Column density Σ m F/h² along the line of sight (3D), or surface density (2D).
+    /// Column density Σ m F/h² along the line of sight (3D), or the density map of 2D data.
     Column,
     /// Line-of-sight projection of a quantity (weighting chosen by `weighting`); for 2D data
     /// the quantity's interpolated map.

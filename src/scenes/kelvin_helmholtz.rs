@@ -144,7 +144,7 @@ impl crate::scenes::Scene for KelvinHelmholtz {
     }
 
     fn default_cadence(&self) -> (f64, f64) {
-        (self.t_end / 4.0, self.t_end / 100.0)
+        (self.t_end / 4.0, self.t_end / 50.0)
     }
 
     fn errors(&self, sim: &AnySimulation) -> Vec<(String, f64)> {

@@ -35,9 +35,10 @@ pub trait Scene: Send + Sync {
     fn build(&self) -> Result<AnySimulation, String>;
     /// The renders a scene file of this scene starts with.
     fn default_renders(&self) -> Vec<RenderSpec>;
-    /// Simulation time between snapshots and between renders, by default.
+    /// Simulation time between snapshots and between renders, by default: 5 snapshots and
+    /// 21 frames over the run.
     fn default_cadence(&self) -> (f64, f64) {
-        (self.t_end() / 4.0, self.t_end() / 50.0)
+        (self.t_end() / 4.0, self.t_end() / 20.0)
     }
     /// The analytic solution of `quantity` as a function of (x or r, t), for profiles.
     fn exact_profile(&self, _quantity: Quantity) -> Option<ExactProfile> {

@@ -352,10 +352,6 @@ impl crate::scenes::Scene for Sod {
         renders
     }
 
-    fn default_cadence(&self) -> (f64, f64) {
-        (self.t_end / 4.0, self.t_end / 40.0)
-    }
-
     fn exact_profile(&self, quantity: Quantity) -> Option<ExactProfile> {
         let exact = self.exact();
         let gamma = self.gamma;
