@@ -484,6 +484,7 @@ fn drive<V: Vector>(sim: &mut Simulation<V>, ctx: &Context) -> Result<Driven, St
     let mut last_dump_time = if restarted { sim.time } else { f64::NAN };
     let mut ending = Ending::Finished;
     let steps_at_start = sim.steps;
+    let loop_start = Instant::now();
     let near = |t: f64, target: f64| t >= target * (1.0 - 1e-12) - 1e-300;
     while !near(sim.time, t_end) {
         let t_stop = next_dump.min(t_end);
@@ -526,9 +527,13 @@ fn drive<V: Vector>(sim: &mut Simulation<V>, ctx: &Context) -> Result<Driven, St
             next_dump = next_multiple(sim.time, out.dump_every);
         }
         bar.set_position((1000.0 * sim.time / t_end).round() as u64);
+        let elapsed = loop_start.elapsed().as_secs_f64();
         bar.set_message(format!(
-            "t = {:.4e}  dt = {:.3e}  step {}",
-            sim.time, d.dt, sim.steps
+            "t = {:.4e}  dt = {:.3e}  step {}  {:.1} steps/s",
+            sim.time,
+            d.dt,
+            sim.steps,
+            (sim.steps - steps_at_start) as f64 / elapsed.max(1e-9)
         ));
         if ctx.stop.load(Ordering::Relaxed) {
             ending = Ending::Interrupted;
@@ -567,7 +572,7 @@ fn progress_bar(wanted: bool, t_end: f64, t: f64) -> ProgressBar {
     let bar = ProgressBar::new(1000);
     bar.set_style(
         ProgressStyle::with_template(
-            "{spinner} [{elapsed_precise}] {wide_bar} {percent:>3}%  {msg}  ({per_sec}, eta {eta})",
+            "{spinner} [{elapsed_precise}] {bar:30} {percent:>3}%  {msg}  (eta {eta})",
         )
         .expect("valid progress template"),
     );
