@@ -19,6 +19,7 @@ pub const SCALARS: &[&str] = &[
     "alpha_max",
 ];
 
+#[cfg(feature = "rerun")]
 fn scalar_values(d: &Diagnostics) -> [f64; 8] {
     [
         d.dt,
@@ -34,6 +35,7 @@ fn scalar_values(d: &Diagnostics) -> [f64; 8] {
 
 /// Whether particle `id` belongs to the logged subset when `n` particles exceed `cap`: a hash of
 /// the ID, so the same particles are shown in every frame.
+#[cfg(any(feature = "rerun", test))]
 fn in_subset(id: u32, n: usize, cap: usize) -> bool {
     if n <= cap {
         return true;

@@ -26,6 +26,16 @@ fn a_short_run_writes_the_expected_frames_snapshots_and_rows() {
             })
             .expect("a movie per render");
         assert_eq!(m.frames, 6);
+        if m.format == "mp4 (ffmpeg)" {
+            // Where ffmpeg made it, ffprobe counts its frames.
+            let probe = std::process::Command::new("ffprobe")
+                .args(["-v", "error", "-count_frames", "-select_streams", "v:0"])
+                .args(["-show_entries", "stream=nb_read_frames", "-of", "csv=p=0"])
+                .arg(&m.path)
+                .output()
+                .expect("ffprobe comes with ffmpeg");
+            assert_eq!(String::from_utf8_lossy(&probe.stdout).trim(), "6");
+        }
         if m.format == "animated PNG" {
             let decoder = png::Decoder::new(std::io::BufReader::new(
                 std::fs::File::open(&m.path).unwrap(),
