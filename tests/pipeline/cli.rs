@@ -127,3 +127,23 @@ fn streaming_to_a_viewer_that_is_not_there_is_an_error_not_a_hang() {
         stderr(&o)
     );
 }
+
+#[test]
+fn render_list_prints_the_header_and_the_arrays_of_a_dump() {
+    let dump = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../shared/phantom-dumps/sod_nx32_00020");
+    let o = phasma(&["render", "--list", dump.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let text = stdout(&o);
+    for want in [
+        "PHANTOM full dump, little-endian, default real*8",
+        "particles: 16416 gas, 4320 boundary",
+        "  time = 0.20000000000000023",
+        "  hfact = 1",
+        "block 1 (20736 entries):",
+        "  itype            int*1 × 20736",
+        "  h                real*4 × 20736",
+    ] {
+        assert!(text.contains(want), "no '{want}' in\n{text}");
+    }
+}
