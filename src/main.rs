@@ -165,7 +165,7 @@ fn run(req: RunRequest) -> Result<ExitCode, String> {
             .as_f64()
             .unwrap_or(f64::NAN)
     );
-    if let Some(errors) = j["errors"].as_object() {
+    if let Some(errors) = j["against_analytic"].as_object() {
         for (k, v) in errors {
             println!("{k}: {v}");
         }

@@ -637,7 +637,7 @@ fn summary_json(
             "momentum_error_over_sum_m_abs_v": (end.momentum - start.momentum).length() / scale,
             "angular_momentum_change": (end.angular_momentum - start.angular_momentum).length(),
         },
-        "errors": errors,
+        "against_analytic": errors,
         "outputs": {
             "directory": outputs.dir.display().to_string(),
             "frames": outputs.frames,

@@ -44,7 +44,8 @@ pub trait Scene: Send + Sync {
     fn exact_profile(&self, _quantity: Quantity) -> Option<ExactProfile> {
         None
     }
-    /// Error measures against the analytic solution (name, value), for the run summary.
+    /// Measures against the analytic solution (name, value: L1 errors, a shock radius and its
+    /// exact value, a mode amplitude and the linear growth rate), for `summary.json`.
     fn errors(&self, _sim: &AnySimulation) -> Vec<(String, f64)> {
         Vec::new()
     }

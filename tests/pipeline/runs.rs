@@ -73,7 +73,7 @@ fn a_short_run_writes_the_expected_frames_snapshots_and_rows() {
     );
     assert!(reported < 1e-3, "energy drift {reported}");
     // The summary holds the L1 errors against the exact solution, and they are small.
-    let l1 = summary.json["errors"]["L1_density"].as_f64().unwrap();
+    let l1 = summary.json["against_analytic"]["L1_density"].as_f64().unwrap();
     assert!(l1 > 0.0 && l1 < 0.05, "L1 {l1}");
     let json: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
