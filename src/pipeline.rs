@@ -86,6 +86,8 @@ struct OutputThread {
 struct Output {
     sender: Option<SyncSender<Job>>,
     thread: Option<std::thread::JoinHandle<OutputThread>>,
+    /// Set when a job failed (a full disk, say), so the run stops instead of going on blind.
+    failed: Arc<AtomicBool>,
 }
 
 impl Output {
@@ -93,6 +95,8 @@ impl Output {
         // Two jobs in flight at most: if drawing falls behind, the solver waits rather than the
         // queue growing without bound.
         let (sender, receiver): (SyncSender<Job>, Receiver<Job>) = sync_channel(2);
+        let failed = Arc::new(AtomicBool::new(false));
+        let flag = failed.clone();
         let thread = std::thread::Builder::new()
             .name("phasma-output".into())
             .spawn(move || {
@@ -101,6 +105,9 @@ impl Output {
                     let t0 = Instant::now();
                     job(&mut state);
                     state.busy += t0.elapsed();
+                    if !state.errors.is_empty() {
+                        flag.store(true, Ordering::SeqCst);
+                    }
                 }
                 state
             })
@@ -108,7 +115,13 @@ impl Output {
         Output {
             sender: Some(sender),
             thread: Some(thread),
+            failed,
         }
+    }
+
+    /// True once a frame, snapshot or log entry could not be written.
+    fn failed(&self) -> bool {
+        self.failed.load(Ordering::SeqCst)
     }
 
     fn send(&self, job: Job) {
@@ -225,10 +238,15 @@ pub fn run(req: &RunRequest, stop: &AtomicBool) -> Result<RunSummary, String> {
         let wall = wall.elapsed();
         let mut outputs = output.finish()?;
         outputs.recording = None;
-        let mut driven = driven?;
         if !outputs.errors.is_empty() {
-            return Err(outputs.errors.join("\n"));
+            let mut all = Vec::new();
+            if let Err(e) = &driven {
+                all.push(e.clone());
+            }
+            all.extend(outputs.errors.iter().cloned());
+            return Err(all.join("\n"));
         }
+        let mut driven = driven?;
         let mut movies = Vec::new();
         if config.output.movie && outputs.frames > 0 {
             for spec in &config.renders {
@@ -538,6 +556,12 @@ fn drive<V: Vector>(sim: &mut Simulation<V>, ctx: &Context) -> Result<Driven, St
         if ctx.stop.load(Ordering::Relaxed) {
             ending = Ending::Interrupted;
             break;
+        }
+        if ctx.output.failed() {
+            // The output thread's error is reported when it is joined.
+            bar.abandon();
+            ev.flush()?;
+            return Err("an output could not be written (the error follows)".into());
         }
     }
     bar.finish_and_clear();

@@ -73,7 +73,9 @@ fn a_short_run_writes_the_expected_frames_snapshots_and_rows() {
     );
     assert!(reported < 1e-3, "energy drift {reported}");
     // The summary holds the L1 errors against the exact solution, and they are small.
-    let l1 = summary.json["against_analytic"]["L1_density"].as_f64().unwrap();
+    let l1 = summary.json["against_analytic"]["L1_density"]
+        .as_f64()
+        .unwrap();
     assert!(l1 > 0.0 && l1 < 0.05, "L1 {l1}");
     let json: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
@@ -205,4 +207,24 @@ fn a_column_density_of_a_periodic_box_counts_every_particle_once() {
         (corner / lz - 1.0).abs() < 0.01,
         "column {corner} against L_z = {lz}"
     );
+}
+
+#[test]
+fn an_output_that_cannot_be_written_stops_the_run_with_its_error() {
+    let dir = fresh_dir("unwritable");
+    // A folder where the second snapshot should go: its rename fails.
+    std::fs::create_dir_all(dir.join("sod_00001.h5")).unwrap();
+    let e = crate::common::try_run("sod", SMALL_SOD, &dir)
+        .map(|_| ())
+        .unwrap_err();
+    assert!(
+        e.contains("cannot rename") && e.contains("sod_00001.h5"),
+        "{e}"
+    );
+    // The run stopped once the output thread had met the fault (after the jobs queued before
+    // it), not at t_end = 0.05.
+    let (_, rows) = timeseries::read(&dir.join("sod.ev")).unwrap();
+    let t_last = rows.last().unwrap()[0];
+    assert!(t_last > 0.025 && t_last < 0.049, "stopped at t = {t_last}");
+    assert!(!dir.join("summary.json").exists());
 }
