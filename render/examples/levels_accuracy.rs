@@ -3,7 +3,7 @@
 //!
 //!     CARGO_TARGET_DIR=/work/target-render cargo run -p phasma-render --release --example levels_accuracy
 //!
-//! (a) one particle, h = 9 to 100 pixels, at four sub-pixel offsets (errors over its footprint,
+//! (a) one particle, h = 8.5 to 100 pixels, at four sub-pixel offsets (errors over its footprint,
 //!     relative to its peak); (b) a uniform cubic lattice of 36³ particles filling [0, 1]³,
 //!     h = 1.2 × spacing, seen whole on 512² (h = 17 pixels) and on the pixels that give each H_MIN
 //!     its worst case (h just over 2 H_MIN pixels): column density and the slice z = 0.5,
@@ -69,7 +69,7 @@ fn main() {
     println!("(a) one particle, relative to its peak (worst of four offsets)");
     println!("| h [px] | H_MIN | level | vs single | vs exact | single vs exact |");
     println!("|---|---|---|---|---|---|");
-    for h_px in [9.0, 12.0, 17.0, 24.0, 33.0, 47.0, 100.0] {
+    for h_px in [8.5, 12.0, 17.0, 24.0, 33.0, 47.0, 64.5, 100.0] {
         let n = (2.0 * kernel.radius() * h_px) as usize + 64;
         let view = View::square([0.0, 0.0], 0.5 * n as f64, n);
         // Per H_MIN: (H_MIN, vs single, vs exact, single vs exact), worst over the offsets.

@@ -148,7 +148,7 @@ fn a_particle_and_its_periodic_image_fill_one_period_exactly() {
         for k in KERNELS {
             let opts = RenderOptions::default().with_kernel(k);
             // (R h < n/2 pixels: the particle and one image cover the view, inside it in y.)
-            for h_px in [9.0, 15.5] {
+            for h_px in [9.0, 13.5] {
                 let h = h_px * px;
                 let (x, y) = (1.0 - 0.4 * h, 0.01);
                 let a = one(&view, x, y, h, 1.0, &opts);
@@ -255,16 +255,42 @@ fn smooth_field_agrees_with_exact_mode() {
 }
 
 #[test]
+fn one_resolved_particle_matches_the_exact_mode() {
+    // The renderer's aim: fast and exact agree to 1e-3 of the peak where h ≫ pixel, with the
+    // levels on (the single-level fast mode is itself within 1e-3 from h ≈ 16 pixels). Worst
+    // cases: h just over 2^L H_MIN pixels (h_L ≈ 4), at and off pixel centres.
+    let k = Kernel::CubicM4;
+    for h_px in [16.2, 17.0, 20.0, 33.0, 47.0, 64.5, 100.0] {
+        let n = (2.0 * k.radius() * h_px) as usize + 40;
+        let view = View::square([0.0, 0.0], 0.5 * n as f64, n);
+        for off in [[0.0, 0.0], [0.31, -0.17], [0.5, 0.5], [-0.45, 0.02]] {
+            let a = one(&view, off[0], off[1], h_px, 1.0, &RenderOptions::default()).0;
+            let opts = RenderOptions::default().with_mode(Mode::Exact);
+            let b = one(&view, off[0], off[1], h_px, 1.0, &opts).0;
+            let peak = b.data.iter().fold(0.0f64, |m, &v| m.max(v));
+            let e = a
+                .data
+                .iter()
+                .zip(&b.data)
+                .fold(0.0f64, |m, (p, q)| m.max((p - q).abs()))
+                / peak;
+            assert!(e < 1e-3, "h={h_px}px off={off:?}: {e:.2e} of the peak");
+        }
+    }
+}
+
+#[test]
 fn one_large_particle_is_within_the_stated_error() {
     // H_MIN's figures: one particle differs from the single-level image by at most
-    // ~0.15 (coarse pixel / h)² of its peak (h spans H_MIN to 2 H_MIN coarse pixels): checked
-    // at 0.2 (coarse pixel / h)², level L = ⌊log₂(h / H_MIN pixels)⌋.
+    // ~0.25 (coarse pixel / h)⁴ of its peak for the cubic kernel, ~0.65 for Wendland C4 (h
+    // spans H_MIN to 2 H_MIN coarse pixels): checked at (coarse pixel / h)⁴, level
+    // L = ⌊log₂(h / H_MIN pixels)⌋; and no pixel is negative.
     for k in KERNELS {
         for h_px in [8.2, 15.9, 23.0, 70.0] {
             let n = (2.0 * k.radius() * h_px) as usize + 40;
             let view = View::square([0.0, 0.0], 0.5 * n as f64, n);
             let l = (h_px / H_MIN).log2().floor();
-            let bound = 0.2 * (2f64.powf(l) / h_px).powi(2);
+            let bound = (2f64.powf(l) / h_px).powi(4);
             for off in [[0.0, 0.0], [0.31, -0.17], [0.5, 0.5]] {
                 let a = one(&view, off[0], off[1], h_px, 1.0, &RenderOptions::default());
                 let b = one(&view, off[0], off[1], h_px, 1.0, &single());

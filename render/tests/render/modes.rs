@@ -16,11 +16,11 @@ fn fast_and_exact_agree_for_resolved_particles() {
         column_density(&p, &view, &RenderOptions::default().with_mode(Mode::Exact)).unwrap();
     let e = max_rel(&fast.data, &exact.data);
     assert!(e < 1e-3, "fast vs exact: {e}");
-    // The default multi-level fast mode draws them on grids of 4 pixels (h of 5 to 9.5 there):
-    // within 0.2 (4/h)² ≤ 6.4e-3 of a particle's peak (see H_MIN).
+    // The default multi-level fast mode draws them on grids of 4 pixels (h of 5 to 9.5 there),
+    // interpolated back by the six-point Lagrange prolongation: as close (see H_MIN).
     let fast = column_density(&p, &view, &RenderOptions::default()).unwrap();
     let e = max_rel(&fast.data, &exact.data);
-    assert!(e < 6.4e-3, "multi-level fast vs exact: {e}");
+    assert!(e < 1e-3, "multi-level fast vs exact: {e}");
 }
 
 /// The mean of F over the pixel ∩ support box by an N × N midpoint rule.

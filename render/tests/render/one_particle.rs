@@ -54,9 +54,9 @@ fn mass_is_conserved_for_any_h() {
 
 /// For h ≫ pixel both modes give the projected kernel at the pixel centres to 1e-3 of the peak
 /// (the pixel average differs from the centre value by ~ (pixel/h)²/4, so h ≥ 20 pixels) when
-/// every particle is sampled on the image (`multilevel` off). The default multi-level fast mode
-/// draws these particles on grids of 2^L pixels with h of H_MIN to 2·H_MIN of them, within
-/// 0.2 (2^L / h)² of the peak (see `H_MIN`): 8e-3 here.
+/// every particle is sampled on the image (`multilevel` off), and with the default multi-level
+/// fast mode, which draws these particles on grids of 2^L pixels with h of H_MIN to 2·H_MIN of
+/// them and interpolates them back (see `H_MIN`).
 #[test]
 fn resolved_profile_is_the_projected_kernel() {
     for k in Kernel::ALL {
@@ -79,14 +79,8 @@ fn resolved_profile_is_the_projected_kernel() {
                         worst = worst.max((g.at(i, j) - want).abs() / peak);
                     }
                 }
-                let l = (h_px / H_MIN).log2().floor();
-                let tol = if levels {
-                    0.2 * (2f64.powf(l) / h_px).powi(2)
-                } else {
-                    1e-3
-                };
                 assert!(
-                    worst < tol,
+                    worst < 1e-3,
                     "{k} {mode:?} levels {levels} h={h_px}px: profile error {worst}"
                 );
             }
