@@ -131,7 +131,7 @@ impl SceneFile {
     /// overrides. Every fault is reported, and nothing runs if there is one.
     pub fn load(what: &str, sets: &[String]) -> Result<SceneFile, OptionsError> {
         let path = Path::new(what);
-        let looks_like_file = what.ends_with(".toml") || path.exists();
+        let looks_like_file = what.ends_with(".toml") || path.is_file();
         let (source, name) = if looks_like_file {
             let text = std::fs::read_to_string(path)
                 .map_err(|e| OptionsError(vec![format!("cannot read scene file {what}: {e}")]))?;
