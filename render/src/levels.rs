@@ -29,8 +29,9 @@
 //!   [`RING`] coarse pixels wider on each side (the ring that can still reach the image through
 //!   the interpolation and its fix-up), prolonged without reflection and cut to the image at the
 //!   end. The image receives exactly the part of each such particle's multi-level footprint
-//!   that lies on it (fixed up within the image): two views side by side (split at a multiple of 2^L pixels) receive together exactly its
-//!   mass. That share differs from the single-level one by the level's interpolation error.
+//!   that lies on it (fixed up within the image): two views side by side (split at a multiple
+//!   of 2^L pixels) receive together exactly its mass. That share differs from the single-level
+//!   one by the level's interpolation error.
 //!   These particles use only levels whose pixels tile the image (2^L divides its width and
 //!   height), so that in a view of exactly one period of a periodic box a particle across one
 //!   edge and its periodic image across the other still put exactly its mass into the image.
@@ -46,8 +47,8 @@ use rayon::prelude::*;
 ///
 /// It trades accuracy for speed: a large particle costs ~(2R h_L)² pixels, h_L (its smoothing
 /// length in pixels of its level) being between H_MIN and 2·H_MIN, and its error, with the
-/// six-point Lagrange prolongation ([`WEIGHTS`]), falls as ~1/h_L⁴. With 4, a single particle
-/// stays within 1e-3 of its peak of the single-level image in the worst case (h just over
+/// six-point Lagrange prolongation (`WEIGHTS` in levels.rs), falls as ~1/h_L⁴. With 4, a single
+/// particle stays within 1e-3 of its peak of the single-level image in the worst case (h just over
 /// 2^L·H_MIN pixels), and within 1e-3 of the exact mode wherever the single-level fast mode is
 /// (h ≳ 16 pixels; below, the single-level mode's own point sampling, ~(pixel/h)²/4 of the peak,
 /// dominates, and the levels add nothing to it); with 3 a particle with h just over 12 pixels
@@ -390,28 +391,33 @@ fn prolong_add<const C: usize>(
     clamp: Option<usize>,
 ) {
     let fny = fine.len() / fnx;
-    // Along y: fine rows at coarse resolution in x.
+    // Along y: fine rows at coarse resolution in x, and per row the columns where channel r is
+    // negative.
     let mut mix = vec![[0.0f64; C]; fny * cnx];
-    mix.par_chunks_mut(cnx).enumerate().for_each(|(j, m)| {
-        for &(q, w) in sy.of(j) {
-            let src = &coarse[q as usize * cnx..][..cnx];
-            for (x, a) in m.iter_mut().zip(src) {
-                for c in 0..C {
-                    x[c] += w * a[c];
+    let negs: Vec<Vec<usize>> = mix
+        .par_chunks_mut(cnx)
+        .enumerate()
+        .map(|(j, m)| {
+            for &(q, w) in sy.of(j) {
+                let src = &coarse[q as usize * cnx..][..cnx];
+                for (x, a) in m.iter_mut().zip(src) {
+                    for c in 0..C {
+                        x[c] += w * a[c];
+                    }
                 }
             }
-        }
-    });
-    if let Some(r) = clamp {
-        // Per row, the columns where channel r is negative; then the pixels within FIX_REACH
-        // of them along y are fixed up, from the values before any fix.
-        let negs: Vec<Vec<usize>> = mix
-            .par_chunks(cnx)
-            .map(|m| (0..cnx).filter(|&i| m[i][r] < 0.0).collect())
-            .collect();
-        if negs.iter().any(|n| !n.is_empty()) {
+            match clamp {
+                Some(r) => (0..cnx).filter(|&i| m[i][r] < 0.0).collect(),
+                None => Vec::new(),
+            }
+        })
+        .collect();
+    // The fix-up along y of the pixels within FIX_REACH of those, from the values before any
+    // fix; applied to each row as the pass along x reads it.
+    let fixes: Vec<Vec<(usize, [f64; C])>> = match clamp {
+        Some(r) if negs.iter().any(|n| !n.is_empty()) => {
             let reach = FIX_REACH as usize;
-            let fixes: Vec<Vec<(usize, [f64; C])>> = (0..fny)
+            (0..fny)
                 .into_par_iter()
                 .map(|j| {
                     let mut cols: Vec<usize> = negs
@@ -433,19 +439,22 @@ fn prolong_add<const C: usize>(
                         })
                         .collect()
                 })
-                .collect();
-            mix.par_chunks_mut(cnx).zip(fixes).for_each(|(m, f)| {
-                for (i, a) in f {
-                    m[i] = a;
-                }
-            });
+                .collect()
         }
-    }
+        _ => Vec::new(),
+    };
     // Along x, into a line that is fixed up before it is added to the fine row.
     fine.par_chunks_mut(fnx).enumerate().for_each_init(
-        || vec![[0.0f64; C]; fnx],
-        |line, (j, row)| {
-            let mix = &mix[j * cnx..][..cnx];
+        || (vec![[0.0f64; C]; fnx], vec![[0.0f64; C]; cnx]),
+        |(line, own), (j, row)| {
+            let mut mix = &mix[j * cnx..][..cnx];
+            if let Some(f) = fixes.get(j).filter(|f| !f.is_empty()) {
+                own.copy_from_slice(mix);
+                for &(i, a) in f {
+                    own[i] = a;
+                }
+                mix = own;
+            }
             line.fill([0.0; C]);
             for i in (0..sx.lo).chain(sx.hi..fnx) {
                 for &(p, w) in sx.of(i) {

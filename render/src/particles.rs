@@ -147,9 +147,9 @@ pub struct RenderOptions {
     pub tile: usize,
     /// Fast mode only: `Some(H)` draws each particle whose smoothing length spans at least 2H
     /// pixels on a coarser grid, with pixels 2^L times larger such that h spans H to 2H of them,
-    /// and interpolates the coarse grids back onto the image (bilinear, mass-conserving). The
-    /// work per large particle becomes ~H² instead of ~h², at a relative cost in accuracy of
-    /// ~(1/H)² (figures at [`H_MIN`](crate::H_MIN), the default). `None`: every particle is
+    /// and interpolates the coarse grids back onto the image (six-point Lagrange, mass-conserving,
+    /// non-negative). The work per large particle becomes ~H² instead of ~h², at a relative cost
+    /// in accuracy of ~(1/H)⁴ (figures at [`H_MIN`](crate::H_MIN), the default). `None`: every particle is
     /// sampled at every pixel centre of the image. Must be at least 1.
     pub multilevel: Option<f64>,
 }

@@ -183,7 +183,7 @@ fn share_of_a_particle_across_the_edge_matches_the_single_level_one() {
         }
     }
     eprintln!("on-image share across the edge: differs by at most {worst:.1e} of the mass");
-    assert!(worst < 2e-3, "{worst}");
+    assert!(worst < 5e-4, "{worst}");
 }
 
 /// A periodic cubic lattice of n³ particles in [0, 1]³ at density 2, with its images in x and y.
@@ -225,8 +225,8 @@ fn rel(a: &Grid, b: &Grid) -> (f64, f64) {
 #[test]
 fn smooth_field_agrees_with_exact_mode() {
     // The documented figures (H_MIN): a lattice with h = 1.2 × spacing differs from the exact
-    // mode by ~5e-4 rms and ~2.5e-3 at most, where h spans just over H_MIN pixels of its level
-    // (the worst case) or 2·H_MIN. Checked here at 1e-3 rms and 5e-3 at most.
+    // mode by ~1.5e-4 rms and ~4.5e-4 at most, where h spans just over H_MIN pixels of its level
+    // (the worst case) or 2·H_MIN. Checked here at 3e-4 rms and 1e-3 at most.
     let [x, y, z, m, h] = lattice(16);
     let p = Particles::new_3d(&x, &y, &z, &m, &h);
     let h_px = |res: usize| 1.2 / 16.0 * res as f64;
@@ -248,8 +248,8 @@ fn smooth_field_agrees_with_exact_mode() {
                 "lattice h = {:.1} px {what}: vs exact {max:.1e} / {rms:.1e}, vs single level {smax:.1e} / {srms:.1e}",
                 h_px(res)
             );
-            assert!(rms < 1e-3 && max < 5e-3, "{res}² {what}: {max} / {rms}");
-            assert!(srms < 1e-3 && smax < 5e-3, "{res}² {what}: {smax} / {srms}");
+            assert!(rms < 3e-4 && max < 1e-3, "{res}² {what}: {max} / {rms}");
+            assert!(srms < 3e-4 && smax < 1e-3, "{res}² {what}: {smax} / {srms}");
         }
     }
 }
