@@ -108,6 +108,10 @@ fn mp4(dir: &Path, prefix: &str, frames: &[PathBuf], fps: usize) -> Result<Movie
             &fps.to_string(),
             "-c:v",
             "libx264",
+            // Encoding runs after the run: veryfast is ~3× quicker than the default preset at a
+            // similar size for these smooth maps.
+            "-preset",
+            "veryfast",
             "-pix_fmt",
             "yuv420p",
             "-vf",
