@@ -78,6 +78,18 @@ use rayon::prelude::*;
 /// H_MIN = 6 costs 2.2 times the CPU time of 4 on the 36³ lattice at 512².
 pub const H_MIN: f64 = 4.0;
 
+/// The default H_MIN of each kernel: [`H_MIN`] for the cubic and quintic splines, 6 for
+/// Wendland C4, whose single-particle error at H_MIN = 4 reaches 1.7e-3 (h = 33 px) and 2.5e-3
+/// (h = 64.5 px) of the peak against the exact mode; at 6 it is at most 6.4e-4 from h = 24 px up
+/// and never worse than the single-level fast mode's own 1.3e-3 at h = 17 px
+/// (`cargo run --release -p phasma-render --example levels_accuracy -- wendland-c4`).
+pub fn default_h_min(kernel: crate::Kernel) -> f64 {
+    match kernel {
+        crate::Kernel::WendlandC4 => 6.0,
+        crate::Kernel::CubicM4 | crate::Kernel::QuinticM6 => H_MIN,
+    }
+}
+
 /// Levels stop where the image would be less than this many coarse pixels across (its longer
 /// side): particles larger than that are drawn there with h of more than H_MIN coarse pixels
 /// (their visible part is a small piece of their kernel's top, drawn finely enough).

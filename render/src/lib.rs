@@ -32,7 +32,7 @@ pub use colour::{ColourScale, Limits, Scale};
 pub use error::{RenderError, Result};
 pub use grid::Grid;
 pub use kernel::{CubicM4, Kernel, KernelShape, QuinticM6, WendlandC4};
-pub use levels::H_MIN;
+pub use levels::{H_MIN, default_h_min};
 pub use particles::{Particles, RenderOptions};
 pub use plot::{Annotation, Layout, LinePlot, Style1D, figure, line_plot, save};
 pub use project::{Weighting, column_density, project};

@@ -166,7 +166,12 @@ impl Default for RenderOptions {
 }
 
 impl RenderOptions {
+    /// The kernel; a `multilevel` still at the old kernel's default moves to the new one's
+    /// ([`default_h_min`](crate::default_h_min)).
     pub fn with_kernel(mut self, kernel: Kernel) -> Self {
+        if self.multilevel == Some(crate::levels::default_h_min(self.kernel)) {
+            self.multilevel = Some(crate::levels::default_h_min(kernel));
+        }
         self.kernel = kernel;
         self
     }

@@ -258,14 +258,29 @@ fn smooth_field_agrees_with_exact_mode() {
 fn one_resolved_particle_matches_the_exact_mode() {
     // The renderer's aim: fast and exact agree to 1e-3 of the peak where h ≫ pixel, with the
     // levels on (the single-level fast mode is itself within 1e-3 from h ≈ 16 pixels). Worst
-    // cases: h just over 2^L H_MIN pixels (h_L ≈ 4), at and off pixel centres.
-    let k = Kernel::CubicM4;
-    for h_px in [16.2, 17.0, 20.0, 33.0, 47.0, 64.5, 100.0] {
+    // cases: h just over 2^L H_MIN pixels (h_L ≈ 4), at and off pixel centres. Every kernel,
+    // each with its default H_MIN (Wendland C4 takes 6: its single-level fast mode reaches
+    // 1e-3 of the exact one only from h ≈ 24 pixels, so its cases start there).
+    for k in KERNELS {
+        let sizes: &[f64] = match k {
+            Kernel::WendlandC4 => &[24.5, 33.0, 47.0, 64.5, 100.0],
+            _ => &[16.2, 17.0, 20.0, 33.0, 47.0, 64.5, 100.0],
+        };
+        one_kernel_matches_exact(k, sizes);
+    }
+}
+
+fn one_kernel_matches_exact(k: Kernel, sizes: &[f64]) {
+    for &h_px in sizes {
         let n = (2.0 * k.radius() * h_px) as usize + 40;
         let view = View::square([0.0, 0.0], 0.5 * n as f64, n);
         for off in [[0.0, 0.0], [0.31, -0.17], [0.5, 0.5], [-0.45, 0.02]] {
-            let a = one(&view, off[0], off[1], h_px, 1.0, &RenderOptions::default()).0;
-            let opts = RenderOptions::default().with_mode(Mode::Exact);
+            let fast = RenderOptions::default().with_kernel(k);
+            assert_eq!(fast.multilevel, Some(default_h_min(k)));
+            let a = one(&view, off[0], off[1], h_px, 1.0, &fast).0;
+            let opts = RenderOptions::default()
+                .with_kernel(k)
+                .with_mode(Mode::Exact);
             let b = one(&view, off[0], off[1], h_px, 1.0, &opts).0;
             let peak = b.data.iter().fold(0.0f64, |m, &v| m.max(v));
             let e = a
@@ -274,7 +289,10 @@ fn one_resolved_particle_matches_the_exact_mode() {
                 .zip(&b.data)
                 .fold(0.0f64, |m, (p, q)| m.max((p - q).abs()))
                 / peak;
-            assert!(e < 1e-3, "h={h_px}px off={off:?}: {e:.2e} of the peak");
+            assert!(
+                e < 1e-3,
+                "{k:?} h={h_px}px off={off:?}: {e:.2e} of the peak"
+            );
         }
     }
 }
