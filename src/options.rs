@@ -646,7 +646,8 @@ impl<'a> Visitor<'a> {
     ) {
         if let Some(found) = self.lookup(key) {
             match (real_array::<N>(found.value), found.value.as_str()) {
-                (Some(xs), _) => *value = Some(xs),
+                (Some(xs), _) if xs.iter().all(|x| x.is_finite()) => *value = Some(xs),
+                (Some(_), _) => self.error(&found, key, "every element must be finite".into()),
                 (None, Some(s)) if s == none_word => *value = None,
                 _ => self.error(
                     &found,

@@ -125,9 +125,11 @@ impl Output {
     }
 
     fn send(&self, job: Job) {
-        if let Some(s) = &self.sender {
-            // A send fails only if the thread died; its panic is reported at `finish`.
-            let _ = s.send(job);
+        if let Some(s) = &self.sender
+            && s.send(job).is_err()
+        {
+            // The thread died: stop the run; its panic is reported at `finish`.
+            self.failed.store(true, Ordering::SeqCst);
         }
     }
 
@@ -148,7 +150,7 @@ pub fn run(req: &RunRequest, stop: &AtomicBool) -> Result<RunSummary, String> {
             let header = snapshot::read_header(path)?;
             let label = format!("{} (its stored scene file)", path.display());
             let config =
-                SceneFile::from_text(&label, &header.scene_toml, &header.scene_name, &req.sets)
+                SceneFile::from_text(&label, &header.scene_toml, &header.run_name, &req.sets)
                     .map_err(|e| e.to_string())?;
             (config, Some((path.clone(), header)))
         }
@@ -175,10 +177,14 @@ pub fn run(req: &RunRequest, stop: &AtomicBool) -> Result<RunSummary, String> {
         .thread_name(|i| format!("phasma-render-{i}"))
         .build()
         .map_err(|e| format!("cannot start the render threads: {e}"))?;
-    let out_dir = req
-        .out
-        .clone()
-        .unwrap_or_else(|| Path::new("out").join(&config.name));
+    // A restart continues in the snapshot's folder unless told otherwise.
+    let out_dir = req.out.clone().unwrap_or_else(|| match &restart_header {
+        Some((path, _)) => path
+            .parent()
+            .filter(|p| !p.as_os_str().is_empty())
+            .map_or_else(|| PathBuf::from("."), Path::to_path_buf),
+        None => Path::new("out").join(&config.name),
+    });
     std::fs::create_dir_all(&out_dir)
         .map_err(|e| format!("cannot create the output folder {}: {e}", out_dir.display()))?;
     let scene_toml = config.to_toml();
@@ -388,6 +394,10 @@ fn drive<V: Vector>(sim: &mut Simulation<V>, ctx: &Context) -> Result<Driven, St
         None => (0, 0),
     };
     let ev_path = ctx.out_dir.join(format!("{name}.ev"));
+    if restarted {
+        // Rows after the snapshot (a later part of the old run) give way to the new ones.
+        crate::output::timeseries::truncate_after(&ev_path, sim.time)?;
+    }
     let mut ev = EvFile::open(&ev_path, restarted)?;
     sim.initialise();
     let start = sim.diagnostics();
@@ -397,14 +407,14 @@ fn drive<V: Vector>(sim: &mut Simulation<V>, ctx: &Context) -> Result<Driven, St
     // A snapshot written here and now (the final state, or a faulty one), not queued.
     let write_now = |sim: &Simulation<V>, k: usize, frames: usize| {
         let path = snapshot_path(k);
-        let data = SnapshotData::capture(sim, cfg.scene.name(), ctx.scene_toml, k, frames);
+        let data = SnapshotData::capture(sim, cfg.scene.name(), name, ctx.scene_toml, k, frames);
         let written = snapshot::write(&path, &data);
         (path, written)
     };
 
     let queue_snapshot = |sim: &Simulation<V>, k: usize, frames: usize, handoff: &mut Duration| {
         let t0 = Instant::now();
-        let data = SnapshotData::capture(sim, cfg.scene.name(), ctx.scene_toml, k, frames);
+        let data = SnapshotData::capture(sim, cfg.scene.name(), name, ctx.scene_toml, k, frames);
         let path = snapshot_path(k);
         ctx.output.send(Box::new(
             move |o: &mut OutputThread| match snapshot::write(&path, &data) {
@@ -485,13 +495,14 @@ fn drive<V: Vector>(sim: &mut Simulation<V>, ctx: &Context) -> Result<Driven, St
     let mut last_frame_time = f64::NAN;
     if !restarted {
         ev.row(&start)?;
-        queue_snapshot(sim, dump_index, frame_index, &mut handoff);
-        dump_index += 1;
+        // The frame first, so the snapshot counts it (a restart from it starts at frame 1).
         if out.render_every > 0.0 || out.render_every_steps > 0 {
             queue_frame(sim, frame_index, &mut handoff);
             frame_index += 1;
             last_frame_time = sim.time;
         }
+        queue_snapshot(sim, dump_index, frame_index, &mut handoff);
+        dump_index += 1;
     }
     if let Some(rec) = ctx.recording {
         rec.diagnostics(&start)?;

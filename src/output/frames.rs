@@ -179,25 +179,24 @@ impl FrameData {
         };
         for i in 0..self.real {
             let (x, r) = (coords(self, i), self.reach * self.h[i]);
-            // Per axis the shift this particle may need: +L near the lower face, −L near the
-            // upper one; every combination of the needed shifts but none is an image.
-            let shift: [f64; 3] = std::array::from_fn(|k| {
-                if !axes[k] {
-                    0.0
-                } else if x[k] - self.box_min[k] < r {
-                    size[k]
-                } else if self.box_max[k] - x[k] < r {
-                    -size[k]
-                } else {
-                    0.0
-                }
+            // Per axis the shifts this particle needs: +L near the lower face, −L near the upper
+            // one (both when its kernel spans more than half the box); every combination of
+            // them but no shift at all is an image.
+            let shifts: [[f64; 3]; 3] = std::array::from_fn(|k| {
+                let near_lower = axes[k] && x[k] - self.box_min[k] < r;
+                let near_upper = axes[k] && self.box_max[k] - x[k] < r;
+                [
+                    0.0,
+                    if near_lower { size[k] } else { f64::NAN },
+                    if near_upper { -size[k] } else { f64::NAN },
+                ]
             });
-            for combo in 1..8usize {
-                if (0..3).any(|k| (combo >> k) & 1 == 1 && shift[k] == 0.0) {
+            for combo in 1..27usize {
+                let pick = [combo % 3, (combo / 3) % 3, combo / 9];
+                let s: [f64; 3] = std::array::from_fn(|k| shifts[k][pick[k]]);
+                if s.iter().any(|v| v.is_nan()) {
                     continue;
                 }
-                let s: [f64; 3] =
-                    std::array::from_fn(|k| if (combo >> k) & 1 == 1 { shift[k] } else { 0.0 });
                 out.x.push(x[0] + s[0]);
                 if self.dim >= 2 {
                     out.y.push(x[1] + s[1]);

@@ -32,7 +32,7 @@ pub fn frames_before(dir: &Path, prefix: &str, end: usize) -> Result<Vec<PathBuf
                 .strip_prefix(prefix)?
                 .strip_prefix('_')?
                 .strip_suffix(".png")?;
-            if digits.len() == 5 && digits.bytes().all(|b| b.is_ascii_digit()) {
+            if digits.len() >= 5 && digits.bytes().all(|b| b.is_ascii_digit()) {
                 let index: usize = digits.parse().ok()?;
                 (index < end).then(|| (index as u64, e.path()))
             } else {

@@ -22,6 +22,8 @@ pub struct SnapshotHeader {
     pub time: f64,
     pub state: StepState,
     pub scene_name: String,
+    /// The run's name (output files are NAME_00003.h5): the scene file's stem or the scene.
+    pub run_name: String,
     /// The full scene file the run was started with.
     pub scene_toml: String,
     pub kernel: String,
@@ -45,6 +47,7 @@ impl<V: Vector> SnapshotData<V> {
     pub fn capture(
         sim: &Simulation<V>,
         scene_name: &str,
+        run_name: &str,
         scene_toml: &str,
         dump_index: usize,
         frame_index: usize,
@@ -55,6 +58,7 @@ impl<V: Vector> SnapshotData<V> {
                 time: sim.time,
                 state: sim.step_state(),
                 scene_name: scene_name.into(),
+                run_name: run_name.into(),
                 scene_toml: scene_toml.into(),
                 kernel: sim.hydro.kernel.name().into(),
                 hfact: sim.hydro.hfact,
@@ -211,6 +215,7 @@ fn write_file<V: Vector>(path: &Path, data: &SnapshotData<V>) -> Result<(), Stri
         ("Code", "Phasma".to_string()),
         ("CodeVersion", h.code_version.clone()),
         ("Scene", h.scene_name.clone()),
+        ("RunName", h.run_name.clone()),
         ("SceneFile", h.scene_toml.clone()),
         ("Kernel", h.kernel.clone()),
     ];
@@ -362,12 +367,19 @@ pub fn read_header(path: &Path) -> Result<SnapshotHeader, String> {
             },
         },
         scene_name: text("Scene")?,
+        run_name: text("RunName")?,
         scene_toml: text("SceneFile")?,
         kernel: text("Kernel")?,
         hfact: real("Hfact")?,
         gamma: real("Gamma")?,
-        dump_index: int("DumpIndex")? as usize,
-        frame_index: int("FrameIndex")? as usize,
+        dump_index: usize::try_from(int("DumpIndex")?)
+            .ok()
+            .filter(|&d| d < 1 << 40)
+            .ok_or_else(|| format!("{}: absurd /Phasma/DumpIndex", path.display()))?,
+        frame_index: usize::try_from(int("FrameIndex")?)
+            .ok()
+            .filter(|&f| f < 1 << 40)
+            .ok_or_else(|| format!("{}: absurd /Phasma/FrameIndex", path.display()))?,
         code_version: text("CodeVersion")?,
     })
 }
@@ -430,6 +442,13 @@ pub fn read_particles<V: Vector>(path: &Path) -> Result<Particles<V>, String> {
             .dataset("ParticleKind")
             .and_then(|d| d.read_raw())
             .map_err(e("PartType0/ParticleKind"))?;
+        if raw.len() != n {
+            return Err(format!(
+                "{}: PartType0/ParticleKind has {} values for {n} particles",
+                path.display(),
+                raw.len()
+            ));
+        }
         let kinds: Result<Vec<ParticleKind>, String> = raw
             .iter()
             .map(|&k| match k {

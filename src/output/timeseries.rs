@@ -82,3 +82,27 @@ pub fn read(path: &Path) -> Result<(Vec<String>, Vec<Vec<f64>>), String> {
     }
     Ok((names, rows))
 }
+
+/// Drops the rows of an existing .ev file whose time is later than `t` (a restart from an
+/// earlier snapshot); a missing file is left missing.
+pub fn truncate_after(path: &Path, t: f64) -> Result<(), String> {
+    let Ok(text) = std::fs::read_to_string(path) else {
+        return Ok(());
+    };
+    let kept: String = text
+        .lines()
+        .filter(|line| {
+            line.starts_with('#')
+                || line
+                    .split_whitespace()
+                    .next()
+                    .and_then(|v| v.parse::<f64>().ok())
+                    .is_none_or(|time| time <= t)
+        })
+        .map(|line| format!("{line}\n"))
+        .collect();
+    if kept.len() != text.len() {
+        crate::output::write_text_atomic(path, &kept)?;
+    }
+    Ok(())
+}

@@ -221,10 +221,10 @@ fn an_output_that_cannot_be_written_stops_the_run_with_its_error() {
         e.contains("cannot rename") && e.contains("sod_00001.h5"),
         "{e}"
     );
-    // The run stopped once the output thread had met the fault (after the jobs queued before
-    // it), not at t_end = 0.05.
+    // The run stops at the first step after the output thread met the fault; how far it got
+    // depends on how far drawing lags (this 1D run may even finish first), so only the end is
+    // checked: no summary of a run whose outputs failed.
     let (_, rows) = timeseries::read(&dir.join("sod.ev")).unwrap();
-    let t_last = rows.last().unwrap()[0];
-    assert!(t_last > 0.025 && t_last < 0.049, "stopped at t = {t_last}");
+    assert!(rows.last().unwrap()[0] > 0.025);
     assert!(!dir.join("summary.json").exists());
 }

@@ -144,6 +144,11 @@ fn an_out_of_range_value_names_the_range() {
         e,
         "--set setup.nx_left=2: setup.nx_left = 2: out of range: must be a whole number in [8, 100000]"
     );
+    let e = load_err("scene = \"sedov\"\n", &["render.0.extent=[0, inf, 0, 1]"]);
+    assert_eq!(
+        e,
+        "--set render.0.extent=[0, inf, 0, 1]: render.0.extent = [0, inf, 0, 1]: every element must be finite"
+    );
     let e = load_err("scene = \"sod\"\n", &["setup.dimension=2"]);
     assert_eq!(e, "setup.dimension: sod runs in 1D or 3D only, not 2D");
 }

@@ -67,7 +67,11 @@ fn a_snapshot_reloads_into_the_same_arrays_in_the_gadget_layout() {
         sim.step(1.0);
     }
     let path = dir.join("snap.h5");
-    snapshot::write(&path, &SnapshotData::capture(&sim, "sod", &toml, 7, 11)).unwrap();
+    snapshot::write(
+        &path,
+        &SnapshotData::capture(&sim, "sod", "sod", &toml, 7, 11),
+    )
+    .unwrap();
     let back = snapshot::read_particles::<glam::DVec3>(&path).unwrap();
     assert_same(&sim.particles, &back, "reload");
     let header = snapshot::read_header(&path).unwrap();
@@ -208,7 +212,14 @@ fn a_non_finite_value_stops_the_run_naming_the_particle_quantity_and_step() {
         panic!("1D")
     };
     let bad = dir.join("bad.h5");
-    let mut data = SnapshotData::capture(&sim, "sod", &header.scene_toml, 1, header.frame_index);
+    let mut data = SnapshotData::capture(
+        &sim,
+        "sod",
+        "sod",
+        &header.scene_toml,
+        1,
+        header.frame_index,
+    );
     data.header.state = header.state;
     data.header.time = header.time;
     data.particles = p;
@@ -245,4 +256,45 @@ fn a_non_finite_value_stops_the_run_naming_the_particle_quantity_and_step() {
     let saved = out.join("sod_00002.h5");
     assert!(snapshot::read_header(&saved).is_ok());
     drop(summary);
+}
+
+#[test]
+fn a_restart_keeps_the_run_name_and_numbers_on_from_snapshot_zero() {
+    let dir = fresh_dir("restart-name");
+    let file = dir.join("my_tube.toml");
+    std::fs::write(&file, "scene = \"sod\"\n").unwrap();
+    let first = dir.join("first");
+    let sets: Vec<&str> = SMALL_SOD.to_vec();
+    run(file.to_str().unwrap(), &sets, &first);
+    assert!(first.join("my_tube_00000.h5").exists());
+    // From snapshot 0 into another folder: the name, the snapshot and frame numbers go on.
+    let second = dir.join("second");
+    std::fs::create_dir_all(&second).unwrap();
+    // A stale .ev row from "later" must not survive the restart.
+    std::fs::copy(first.join("my_tube.ev"), second.join("my_tube.ev")).unwrap();
+    let stop = AtomicBool::new(false);
+    let again = phasma::pipeline::run(
+        &RunRequest {
+            restart: Some(first.join("my_tube_00000.h5")),
+            out: Some(second.clone()),
+            threads: Some(2),
+            ..RunRequest::default()
+        },
+        &stop,
+    )
+    .unwrap();
+    assert_eq!(again.json["name"], "my_tube");
+    assert!(second.join("my_tube_00001.h5").exists());
+    assert!(
+        !second.join("density_00000.png").exists(),
+        "frame 0 is the original run's"
+    );
+    assert!(second.join("density_00001.png").exists());
+    let (_, rows) = phasma::output::timeseries::read(&second.join("my_tube.ev")).unwrap();
+    let times: Vec<f64> = rows.iter().map(|r| r[0]).collect();
+    assert!(
+        times.windows(2).all(|w| w[1] > w[0]),
+        "times go forwards only"
+    );
+    assert_eq!(times[0], 0.0);
 }
