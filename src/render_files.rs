@@ -171,105 +171,79 @@ fn kernel_for_hfact(hfact: f64) -> Kernel {
     }
 }
 
-/// A Phasma HDF5 snapshot as render data (the gas: fixed boundary particles are left out).
+/// A Phasma HDF5 snapshot as render data, through the pipeline's own capture (the gas: fixed
+/// boundary particles are left out; periodic boxes get their images per view).
 pub fn from_snapshot(path: &Path) -> Result<FrameData, String> {
-    use crate::particles::ParticleKind;
+    use crate::boundary::Domain;
+    use crate::output::render_spec::QUANTITIES;
     let header = snapshot::read_header(path)?;
     let kernel: Kernel = header
         .kernel
         .parse()
         .map_err(|_| format!("{}: unknown kernel '{}'", path.display(), header.kernel))?;
+    // α where the snapshot has no α array (switch off): the scene file's alpha_max.
+    let mut scene = crate::scene_file::SceneFile::from_text(
+        &format!("{} (its stored scene file)", path.display()),
+        &header.scene_toml,
+        &header.run_name,
+        &[],
+    )
+    .map_err(|e| e.to_string())?;
+    let alpha_max = scene.scene.physics().shock.alpha_max;
+    let f = hdf5_metno::File::open(path).map_err(|e| format!("{}: {e}", path.display()))?;
+    let group = f
+        .group("Phasma")
+        .map_err(|e| format!("{}: {e}", path.display()))?;
+    let read = |name: &str| -> Result<Vec<f64>, String> {
+        group
+            .attr(name)
+            .and_then(|a| a.read_raw())
+            .map_err(|e| format!("{}: /Phasma/{name}: {e}", path.display()))
+            .and_then(|v: Vec<f64>| {
+                if v.len() == 3 {
+                    Ok(v)
+                } else {
+                    Err(format!(
+                        "{}: /Phasma/{name} must hold 3 values",
+                        path.display()
+                    ))
+                }
+            })
+    };
+    let (lo, hi) = (read("BoxMin")?, read("BoxMax")?);
+    let periodic: Vec<i32> = group
+        .attr("Periodic")
+        .and_then(|a| a.read_raw())
+        .map_err(|e| format!("{}: /Phasma/Periodic: {e}", path.display()))?;
+    if periodic.len() != 3 {
+        return Err(format!(
+            "{}: /Phasma/Periodic must hold 3 values",
+            path.display()
+        ));
+    }
+    let flags = [periodic[0] != 0, periodic[1] != 0, periodic[2] != 0];
+    let all: Vec<Quantity> = QUANTITIES.iter().map(|q| q.1).collect();
+    let at = (header.time, header.state.steps);
     macro_rules! load {
         ($v:ty) => {{
             let p = snapshot::read_particles::<$v>(path)?;
-            let keep: Vec<usize> = (0..p.len())
-                .filter(|&i| {
-                    p.kind
-                        .as_ref()
-                        .is_none_or(|k| k[i] != ParticleKind::Boundary)
-                })
-                .collect();
-            let dim = <$v as Vector>::DIM;
-            let axis = |k: usize| -> Vec<f64> {
-                if k < dim {
-                    keep.iter().map(|&i| p.x[i][k]).collect()
-                } else {
-                    Vec::new()
+            let corner = |c: &[f64]| {
+                let mut v = <$v as Vector>::ZERO;
+                for k in 0..<$v as Vector>::DIM {
+                    v[k] = c[k];
                 }
+                v
             };
-            let pick = |v: &[f64]| -> Vec<f64> { keep.iter().map(|&i| v[i]).collect() };
-            let mut fields = vec![
-                (Quantity::Pressure, pick(&p.p)),
-                (Quantity::SoundSpeed, pick(&p.cs)),
-                (Quantity::SmoothingLength, pick(&p.h)),
-                (Quantity::DivV, pick(&p.divv)),
-                (
-                    Quantity::Speed,
-                    keep.iter().map(|&i| p.v[i].length()).collect(),
-                ),
-            ];
-            for (k, q) in [Quantity::Vx, Quantity::Vy, Quantity::Vz]
-                .into_iter()
-                .enumerate()
-            {
-                fields.push((
-                    q,
-                    keep.iter()
-                        .map(|&i| if k < dim { p.v[i][k] } else { 0.0 })
-                        .collect(),
-                ));
-            }
-            if let Some(u) = &p.u {
-                fields.push((Quantity::ThermalEnergy, pick(u)));
-            }
-            if let Some(a) = &p.alpha {
-                fields.push((Quantity::Alpha, pick(a)));
-            }
-            FrameData {
-                dim,
-                time: header.time,
-                step: header.state.steps,
-                kernel,
-                x: axis(0),
-                y: axis(1),
-                z: axis(2),
-                m: pick(&p.m),
-                h: pick(&p.h),
-                rho: pick(&p.rho),
-                id: keep.iter().map(|&i| p.id[i]).collect(),
-                real: keep.len(),
-                periodic: [false; 3],
-                box_min: DVec3::ZERO,
-                box_max: DVec3::ZERO,
-                reach: kernel.radius(),
-                units: None,
-                fields,
-            }
+            let domain = Domain::mixed(corner(&lo), corner(&hi), flags);
+            FrameData::from_particles(&p, &domain, kernel, alpha_max, at, &all)
         }};
     }
-    let mut data = match header.dimension {
+    Ok(match header.dimension {
         1 => load!(crate::dim::V1),
         2 => load!(glam::DVec2),
         3 => load!(glam::DVec3),
         d => return Err(format!("{}: dimension {d}", path.display())),
-    };
-    // The box, for periodic images and the default extent.
-    let f = hdf5_metno::File::open(path).map_err(|e| format!("{}: {e}", path.display()))?;
-    if let Ok(group) = f.group("Phasma") {
-        let read = |name: &str| -> Option<Vec<f64>> { group.attr(name).ok()?.read_raw().ok() };
-        let periodic: Option<Vec<i32>> =
-            group.attr("Periodic").ok().and_then(|a| a.read_raw().ok());
-        if let (Some(lo), Some(hi), Some(per)) = (read("BoxMin"), read("BoxMax"), periodic)
-            && lo.len() == 3
-            && hi.len() == 3
-            && per.len() == 3
-        {
-            data.box_min = DVec3::new(lo[0], lo[1], lo[2]);
-            data.box_max = DVec3::new(hi[0], hi[1], hi[2]);
-            data.periodic = std::array::from_fn(|k| k < data.dim && per[k] != 0);
-        }
-    }
-    Ok(data)
+    })
 }
 
 /// Reads any supported file as render data.

@@ -1,12 +1,13 @@
 //! Frames: a copy of the arrays the renders need (taken between steps, so the solver can go on),
 //! and the drawing of one configured render of that copy into a PNG (and optionally its grid).
 
+use crate::boundary::Domain;
 use crate::dim::Vector;
 use crate::integrate::Simulation;
 use crate::output::render_spec::{
     FrameStyle, Plane, ProfileAxis, Quantity, RenderKind, RenderSpec,
 };
-use crate::particles::ParticleKind;
+use crate::particles::{ParticleKind, Particles as SphParticles};
 use crate::scenes::ExactProfile;
 use glam::{DQuat, DVec3};
 use phasma_render::{
@@ -78,8 +79,7 @@ impl Units {
 }
 
 /// The value of `q` for particle `i`.
-fn value<V: Vector>(sim: &Simulation<V>, q: Quantity, i: usize) -> f64 {
-    let p = &sim.particles;
+fn value<V: Vector>(p: &SphParticles<V>, alpha_max: f64, q: Quantity, i: usize) -> f64 {
     match q {
         Quantity::Density => p.rho[i],
         Quantity::Pressure => p.p[i],
@@ -90,7 +90,7 @@ fn value<V: Vector>(sim: &Simulation<V>, q: Quantity, i: usize) -> f64 {
         Quantity::Vz if V::DIM >= 3 => p.v[i][2],
         Quantity::Vy | Quantity::Vz => 0.0,
         Quantity::SmoothingLength => p.h[i],
-        Quantity::Alpha => p.alpha.as_ref().map_or(sim.hydro.shock.alpha_max, |a| a[i]),
+        Quantity::Alpha => p.alpha.as_ref().map_or(alpha_max, |a| a[i]),
         Quantity::DivV => p.divv[i],
         Quantity::SoundSpeed => p.cs[i],
     }
@@ -100,26 +100,44 @@ impl FrameData {
     /// Copies positions, masses, h, ρ and `quantities` of the gas particles (boundary particles
     /// are left out, as SPLASH leaves out PHANTOM's boundary type).
     pub fn capture<V: Vector>(sim: &Simulation<V>, quantities: &[Quantity]) -> FrameData {
-        let p = &sim.particles;
+        FrameData::from_particles(
+            &sim.particles,
+            &sim.domain,
+            sim.hydro.kernel,
+            sim.hydro.shock.alpha_max,
+            (sim.time, sim.steps),
+            quantities,
+        )
+    }
+
+    /// The same from particles and their domain (a running simulation's, or a snapshot's);
+    /// `alpha_max` is α where the particles carry none (switch off); `at` is (time, step).
+    pub fn from_particles<V: Vector>(
+        p: &SphParticles<V>,
+        domain: &Domain<V>,
+        kernel: Kernel,
+        alpha_max: f64,
+        at: (f64, u64),
+        quantities: &[Quantity],
+    ) -> FrameData {
         let gas: Vec<usize> = match &p.kind {
             Some(k) => (0..p.len())
                 .filter(|&i| k[i] != ParticleKind::Boundary)
                 .collect(),
             None => (0..p.len()).collect(),
         };
-        let copies: Vec<(usize, V)> = gas.iter().map(|&i| (i, V::ZERO)).collect();
-        let domain = &sim.domain;
         let axis = |k: usize| -> Vec<f64> {
             if k < V::DIM {
-                copies.iter().map(|&(i, s)| p.x[i][k] + s[k]).collect()
+                gas.iter().map(|&i| p.x[i][k]).collect()
             } else {
                 Vec::new()
             }
         };
+        let pick = |v: &[f64]| -> Vec<f64> { gas.iter().map(|&i| v[i]).collect() };
         let mut fields = Vec::new();
         for &q in quantities {
             if q != Quantity::Density && !fields.iter().any(|(f, _)| *f == q) {
-                fields.push((q, copies.iter().map(|&(i, _)| value(sim, q, i)).collect()));
+                fields.push((q, gas.iter().map(|&i| value(p, alpha_max, q, i)).collect()));
             }
         }
         let corner = |c: V| {
@@ -129,24 +147,23 @@ impl FrameData {
                 if V::DIM > 2 { c[2] } else { 0.0 },
             )
         };
-        let periodic = std::array::from_fn(|k| k < V::DIM && domain.is_periodic(k));
         FrameData {
             dim: V::DIM,
-            time: sim.time,
-            step: sim.steps,
-            kernel: sim.hydro.kernel,
+            time: at.0,
+            step: at.1,
+            kernel,
             x: axis(0),
             y: axis(1),
             z: axis(2),
-            m: copies.iter().map(|&(i, _)| p.m[i]).collect(),
-            h: copies.iter().map(|&(i, _)| p.h[i]).collect(),
-            rho: copies.iter().map(|&(i, _)| p.rho[i]).collect(),
+            m: pick(&p.m),
+            h: pick(&p.h),
+            rho: pick(&p.rho),
             id: gas.iter().map(|&i| p.id[i]).collect(),
             real: gas.len(),
-            periodic,
+            periodic: std::array::from_fn(|k| k < V::DIM && domain.is_periodic(k)),
             box_min: corner(domain.min),
             box_max: corner(domain.max),
-            reach: sim.hydro.kernel.radius(),
+            reach: kernel.radius(),
             units: None,
             fields,
         }

@@ -111,3 +111,25 @@ pub fn max_rel(a: &[f64], b: &[f64]) -> f64 {
         .fold(0.0f64, |m, (x, y)| m.max((x - y).abs()))
         / scale
 }
+
+/// A cubic lattice of n³ particles filling [0, 1]³ at density rho0, with periodic copies in x and
+/// y (3 × 3 images) so that the x and y edges are far from the view.
+pub fn periodic_cube(n: usize, rho0: f64) -> [Vec<f64>; 5] {
+    let d = 1.0 / n as f64;
+    let (mut x, mut y, mut z) = (vec![], vec![], vec![]);
+    for sx in -1..=1 {
+        for sy in -1..=1 {
+            for k in 0..n {
+                for j in 0..n {
+                    for i in 0..n {
+                        x.push((i as f64 + 0.5) * d + sx as f64);
+                        y.push((j as f64 + 0.5) * d + sy as f64);
+                        z.push((k as f64 + 0.5) * d);
+                    }
+                }
+            }
+        }
+    }
+    let np = x.len();
+    [x, y, z, vec![rho0 * d * d * d; np], vec![1.2 * d; np]]
+}

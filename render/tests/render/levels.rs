@@ -188,23 +188,7 @@ fn share_of_a_particle_across_the_edge_matches_the_single_level_one() {
 
 /// A periodic cubic lattice of n³ particles in [0, 1]³ at density 2, with its images in x and y.
 fn lattice(n: usize) -> [Vec<f64>; 5] {
-    let d = 1.0 / n as f64;
-    let (mut x, mut y, mut z) = (vec![], vec![], vec![]);
-    for sx in -1..=1 {
-        for sy in -1..=1 {
-            for k in 0..n {
-                for j in 0..n {
-                    for i in 0..n {
-                        x.push((i as f64 + 0.5) * d + sx as f64);
-                        y.push((j as f64 + 0.5) * d + sy as f64);
-                        z.push((k as f64 + 0.5) * d);
-                    }
-                }
-            }
-        }
-    }
-    let np = x.len();
-    [x, y, z, vec![2.0 * d * d * d; np], vec![1.2 * d; np]]
+    crate::common::periodic_cube(n, 2.0)
 }
 
 /// (max, rms) of the pointwise relative difference.
