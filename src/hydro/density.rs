@@ -31,19 +31,35 @@ const MAX_BISECTION: u32 = 60;
 pub struct DensityScratch<V: Vector> {
     stack: Vec<u32>,
     cand: Candidates<V>,
-    /// The candidates inside the particle's search radius.
-    near: Vec<Near>,
     /// Squared distances to every candidate.
     r2: Vec<f64>,
+    /// Slots of the candidates inside the current particle's search radius.
+    slots: Vec<u32>,
+    near: Near,
 }
 
-/// A candidate inside a particle's search radius: distance, mass and slot in the candidate list
-/// (so that the h iterations need no square roots and no indirect loads).
-#[derive(Clone, Copy, Debug)]
+/// The candidates inside a particle's search radius, as flat arrays: everything in the kernel
+/// sums that does not depend on h is computed once per particle, so that each h iteration is one
+/// branch-free, vectorisable loop with no square roots and no indirect loads.
+#[derive(Default)]
 struct Near {
-    r: f64,
-    m: f64,
-    slot: u32,
+    r: Vec<f64>,
+    m: Vec<f64>,
+    /// (v_ab · r_ab) / r (zero for r = 0).
+    div: Vec<f64>,
+    /// The components of (v_ab × r_ab) / r that the dimension has (see [`curl_axes`]).
+    curl: [Vec<f64>; 3],
+    /// Slot of each entry in the candidate list.
+    slot: Vec<u32>,
+}
+
+/// The components of v × r that can be non-zero: none in 1D, z in 2D, all three in 3D.
+const fn curl_axes(dim: usize) -> &'static [usize] {
+    match dim {
+        1 => &[],
+        2 => &[2],
+        _ => &[0, 1, 2],
+    }
 }
 
 /// Kernel sums of one particle at one h.
@@ -57,11 +73,6 @@ struct Sums {
     div: f64,
     /// Σ m (v_ab × r_ab) F/r.
     curl: glam::DVec3,
-    count: u32,
-    /// Only with `RATE`: Σ m (a_ab · r_ab) F/r, and the rows of Σ m v_ab ⊗ r_ab F/r (for ∇·a
-    /// and the velocity-gradient tensor of Cullen & Dehnen's d(∇·v)/dt).
-    div_a: f64,
-    grad_v: [glam::DVec3; 3],
 }
 
 /// The particle fields the kernel sums read at the neighbours.
@@ -107,65 +118,209 @@ impl DensityStats {
     }
 }
 
-/// All kernel sums of particle `i` at smoothing length `h` over its near list, in one pass: the
+/// Independent accumulators in the kernel sums: floating-point sums are not reassociated by the
+/// compiler, so the loop is written in lanes to let it run in SIMD. The order of the additions is
+/// fixed by the neighbour list, so results do not depend on the thread count.
+const LANES: usize = 4;
+
+/// The kernel sums of one particle at smoothing length `h` over its near list, in one pass: the
 /// density and its h derivative for the Newton–Raphson step, and the velocity gradient, so that
-/// the converged iteration needs no extra pass.
+/// the converged iteration needs no extra pass. Kernels vanish beyond their support, so entries
+/// past R·h (the search margin) add zero and need no test.
 #[inline(always)]
-fn kernel_sums<V: Vector, K: KernelShape, const RATE: bool>(
-    near: &[Near],
+fn kernel_sums<V: Vector, K: KernelShape>(near: &Near, h: f64) -> Sums {
+    let hinv = 1.0 / h;
+    let d = V::DIM as f64;
+    let axes = curl_axes(V::DIM);
+    let n = near.r.len();
+    let (r, m, div) = (&near.r[..n], &near.m[..n], &near.div[..n]);
+    let curl: [&[f64]; 3] = [&near.curl[0][..], &near.curl[1][..], &near.curl[2][..]];
+    let mut sum_f = [0.0; LANES];
+    let mut sum_dh = [0.0; LANES];
+    let mut sum_div = [0.0; LANES];
+    let mut sum_curl = [[0.0; LANES]; 3];
+    let nc = axes.len();
+    let whole = n - n % LANES;
+    // One lane-wise step over `LANES` entries starting at k (fixed-size arrays, fully unrolled,
+    // so that the accumulators stay in vector registers).
+    macro_rules! lanes {
+        ($k:expr) => {{
+            let k = $k;
+            let r4: &[f64; LANES] = r[k..k + LANES].try_into().unwrap();
+            let m4: &[f64; LANES] = m[k..k + LANES].try_into().unwrap();
+            let d4: &[f64; LANES] = div[k..k + LANES].try_into().unwrap();
+            let q = r4.map(|r| r * hinv);
+            let fd = q.map(K::f_df);
+            for l in 0..LANES {
+                let (f, df) = fd[l];
+                sum_f[l] += m4[l] * f;
+                sum_dh[l] -= m4[l] * (d * f + q[l] * df);
+                // ∇_a W = r̂ F with F = σ df/dq / h^(d+1); the 1/r is in `div` and `curl`.
+                let g = m4[l] * df;
+                sum_div[l] += g * d4[l];
+            }
+            if nc > 0 {
+                for c in 0..3 {
+                    if c < nc {
+                        let c4: &[f64; LANES] = curl[c][k..k + LANES].try_into().unwrap();
+                        for l in 0..LANES {
+                            sum_curl[c][l] += m4[l] * fd[l].1 * c4[l];
+                        }
+                    }
+                }
+            }
+        }};
+    }
+    let mut k0 = 0;
+    while k0 < whole {
+        lanes!(k0);
+        k0 += LANES;
+    }
+    for k in whole..n {
+        let q = r[k] * hinv;
+        let (f, df) = K::f_df(q);
+        sum_f[0] += m[k] * f;
+        sum_dh[0] -= m[k] * (d * f + q * df);
+        let g = m[k] * df;
+        sum_div[0] += g * div[k];
+        for c in 0..nc {
+            sum_curl[c][0] += g * curl[c][k];
+        }
+    }
+    let add = |s: [f64; LANES]| (s[0] + s[1]) + (s[2] + s[3]);
+    let norm = K::NORM[V::DIM - 1] / pow_dim::<V>(h);
+    let mut curl3 = [0.0; 3];
+    for (c, &axis) in axes.iter().enumerate() {
+        curl3[axis] = add(sum_curl[c]) * norm * hinv;
+    }
+    Sums {
+        rho: add(sum_f) * norm,
+        drho_dh: add(sum_dh) * norm * hinv,
+        div: add(sum_div) * norm * hinv,
+        curl: glam::DVec3::from_array(curl3),
+    }
+}
+
+/// With `DivvRate::FromAcceleration`: Σ m (a_ab · r_ab) F/r and the rows of Σ m v_ab ⊗ r_ab F/r
+/// (for ∇·a and the velocity-gradient tensor of Cullen & Dehnen's d(∇·v)/dt), before the kernel
+/// normalisation.
+#[derive(Clone, Copy, Default)]
+struct RateSums {
+    div_a: f64,
+    grad_v: [glam::DVec3; 3],
+}
+
+impl RateSums {
+    #[inline(always)]
+    fn add<V: Vector>(&mut self, g: f64, dx: V, dv: V, da: V) {
+        self.div_a += g * da.dot(dx);
+        let (gdv, dx3) = (dv.to_dvec3() * g, dx.to_dvec3());
+        self.grad_v[0] += dx3 * gdv.x;
+        self.grad_v[1] += dx3 * gdv.y;
+        self.grad_v[2] += dx3 * gdv.z;
+    }
+
+    /// Times the kernel normalisation at h.
+    fn normalised<V: Vector, K: KernelShape>(self, h: f64) -> RateSums {
+        let scale = K::NORM[V::DIM - 1] / pow_dim::<V>(h) / h;
+        RateSums {
+            div_a: self.div_a * scale,
+            grad_v: self.grad_v.map(|row| row * scale),
+        }
+    }
+}
+
+/// Fills `near` with the candidates within `radius` of particle `i` and their h-independent
+/// factors. With `RATE` it also returns the rate sums at `h_rate` (the starting h, where the h
+/// iterations usually end), while the neighbour's fields are at hand.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn fill_near<V: Vector, K: KernelShape, const RATE: bool>(
+    near: &mut Near,
+    slots: &mut Vec<u32>,
+    r2: &[f64],
+    cand: &Candidates<V>,
+    radius: f64,
+    xi: V,
+    i: usize,
+    fields: Fields<V>,
+    m: &[f64],
+    h_rate: f64,
+) -> RateSums {
+    // Branch-free compaction: about a third of the candidates fall outside, unpredictably.
+    let r2_search = radius * radius;
+    slots.clear();
+    slots.resize(r2.len(), 0);
+    let mut count = 0;
+    for (k, &r2k) in r2.iter().enumerate() {
+        slots[count] = k as u32;
+        count += usize::from(r2k < r2_search);
+    }
+    let slots = &slots[..count];
+    near.slot.clear();
+    near.slot.extend_from_slice(slots);
+    near.r.clear();
+    near.r.extend(slots.iter().map(|&k| r2[k as usize].sqrt()));
+    near.m.clear();
+    near.m
+        .extend(slots.iter().map(|&k| m[cand.index[k as usize] as usize]));
+    let axes = curl_axes(V::DIM);
+    near.div.resize(count, 0.0);
+    for c in &mut near.curl[..axes.len()] {
+        c.resize(count, 0.0);
+    }
+    let [c0, c1, c2] = &mut near.curl;
+    let (vi, ai) = (fields.v[i], fields.a[i]);
+    let hinv_rate = 1.0 / h_rate;
+    let mut rate = RateSums::default();
+    for (n, (&k, &r)) in slots.iter().zip(&near.r).enumerate() {
+        let k = k as usize;
+        let j = cand.index[k] as usize;
+        let dx = xi - cand.position(k);
+        let dv = vi - fields.v[j];
+        let rinv = if r > 0.0 { 1.0 / r } else { 0.0 };
+        near.div[n] = dv.dot(dx) * rinv;
+        let cross = dv.cross3(dx) * rinv;
+        match V::DIM {
+            1 => {}
+            2 => c0[n] = cross.z,
+            _ => {
+                c0[n] = cross.x;
+                c1[n] = cross.y;
+                c2[n] = cross.z;
+            }
+        }
+        if RATE {
+            let (_, df) = K::f_df(r * hinv_rate);
+            rate.add(near.m[n] * df * rinv, dx, dv, ai - fields.a[j]);
+        }
+    }
+    rate
+}
+
+/// The rate sums at h over the near list (for a particle whose h iterations moved away from the
+/// starting h).
+fn rate_sums<V: Vector, K: KernelShape>(
+    near: &Near,
     cand: &Candidates<V>,
     xi: V,
     i: usize,
     fields: Fields<V>,
     h: f64,
-) -> Sums {
-    let vi = fields.v[i];
+) -> RateSums {
     let hinv = 1.0 / h;
-    let rmax = K::RADIUS * h;
-    let d = V::DIM as f64;
-    let mut s = Sums::default();
-    let mut sum_f = 0.0;
-    let mut sum_dh = 0.0;
-    let mut sum_div = 0.0;
-    let mut sum_curl = glam::DVec3::ZERO;
-    for n in near {
-        if n.r < rmax {
-            let q = n.r * hinv;
-            let (f, df) = K::f_df(q);
-            sum_f += n.m * f;
-            sum_dh -= n.m * (d * f + q * df);
-            s.count += 1;
-            if n.r > 0.0 {
-                // ∇_a W = r̂ F with F = σ df/dq / h^(d+1): df/r carries r̂/r.
-                let k = n.slot as usize;
-                let j = cand.index[k] as usize;
-                let dx = xi - cand.position(k);
-                let dv = vi - fields.v[j];
-                let g = n.m * df / n.r;
-                sum_div += g * dv.dot(dx);
-                sum_curl += dv.cross3(dx) * g;
-                if RATE {
-                    s.div_a += g * (fields.a[i] - fields.a[j]).dot(dx);
-                    let (gdv, dx3) = (dv.to_dvec3() * g, dx.to_dvec3());
-                    s.grad_v[0] += dx3 * gdv.x;
-                    s.grad_v[1] += dx3 * gdv.y;
-                    s.grad_v[2] += dx3 * gdv.z;
-                }
-            }
+    let (vi, ai) = (fields.v[i], fields.a[i]);
+    let mut rate = RateSums::default();
+    for ((&k, &r), &mj) in near.slot.iter().zip(&near.r).zip(&near.m) {
+        if r > 0.0 {
+            let k = k as usize;
+            let j = cand.index[k] as usize;
+            let (_, df) = K::f_df(r * hinv);
+            let dx = xi - cand.position(k);
+            rate.add(mj * df / r, dx, vi - fields.v[j], ai - fields.a[j]);
         }
     }
-    let norm = K::NORM[V::DIM - 1] / pow_dim::<V>(h);
-    s.rho = sum_f * norm;
-    s.drho_dh = sum_dh * norm * hinv;
-    s.div = sum_div * norm * hinv;
-    s.curl = sum_curl * (norm * hinv);
-    if RATE {
-        s.div_a *= norm * hinv;
-        for row in &mut s.grad_v {
-            *row *= norm * hinv;
-        }
-    }
-    s
+    rate
 }
 
 /// Runs the density pass over every particle. Writes h, ρ, Ω, ∇·v and |∇×v|.
@@ -234,22 +389,22 @@ pub fn compute<V: Vector, K: KernelShape, const RATE: bool>(
                         let mut hi = unsafe { h_out.get(i) };
                         // Candidates within the leaf's radius: complete for any h with R h < radius,
                         // because particle i lies inside the leaf box.
-                        s.near.clear();
-                        let r2_search = radius * radius;
                         s.cand.distances_squared(xi, &mut s.r2);
-                        for (k, &r2) in s.r2.iter().enumerate() {
-                            if r2 < r2_search {
-                                s.near.push(Near {
-                                    r: r2.sqrt(),
-                                    m: m[s.cand.index[k] as usize],
-                                    slot: k as u32,
-                                });
-                            }
-                        }
-                        let hmax_ok = radius / K::RADIUS;
-                        let solution = solve_h::<V, K, RATE>(
-                            &s.near, &s.cand, xi, i, fields, mi, hfact, hi, hmax_ok, tolerance,
+                        let h_start = hi.min(radius / K::RADIUS);
+                        let rate_start = fill_near::<V, K, RATE>(
+                            &mut s.near,
+                            &mut s.slots,
+                            &s.r2,
+                            &s.cand,
+                            radius,
+                            xi,
+                            i,
+                            fields,
+                            m,
+                            h_start,
                         );
+                        let hmax_ok = radius / K::RADIUS;
+                        let solution = solve_h::<V, K>(&s.near, mi, hfact, hi, hmax_ok, tolerance);
                         stats.iterations += solution.iterations as u64;
                         stats.bisections += solution.bisected as u64;
                         if solution.h > hmax_ok && widenings < MAX_WIDENINGS {
@@ -265,7 +420,8 @@ pub fn compute<V: Vector, K: KernelShape, const RATE: bool>(
                         // the widest h searched rather than growing without end.
                         hi = solution.h.min(hmax_ok);
                         let sums = solution.sums;
-                        let count = sums.count as u64;
+                        let reach = K::RADIUS * solution.h_sums;
+                        let count = s.near.r.iter().filter(|&&r| r < reach).count() as u64;
                         // ρ from h (consistent with h by construction, as in PHANTOM); Ω and the
                         // velocity gradient from the last kernel sums, taken within the tolerance
                         // of this h.
@@ -282,14 +438,19 @@ pub fn compute<V: Vector, K: KernelShape, const RATE: bool>(
                             if let (true, Some(out)) = (RATE, &rate_out) {
                                 // ∂v_k/∂x_l = −Σ m (v_ab)_k (r_ab)_l F/r / (Ωρ): the rows above
                                 // times −1/(Ωρ); then ∇·a − Σ_kl (∂_l v_k)(∂_k v_l).
-                                let gv = glam::DMat3::from_cols(
-                                    sums.grad_v[0],
-                                    sums.grad_v[1],
-                                    sums.grad_v[2],
-                                ) * (-grad_norm);
+                                let at = solution.h_sums;
+                                let rate = if at == h_start {
+                                    rate_start
+                                } else {
+                                    rate_sums::<V, K>(&s.near, &s.cand, xi, i, fields, at)
+                                }
+                                .normalised::<V, K>(at);
+                                let (div_a, grad_v) = (rate.div_a, rate.grad_v);
+                                let gv = glam::DMat3::from_cols(grad_v[0], grad_v[1], grad_v[2])
+                                    * (-grad_norm);
                                 let gv2 = gv * gv;
                                 let trace = gv2.x_axis.x + gv2.y_axis.y + gv2.z_axis.z;
-                                out.write(i, -sums.div_a * grad_norm - trace);
+                                out.write(i, -div_a * grad_norm - trace);
                             }
                         }
                         stats.neighbours += count;
@@ -317,13 +478,8 @@ struct HSolution {
 /// Solves ρ_sum(h) = m (hfact/h)^d for h, starting from `h0`. If the root lies above `h_limit`
 /// (the neighbour list would be incomplete), returns a value above `h_limit` as the new guess
 /// for a wider search.
-#[allow(clippy::too_many_arguments)]
-fn solve_h<V: Vector, K: KernelShape, const RATE: bool>(
-    near: &[Near],
-    cand: &Candidates<V>,
-    xi: V,
-    i: usize,
-    fields: Fields<V>,
+fn solve_h<V: Vector, K: KernelShape>(
+    near: &Near,
     mi: f64,
     hfact: f64,
     h0: f64,
@@ -332,7 +488,7 @@ fn solve_h<V: Vector, K: KernelShape, const RATE: bool>(
 ) -> HSolution {
     let d = V::DIM as f64;
     let evaluate = |h: f64| -> (Sums, f64, f64) {
-        let s = kernel_sums::<V, K, RATE>(near, cand, xi, i, fields, h);
+        let s = kernel_sums::<V, K>(near, h);
         let rho_h = mi * (hfact / h).powi(V::DIM as i32);
         // f(h) = ρ_sum − ρ(h); f'(h) = ∂ρ_sum/∂h + d ρ(h)/h.
         (s, s.rho - rho_h, s.drho_dh + d * rho_h / h)

@@ -17,9 +17,9 @@ pub enum DivvRate {
     #[default]
     SuccessiveSteps,
     /// ∇·a − tr[(∇v)²] from the last accelerations (Cullen & Dehnen 2010, eq. 10): the rate at
-    /// the current time rather than half a step back. About 9% dearer per step (a velocity-
-    /// gradient tensor and ∇·a in the density pass) and measured more accurate on the 3D Sod
-    /// tube (L1(ρ) 7.494e-3 against 7.506e-3 at 64 across the left half).
+    /// the current time rather than half a step back, as PHANTOM computes it. About 15% dearer
+    /// per step (a velocity-gradient tensor and ∇·a in the density pass) and no more accurate on
+    /// the 3D Sod tube (L1(ρ) 7.464e-3 against 7.467e-3 at 64 across the left half).
     FromAcceleration,
 }
 

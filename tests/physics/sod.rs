@@ -48,12 +48,12 @@ fn sod_1d_converges_to_the_exact_solution() {
 /// PHANTOM's 3D tube: close-packed lattice, 24 × 24 rows and layers across, periodic in y and z,
 /// fixed boundary particles at the ends, M6 quintic with hfact 1.0. PHANTOM reaches L1(ρ) of
 /// 1.6e-2 with 32 particles across the left half and 7.5e-3 with 64 (its dump of this set-up at
-/// nx = 32 in ../shared gives 1.561e-2). Measured here: 1.578e-2 and 7.506e-3 (unchanged with a
-/// ten times tighter h tolerance), so the bound at 64 is 7.6e-3: 0.1% above PHANTOM's figure; at
-/// 32 the excess over PHANTOM's dump (1%) sits near the initial interface.
+/// nx = 32 in ../shared gives 1.561e-2). Measured here: 1.560e-2 and 7.467e-3 (with the switch's
+/// compressive shear limiter, as PHANTOM's code has it; the symmetric |∇·v|² form gave 1.578e-2
+/// and 7.506e-3).
 #[test]
 fn sod_3d_matches_phantom_accuracy() {
-    for (nx, limit) in [(32, 1.6e-2), (64, 7.6e-3)] {
+    for (nx, limit) in [(32, 1.6e-2), (64, 7.5e-3)] {
         let sod = Sod::phantom_3d(nx);
         let sim = sod.build_3d().unwrap();
         if nx == 32 {
@@ -75,8 +75,8 @@ fn sod_3d_matches_phantom_accuracy() {
     }
 }
 
-/// With the switch's d(∇·v)/dt taken from the accelerations (Cullen & Dehnen's own form) the
-/// 64-across tube reaches PHANTOM's 7.5e-3 (measured 7.494e-3; 1.574e-2 at 32).
+/// With the switch's d(∇·v)/dt taken from the accelerations (Cullen & Dehnen's own form, and
+/// PHANTOM's) the 64-across tube also reaches PHANTOM's 7.5e-3 (measured 7.464e-3).
 #[test]
 fn sod_3d_with_the_acceleration_rate_reaches_phantom_at_64() {
     let sod = Sod {
