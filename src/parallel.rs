@@ -75,3 +75,25 @@ impl<T: Default> Default for PerThread<T> {
         Self::new()
     }
 }
+
+/// Runs `f` compiled for AVX2 and FMA where the processor has them (checked at run time, so one
+/// binary serves every x86-64 machine), otherwise as built. Pass an `#[inline(always)]` closure:
+/// its body, and the inlined functions it calls, are then compiled for the wider vectors. Rust does
+/// not contract `a * b + c` into FMA on its own, so results are the same bit for bit either way.
+#[inline(always)]
+pub fn with_wide_vectors<R>(f: impl FnOnce() -> R) -> R {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma") {
+            // SAFETY: the features were detected on this processor.
+            return unsafe { run_avx2_fma(f) };
+        }
+    }
+    f()
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn run_avx2_fma<R>(f: impl FnOnce() -> R) -> R {
+    f()
+}

@@ -9,7 +9,7 @@
 
 use crate::boundary::Domain;
 use crate::dim::{Vector, pow_dim};
-use crate::parallel::{DisjointSlice, PerThread};
+use crate::parallel::{DisjointSlice, PerThread, with_wide_vectors};
 use crate::particles::Particles;
 use crate::tree::{Candidates, Tree};
 use phasma_render::KernelShape;
@@ -365,100 +365,108 @@ pub fn compute<V: Vector, K: KernelShape, const RATE: bool>(
         .par_iter()
         .map(|&leaf| {
             scratch.with(|s| {
-                let node = &tree.nodes[leaf as usize];
-                let (start, end) = (node.start as usize, node.end as usize);
-                let mut stats = DensityStats::default();
-                // SAFETY (all DisjointSlice accesses below): this leaf owns start..end.
-                let mut hmax = (start..end).fold(0.0, |a, i| f64::max(a, unsafe { h_out.get(i) }));
-                let mut widenings = 0;
-                'collect: loop {
-                    let radius = K::RADIUS * hmax * SEARCH_MARGIN;
-                    tree.gather(
-                        x,
-                        domain,
-                        node.centre,
-                        node.half,
-                        radius,
-                        &mut s.stack,
-                        &mut s.cand,
-                    );
-                    stats.candidates += s.cand.len() as u64;
-                    for i in start..end {
-                        let xi = x[i];
-                        let mi = m[i];
-                        let mut hi = unsafe { h_out.get(i) };
-                        // Candidates within the leaf's radius: complete for any h with R h < radius,
-                        // because particle i lies inside the leaf box.
-                        s.cand.distances_squared(xi, &mut s.r2);
-                        let h_start = hi.min(radius / K::RADIUS);
-                        let rate_start = fill_near::<V, K, RATE>(
-                            &mut s.near,
-                            &mut s.slots,
-                            &s.r2,
-                            &s.cand,
-                            radius,
-                            xi,
-                            i,
-                            fields,
-                            m,
-                            h_start,
-                        );
-                        let hmax_ok = radius / K::RADIUS;
-                        let solution = solve_h::<V, K>(&s.near, mi, hfact, hi, hmax_ok, tolerance);
-                        stats.iterations += solution.iterations as u64;
-                        stats.bisections += solution.bisected as u64;
-                        if solution.h > hmax_ok && widenings < MAX_WIDENINGS {
-                            // h wants to grow beyond what the list covers: store the guess, widen
-                            // and start the leaf again.
-                            unsafe { h_out.write(i, solution.h) };
-                            hmax = hmax.max(solution.h);
-                            stats.recollections += 1;
-                            widenings += 1;
-                            continue 'collect;
-                        }
-                        // A particle with no neighbours at any h (alone in an open domain) keeps
-                        // the widest h searched rather than growing without end.
-                        hi = solution.h.min(hmax_ok);
-                        let sums = solution.sums;
-                        let reach = K::RADIUS * solution.h_sums;
-                        let count = s.near.r.iter().filter(|&&r| r < reach).count() as u64;
-                        // ρ from h (consistent with h by construction, as in PHANTOM); Ω and the
-                        // velocity gradient from the last kernel sums, taken within the tolerance
-                        // of this h.
-                        let rho_i = mi * (hfact / hi).powi(V::DIM as i32);
-                        // Ω = 1 − (∂h/∂ρ) Σ m ∂W/∂h with ∂h/∂ρ = −h/(d ρ).
-                        let om = 1.0 + solution.h_sums / (d * rho_i) * sums.drho_dh;
-                        let grad_norm = 1.0 / (om * rho_i);
-                        unsafe {
-                            h_out.write(i, hi);
-                            rho_out.write(i, rho_i);
-                            omega_out.write(i, om);
-                            divv_out.write(i, -sums.div * grad_norm);
-                            curlv_out.write(i, sums.curl.length() * grad_norm);
-                            if let (true, Some(out)) = (RATE, &rate_out) {
-                                // ∂v_k/∂x_l = −Σ m (v_ab)_k (r_ab)_l F/r / (Ωρ): the rows above
-                                // times −1/(Ωρ); then ∇·a − Σ_kl (∂_l v_k)(∂_k v_l).
-                                let at = solution.h_sums;
-                                let rate = if at == h_start {
-                                    rate_start
-                                } else {
-                                    rate_sums::<V, K>(&s.near, &s.cand, xi, i, fields, at)
+                with_wide_vectors(
+                    #[inline(always)]
+                    || {
+                        let node = &tree.nodes[leaf as usize];
+                        let (start, end) = (node.start as usize, node.end as usize);
+                        let mut stats = DensityStats::default();
+                        // SAFETY (all DisjointSlice accesses below): this leaf owns start..end.
+                        let mut hmax =
+                            (start..end).fold(0.0, |a, i| f64::max(a, unsafe { h_out.get(i) }));
+                        let mut widenings = 0;
+                        'collect: loop {
+                            let radius = K::RADIUS * hmax * SEARCH_MARGIN;
+                            tree.gather(
+                                x,
+                                domain,
+                                node.centre,
+                                node.half,
+                                radius,
+                                &mut s.stack,
+                                &mut s.cand,
+                            );
+                            stats.candidates += s.cand.len() as u64;
+                            for i in start..end {
+                                let xi = x[i];
+                                let mi = m[i];
+                                let mut hi = unsafe { h_out.get(i) };
+                                // Candidates within the leaf's radius: complete for any h with R h < radius,
+                                // because particle i lies inside the leaf box.
+                                s.cand.distances_squared(xi, &mut s.r2);
+                                let h_start = hi.min(radius / K::RADIUS);
+                                let rate_start = fill_near::<V, K, RATE>(
+                                    &mut s.near,
+                                    &mut s.slots,
+                                    &s.r2,
+                                    &s.cand,
+                                    radius,
+                                    xi,
+                                    i,
+                                    fields,
+                                    m,
+                                    h_start,
+                                );
+                                let hmax_ok = radius / K::RADIUS;
+                                let solution =
+                                    solve_h::<V, K>(&s.near, mi, hfact, hi, hmax_ok, tolerance);
+                                stats.iterations += solution.iterations as u64;
+                                stats.bisections += solution.bisected as u64;
+                                if solution.h > hmax_ok && widenings < MAX_WIDENINGS {
+                                    // h wants to grow beyond what the list covers: store the guess, widen
+                                    // and start the leaf again.
+                                    unsafe { h_out.write(i, solution.h) };
+                                    hmax = hmax.max(solution.h);
+                                    stats.recollections += 1;
+                                    widenings += 1;
+                                    continue 'collect;
                                 }
-                                .normalised::<V, K>(at);
-                                let (div_a, grad_v) = (rate.div_a, rate.grad_v);
-                                let gv = glam::DMat3::from_cols(grad_v[0], grad_v[1], grad_v[2])
-                                    * (-grad_norm);
-                                let gv2 = gv * gv;
-                                let trace = gv2.x_axis.x + gv2.y_axis.y + gv2.z_axis.z;
-                                out.write(i, -div_a * grad_norm - trace);
+                                // A particle with no neighbours at any h (alone in an open domain) keeps
+                                // the widest h searched rather than growing without end.
+                                hi = solution.h.min(hmax_ok);
+                                let sums = solution.sums;
+                                let reach = K::RADIUS * solution.h_sums;
+                                let count = s.near.r.iter().filter(|&&r| r < reach).count() as u64;
+                                // ρ from h (consistent with h by construction, as in PHANTOM); Ω and the
+                                // velocity gradient from the last kernel sums, taken within the tolerance
+                                // of this h.
+                                let rho_i = mi * (hfact / hi).powi(V::DIM as i32);
+                                // Ω = 1 − (∂h/∂ρ) Σ m ∂W/∂h with ∂h/∂ρ = −h/(d ρ).
+                                let om = 1.0 + solution.h_sums / (d * rho_i) * sums.drho_dh;
+                                let grad_norm = 1.0 / (om * rho_i);
+                                unsafe {
+                                    h_out.write(i, hi);
+                                    rho_out.write(i, rho_i);
+                                    omega_out.write(i, om);
+                                    divv_out.write(i, -sums.div * grad_norm);
+                                    curlv_out.write(i, sums.curl.length() * grad_norm);
+                                    if let (true, Some(out)) = (RATE, &rate_out) {
+                                        // ∂v_k/∂x_l = −Σ m (v_ab)_k (r_ab)_l F/r / (Ωρ): the rows above
+                                        // times −1/(Ωρ); then ∇·a − Σ_kl (∂_l v_k)(∂_k v_l).
+                                        let at = solution.h_sums;
+                                        let rate = if at == h_start {
+                                            rate_start
+                                        } else {
+                                            rate_sums::<V, K>(&s.near, &s.cand, xi, i, fields, at)
+                                        }
+                                        .normalised::<V, K>(at);
+                                        let (div_a, grad_v) = (rate.div_a, rate.grad_v);
+                                        let gv =
+                                            glam::DMat3::from_cols(grad_v[0], grad_v[1], grad_v[2])
+                                                * (-grad_norm);
+                                        let gv2 = gv * gv;
+                                        let trace = gv2.x_axis.x + gv2.y_axis.y + gv2.z_axis.z;
+                                        out.write(i, -div_a * grad_norm - trace);
+                                    }
+                                }
+                                stats.neighbours += count;
+                                stats.particles += 1;
                             }
+                            break;
                         }
-                        stats.neighbours += count;
-                        stats.particles += 1;
-                    }
-                    break;
-                }
-                stats
+                        stats
+                    },
+                )
             })
         })
         .reduce(DensityStats::default, DensityStats::merge)
@@ -478,6 +486,7 @@ struct HSolution {
 /// Solves ρ_sum(h) = m (hfact/h)^d for h, starting from `h0`. If the root lies above `h_limit`
 /// (the neighbour list would be incomplete), returns a value above `h_limit` as the new guess
 /// for a wider search.
+#[inline(always)]
 fn solve_h<V: Vector, K: KernelShape>(
     near: &Near,
     mi: f64,

@@ -12,7 +12,7 @@
 use crate::boundary::Domain;
 use crate::dim::{Vector, pow_dim};
 use crate::hydro::ShockCapturing;
-use crate::parallel::{DisjointSlice, PerThread};
+use crate::parallel::{DisjointSlice, PerThread, with_wide_vectors};
 use crate::particles::Particles;
 use crate::tree::{Candidates, Tree};
 use phasma_render::KernelShape;
@@ -132,101 +132,110 @@ pub fn compute<V: Vector, K: KernelShape>(
         .par_iter()
         .map(|&leaf| {
             scratch.with(|s| {
-                let node = &tree.nodes[leaf as usize];
-                let (start, end) = (node.start as usize, node.end as usize);
-                let mut stats = ForceStats::default();
-                tree.gather_scatter(
-                    x,
-                    h,
-                    domain,
-                    node.centre,
-                    node.half,
-                    K::RADIUS * node.hmax,
-                    K::RADIUS,
-                    &mut s.stack,
-                    &mut s.cand,
-                );
-                stats.candidates += s.cand.len() as u64 * (end - start) as u64;
-                s.reach2.clear();
-                s.reach2.extend(
-                    s.cand
-                        .index
-                        .iter()
-                        .map(|&j| r2k * h[j as usize] * h[j as usize]),
-                );
-                for i in start..end {
-                    let me = &rec[i];
-                    if fixed_kinds.is_some_and(|k| k[i] == crate::particles::ParticleKind::Boundary)
-                    {
-                        // SAFETY (all writes here): this leaf owns start..end.
-                        unsafe {
-                            a_out.write(i, V::ZERO);
-                            if let Some(du) = &du_out {
-                                du.write(i, 0.0);
+                with_wide_vectors(
+                    #[inline(always)]
+                    || {
+                        let node = &tree.nodes[leaf as usize];
+                        let (start, end) = (node.start as usize, node.end as usize);
+                        let mut stats = ForceStats::default();
+                        tree.gather_scatter(
+                            x,
+                            h,
+                            domain,
+                            node.centre,
+                            node.half,
+                            K::RADIUS * node.hmax,
+                            K::RADIUS,
+                            &mut s.stack,
+                            &mut s.cand,
+                        );
+                        stats.candidates += s.cand.len() as u64 * (end - start) as u64;
+                        s.reach2.clear();
+                        s.reach2.extend(
+                            s.cand
+                                .index
+                                .iter()
+                                .map(|&j| r2k * h[j as usize] * h[j as usize]),
+                        );
+                        for i in start..end {
+                            let me = &rec[i];
+                            if fixed_kinds
+                                .is_some_and(|k| k[i] == crate::particles::ParticleKind::Boundary)
+                            {
+                                // SAFETY (all writes here): this leaf owns start..end.
+                                unsafe {
+                                    a_out.write(i, V::ZERO);
+                                    if let Some(du) = &du_out {
+                                        du.write(i, 0.0);
+                                    }
+                                    vsig_out.write(i, me.cs);
+                                }
+                                continue;
                             }
-                            vsig_out.write(i, me.cs);
-                        }
-                        continue;
-                    }
-                    let (xi, vi) = (x[i], me.v);
-                    let ci = me.cs;
-                    let r2i = me.reach2;
-                    let mut acc = V::ZERO;
-                    let mut dudt = 0.0;
-                    let mut vsig_max = ci;
-                    s.cand.distances_squared(xi, &mut s.r2);
-                    // Compact the interacting candidates first (branch-free), so that the pair
-                    // loop below has no unpredictable branch.
-                    s.pairs.clear();
-                    s.pairs.resize(s.r2.len(), 0);
-                    let mut count = 0;
-                    for (k, (&r2, &r2j)) in s.r2.iter().zip(&s.reach2).enumerate() {
-                        s.pairs[count] = k as u32;
-                        count += usize::from((r2 < r2i || r2 < r2j) && r2 > 0.0);
-                    }
-                    stats.pairs += count as u64;
-                    for &k in &s.pairs[..count] {
-                        let k = k as usize;
-                        let r2 = s.r2[k];
-                        let dx = xi - s.cand.position(k);
-                        let nb = &rec[s.cand.index[k] as usize];
-                        let r = r2.sqrt();
-                        let rinv = 1.0 / r;
-                        // The kernels are zero beyond their support, so no test is needed.
-                        let fa = me.grad_norm * K::df(r * me.inv_h);
-                        let fb = nb.grad_norm * K::df(r * nb.inv_h);
-                        let proj = (vi - nb.v).dot(dx) * rinv;
-                        // Viscosity acts on approaching pairs only: proj⁻ = min(proj, 0).
-                        let approach = proj.min(0.0);
-                        let vsig_a = me.alpha * ci - beta * approach;
-                        let vsig_b = nb.alpha * nb.cs - beta * approach;
-                        vsig_max = vsig_max.max(ci - beta * approach);
-                        // (P + q)/(ρ²Ω) with q/(ρ²Ω) = −½ v_sig proj⁻ / (ρ Ω), times F.
-                        let ga = (me.pro2 - 0.5 * vsig_a * approach * me.inv_rho_omega) * fa;
-                        let gb = (nb.pro2 - 0.5 * vsig_b * approach * nb.inv_rho_omega) * fb;
-                        acc -= dx * (nb.m * (ga + gb) * rinv);
-                        if evolves_u {
-                            dudt += nb.m * ga * proj;
-                            if alpha_u > 0.0 {
-                                let vsig_u = ((me.p - nb.p).abs() * 2.0 / (me.rho + nb.rho)).sqrt();
-                                dudt += nb.m
-                                    * alpha_u
-                                    * vsig_u
-                                    * (me.u - nb.u)
-                                    * 0.5
-                                    * (fa * me.inv_rho_omega + fb * nb.inv_rho_omega);
+                            let (xi, vi) = (x[i], me.v);
+                            let ci = me.cs;
+                            let r2i = me.reach2;
+                            let mut acc = V::ZERO;
+                            let mut dudt = 0.0;
+                            let mut vsig_max = ci;
+                            s.cand.distances_squared(xi, &mut s.r2);
+                            // Compact the interacting candidates first (branch-free), so that the pair
+                            // loop below has no unpredictable branch.
+                            s.pairs.clear();
+                            s.pairs.resize(s.r2.len(), 0);
+                            let mut count = 0;
+                            for (k, (&r2, &r2j)) in s.r2.iter().zip(&s.reach2).enumerate() {
+                                s.pairs[count] = k as u32;
+                                count += usize::from((r2 < r2i || r2 < r2j) && r2 > 0.0);
+                            }
+                            stats.pairs += count as u64;
+                            for &k in &s.pairs[..count] {
+                                let k = k as usize;
+                                let r2 = s.r2[k];
+                                let dx = xi - s.cand.position(k);
+                                let nb = &rec[s.cand.index[k] as usize];
+                                let r = r2.sqrt();
+                                let rinv = 1.0 / r;
+                                // The kernels are zero beyond their support, so no test is needed.
+                                let fa = me.grad_norm * K::df(r * me.inv_h);
+                                let fb = nb.grad_norm * K::df(r * nb.inv_h);
+                                let proj = (vi - nb.v).dot(dx) * rinv;
+                                // Viscosity acts on approaching pairs only: proj⁻ = min(proj, 0).
+                                let approach = proj.min(0.0);
+                                let vsig_a = me.alpha * ci - beta * approach;
+                                let vsig_b = nb.alpha * nb.cs - beta * approach;
+                                vsig_max = vsig_max.max(ci - beta * approach);
+                                // (P + q)/(ρ²Ω) with q/(ρ²Ω) = −½ v_sig proj⁻ / (ρ Ω), times F.
+                                let ga =
+                                    (me.pro2 - 0.5 * vsig_a * approach * me.inv_rho_omega) * fa;
+                                let gb =
+                                    (nb.pro2 - 0.5 * vsig_b * approach * nb.inv_rho_omega) * fb;
+                                acc -= dx * (nb.m * (ga + gb) * rinv);
+                                if evolves_u {
+                                    dudt += nb.m * ga * proj;
+                                    if alpha_u > 0.0 {
+                                        let vsig_u =
+                                            ((me.p - nb.p).abs() * 2.0 / (me.rho + nb.rho)).sqrt();
+                                        dudt += nb.m
+                                            * alpha_u
+                                            * vsig_u
+                                            * (me.u - nb.u)
+                                            * 0.5
+                                            * (fa * me.inv_rho_omega + fb * nb.inv_rho_omega);
+                                    }
+                                }
+                            }
+                            unsafe {
+                                a_out.write(i, acc);
+                                if let Some(du) = &du_out {
+                                    du.write(i, dudt);
+                                }
+                                vsig_out.write(i, vsig_max);
                             }
                         }
-                    }
-                    unsafe {
-                        a_out.write(i, acc);
-                        if let Some(du) = &du_out {
-                            du.write(i, dudt);
-                        }
-                        vsig_out.write(i, vsig_max);
-                    }
-                }
-                stats
+                        stats
+                    },
+                )
             })
         })
         .reduce(ForceStats::default, ForceStats::add)

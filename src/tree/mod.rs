@@ -273,7 +273,7 @@ impl<V: Vector> Candidates<V> {
 
     /// |x_i − x_k|² for every candidate k, into `out` (replacing its contents). Written as
     /// one zip per dimension so that it compiles to straight SIMD.
-    #[inline]
+    #[inline(always)]
     pub fn distances_squared(&self, xi: V, out: &mut Vec<f64>) {
         out.clear();
         let [ax, ay, az] = &self.axis;
