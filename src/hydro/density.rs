@@ -149,8 +149,12 @@ fn kernel_sums<V: Vector, K: KernelShape>(near: &Near, h: f64) -> Sums {
             let r4: &[f64; LANES] = r[k..k + LANES].try_into().unwrap();
             let m4: &[f64; LANES] = m[k..k + LANES].try_into().unwrap();
             let d4: &[f64; LANES] = div[k..k + LANES].try_into().unwrap();
-            let q = r4.map(|r| r * hinv);
-            let fd = q.map(K::f_df);
+            let mut q = [0.0; LANES];
+            let mut fd = [(0.0, 0.0); LANES];
+            for l in 0..LANES {
+                q[l] = r4[l] * hinv;
+                fd[l] = K::f_df(q[l]);
+            }
             for l in 0..LANES {
                 let (f, df) = fd[l];
                 sum_f[l] += m4[l] * f;
@@ -483,6 +487,19 @@ struct HSolution {
     bisected: bool,
 }
 
+/// The kernel sums at h, the residual f(h) = ρ_sum − ρ(h) and f'(h) = ∂ρ_sum/∂h + d ρ(h)/h.
+#[inline(always)]
+fn evaluate_h<V: Vector, K: KernelShape>(
+    near: &Near,
+    mi: f64,
+    hfact: f64,
+    h: f64,
+) -> (Sums, f64, f64) {
+    let s = kernel_sums::<V, K>(near, h);
+    let rho_h = mi * (hfact / h).powi(V::DIM as i32);
+    (s, s.rho - rho_h, s.drho_dh + V::DIM as f64 * rho_h / h)
+}
+
 /// Solves ρ_sum(h) = m (hfact/h)^d for h, starting from `h0`. If the root lies above `h_limit`
 /// (the neighbour list would be incomplete), returns a value above `h_limit` as the new guess
 /// for a wider search.
@@ -495,18 +512,13 @@ fn solve_h<V: Vector, K: KernelShape>(
     h_limit: f64,
     tolerance: f64,
 ) -> HSolution {
-    let d = V::DIM as f64;
-    let evaluate = |h: f64| -> (Sums, f64, f64) {
-        let s = kernel_sums::<V, K>(near, h);
-        let rho_h = mi * (hfact / h).powi(V::DIM as i32);
-        // f(h) = ρ_sum − ρ(h); f'(h) = ∂ρ_sum/∂h + d ρ(h)/h.
-        (s, s.rho - rho_h, s.drho_dh + d * rho_h / h)
-    };
+    // Plain functions rather than closures, so that they inline into the wide-vector leaf body.
+    let evaluate = evaluate_h::<V, K>;
     let mut h = h0.min(h_limit);
     let mut iterations = 0u32;
     // Newton–Raphson.
     while iterations < MAX_NEWTON {
-        let (sums, f, df) = evaluate(h);
+        let (sums, f, df) = evaluate(near, mi, hfact, h);
         iterations += 1;
         let h_new = if df > 0.0 { h - f / df } else { f64::NAN };
         if !(h_new.is_finite() && h_new > 0.5 * h && h_new < 2.0 * h) {
@@ -525,22 +537,21 @@ fn solve_h<V: Vector, K: KernelShape>(
     }
     // Bisection. ρ(h) ∝ h^-d falls faster than ρ_sum, so f < 0 at small h and f > 0 at large h:
     // grow a bracket around h until the sign changes, then halve it.
-    let residual = |h: f64| evaluate(h).1;
     let mut lo = h;
     let mut hi = h;
-    let mut flo = residual(lo);
+    let mut flo = evaluate(near, mi, hfact, lo).1;
     iterations += 1;
     while flo > 0.0 && lo > 1e-12 * h0 {
         lo *= 0.5;
-        flo = residual(lo);
+        flo = evaluate(near, mi, hfact, lo).1;
         iterations += 1;
     }
-    let mut fhi = residual(hi);
+    let mut fhi = evaluate(near, mi, hfact, hi).1;
     iterations += 1;
     while fhi < 0.0 {
         hi *= 1.5;
         if hi > h_limit {
-            let (sums, _, _) = evaluate(h_limit);
+            let (sums, _, _) = evaluate(near, mi, hfact, h_limit);
             return HSolution {
                 h: hi,
                 sums,
@@ -549,12 +560,12 @@ fn solve_h<V: Vector, K: KernelShape>(
                 bisected: true,
             };
         }
-        fhi = residual(hi);
+        fhi = evaluate(near, mi, hfact, hi).1;
         iterations += 1;
     }
     for _ in 0..MAX_BISECTION {
         let mid = 0.5 * (lo + hi);
-        let fm = residual(mid);
+        let fm = evaluate(near, mi, hfact, mid).1;
         iterations += 1;
         if fm < 0.0 {
             lo = mid;
@@ -566,7 +577,7 @@ fn solve_h<V: Vector, K: KernelShape>(
         }
     }
     let h = 0.5 * (lo + hi);
-    let (sums, _, _) = evaluate(h);
+    let (sums, _, _) = evaluate(near, mi, hfact, h);
     HSolution {
         h,
         sums,

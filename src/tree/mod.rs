@@ -216,6 +216,7 @@ impl<V: Vector> Tree<V> {
                 continue;
             }
             if node.is_leaf() {
+                out.reserve(node.len());
                 for j in node.start..node.end {
                     let xj = image(x[j as usize]);
                     let r = match scatter_kernel_radius {
@@ -223,9 +224,7 @@ impl<V: Vector> Tree<V> {
                         None => radius,
                     };
                     let g = ((xj - centre).abs() - half).max_elem(V::ZERO);
-                    if g.length_squared() < r * r {
-                        out.push(xj, j);
-                    }
+                    out.push_if(xj, j, g.length_squared() < r * r);
                 }
             } else {
                 // Second child first so that the first child is walked first: candidates come out
@@ -262,6 +261,41 @@ impl<V: Vector> Candidates<V> {
         self.index.push(index);
         for d in 0..V::DIM {
             self.axis[d].push(x[d]);
+        }
+    }
+
+    /// Room for `n` more candidates, for [`Candidates::push_if`].
+    #[inline(always)]
+    fn reserve(&mut self, n: usize) {
+        self.x.reserve(n);
+        self.index.reserve(n);
+        for d in 0..V::DIM {
+            self.axis[d].reserve(n);
+        }
+    }
+
+    /// Writes the candidate past the end and keeps it only if `keep`: branch-free, since whether a
+    /// leaf's particle is in range is unpredictable. Needs one slot reserved.
+    #[inline(always)]
+    fn push_if(&mut self, x: V, index: u32, keep: bool) {
+        let n = self.index.len();
+        assert!(
+            self.index.capacity() > n
+                && self.x.capacity() > n
+                && self.axis[..V::DIM].iter().all(|a| a.capacity() > n)
+        );
+        let grown = n + usize::from(keep);
+        // SAFETY: every array has capacity beyond n (reserved together, and they always have the
+        // same length); the slot at n is written before the length may cover it.
+        unsafe {
+            self.x.as_mut_ptr().add(n).write(x);
+            self.x.set_len(grown);
+            self.index.as_mut_ptr().add(n).write(index);
+            self.index.set_len(grown);
+            for d in 0..V::DIM {
+                self.axis[d].as_mut_ptr().add(n).write(x[d]);
+                self.axis[d].set_len(grown);
+            }
         }
     }
 
