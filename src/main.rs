@@ -116,6 +116,18 @@ enum BenchCommand {
         #[arg(long, default_value_t = 1)]
         threads: usize,
     },
+    /// A scene with the global step against individual timesteps: wall time and accuracy.
+    Timesteps {
+        #[arg(default_value = "sedov")]
+        scene: String,
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        sets: Vec<String>,
+        /// Runs of each (medians are reported).
+        #[arg(long, default_value_t = 1)]
+        runs: usize,
+        #[arg(long, default_value_t = 2)]
+        threads: usize,
+    },
     /// Wall time of a scene with its default outputs against the same run without any.
     Pipeline {
         #[arg(default_value = "sedov")]
@@ -147,14 +159,14 @@ fn run(req: RunRequest) -> Result<ExitCode, String> {
     let summary = phasma::pipeline::run(&req, stop)?;
     let j = &summary.json;
     println!(
-        "{} in {}D: {} particles, {} steps to t = {:.6}, {:.2} s ({:.0} ns per particle step, {} threads)",
+        "{} in {}D: {} particles, {} steps to t = {:.6}, {:.2} s ({:.0} ns per particle update, {} threads)",
         j["name"].as_str().unwrap_or("?"),
         j["dimension"],
         j["particles"],
         j["steps"],
         j["time"].as_f64().unwrap_or(f64::NAN),
         j["wall_seconds"].as_f64().unwrap_or(f64::NAN),
-        j["ns_per_particle_step"].as_f64().unwrap_or(f64::NAN),
+        j["ns_per_particle_update"].as_f64().unwrap_or(f64::NAN),
         j["threads"]
     );
     let c = &j["conservation"];
@@ -266,6 +278,12 @@ fn main() -> ExitCode {
                 runs,
                 threads,
             } => phasma::bench::pipeline_overhead(&scene, &sets, runs, threads),
+            BenchCommand::Timesteps {
+                scene,
+                sets,
+                runs,
+                threads,
+            } => phasma::bench::timesteps(&scene, &sets, runs, threads),
         }
         .map(|()| ExitCode::SUCCESS),
     };

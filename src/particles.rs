@@ -54,6 +54,9 @@ pub struct Particles<V: Vector> {
     pub divv_prev: Option<Vec<f64>>,
     /// d(∇·v)/dt from the accelerations, for the switch's `DivvRate::FromAcceleration`.
     pub divv_rate: Option<Vec<f64>>,
+    /// With individual timesteps: the step each particle may take next (its Courant and force
+    /// criteria, at most twice its last step, and the limiter's bound from its neighbours).
+    pub dt_next: Option<Vec<f64>>,
     /// Particle kind: only when a scene mixes kinds (absent means all gas).
     pub kind: Option<Vec<ParticleKind>>,
     /// Index of the particle at set-up, kept through the tree reordering.
@@ -104,6 +107,7 @@ impl<V: Vector> Particles<V> {
             alpha: None,
             divv_prev: None,
             divv_rate: None,
+            dt_next: None,
             kind: None,
             id: (0..n as u32).collect(),
         }
@@ -158,6 +162,7 @@ impl<V: Vector> Particles<V> {
             &mut self.alpha,
             &mut self.divv_prev,
             &mut self.divv_rate,
+            &mut self.dt_next,
         ]
         .into_iter()
         .flatten()
@@ -198,6 +203,7 @@ impl<V: Vector> Particles<V> {
             &self.alpha,
             &self.divv_prev,
             &self.divv_rate,
+            &self.dt_next,
         ]
         .into_iter()
         .flatten()

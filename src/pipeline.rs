@@ -336,10 +336,20 @@ struct Driven {
     /// Wall time the solver thread spent copying state for the output thread and waiting for it.
     handoff: Duration,
     steps: u64,
+    /// Particle updates (active particles per substep, summed), substeps and limiter wake-ups.
+    updates: u64,
+    substeps: u64,
+    woken: u64,
+    /// With individual timesteps: particles per bin at the start of each block (the first
+    /// [`MAX_BIN_ROWS`]).
+    bins: Vec<Vec<u64>>,
     start: Diagnostics,
     /// One past the last frame index of the run.
     frame_end: usize,
 }
+
+/// Blocks whose bin histogram goes into summary.json.
+const MAX_BIN_ROWS: usize = 1000;
 
 /// The next multiple of `every` strictly after `t` (∞ when `every` is 0).
 fn next_multiple(t: f64, every: f64) -> f64 {
@@ -513,11 +523,43 @@ fn drive<V: Vector>(sim: &mut Simulation<V>, ctx: &Context) -> Result<Driven, St
     let mut last_dump_time = if restarted { sim.time } else { f64::NAN };
     let mut ending = Ending::Finished;
     let steps_at_start = sim.steps;
+    let (mut updates, mut substeps, mut woken) = (0u64, 0u64, 0u64);
+    let mut bins = Vec::new();
+    let individual = sim.timestep.timestepping == crate::integrate::Timestepping::Individual;
     let loop_start = Instant::now();
     let near = |t: f64, target: f64| t >= target * (1.0 - 1e-12) - 1e-300;
     while !near(sim.time, t_end) {
-        let t_stop = next_dump.min(t_end);
-        sim.step(t_stop);
+        // Individual timesteps synchronise every particle only at a block's end: blocks end at
+        // render times too, so that frames show one time.
+        let t_stop = if individual {
+            next_dump.min(next_render).min(t_end)
+        } else {
+            next_dump.min(t_end)
+        };
+        let report = sim.step(t_stop);
+        updates += report.updates;
+        substeps += report.substeps as u64;
+        woken += report.woken;
+        if individual {
+            let last = report
+                .bins
+                .iter()
+                .rposition(|&c| c > 0)
+                .map_or(0, |b| b + 1);
+            tracing::debug!(
+                "block {}: t = {:.6e}, Δ = {:.3e}, {} substeps, {} updates, {} woken, particles per bin {:?}",
+                sim.steps,
+                sim.time,
+                report.dt,
+                report.substeps,
+                report.updates,
+                report.woken,
+                &report.bins[..last]
+            );
+            if bins.len() < MAX_BIN_ROWS {
+                bins.push(report.bins[..last].to_vec());
+            }
+        }
         let d = *sim
             .history
             .last()
@@ -595,6 +637,10 @@ fn drive<V: Vector>(sim: &mut Simulation<V>, ctx: &Context) -> Result<Driven, St
         ev_rows: ev.rows,
         handoff,
         steps: sim.steps - steps_at_start,
+        updates,
+        substeps,
+        woken,
+        bins,
         start,
         frame_end: frame_index,
     })
@@ -638,7 +684,8 @@ fn summary_json(
         }
     };
     let scale = start.momentum_scale.max(end.momentum_scale).max(1e-300);
-    let particle_steps = n as f64 * driven.steps as f64;
+    // Updates of particles, counted as computed: N per global step, the active ones per substep.
+    let particle_steps = driven.updates as f64;
     let seconds = wall.as_secs_f64();
     let errors: serde_json::Map<String, serde_json::Value> = config
         .scene
@@ -664,8 +711,15 @@ fn summary_json(
         "restarted_from": req.restart.as_ref().map(|p| p.display().to_string()),
         "threads": threads,
         "wall_seconds": seconds,
-        "particle_steps_per_second": if seconds > 0.0 { particle_steps / seconds } else { 0.0 },
-        "ns_per_particle_step": if particle_steps > 0.0 { seconds * 1e9 / particle_steps } else { 0.0 },
+        "particle_updates": driven.updates,
+        "particle_updates_per_second": if seconds > 0.0 { particle_steps / seconds } else { 0.0 },
+        "ns_per_particle_update": if particle_steps > 0.0 { seconds * 1e9 / particle_steps } else { 0.0 },
+        "timestepping": {
+            "mode": if driven.bins.is_empty() { "global" } else { "individual" },
+            "substeps": driven.substeps,
+            "woken_by_limiter": driven.woken,
+            "particles_per_bin_each_block": driven.bins,
+        },
         "conservation": {
             "mass_relative_error": rel(end.mass, start.mass),
             "energy_relative_error": rel(end.total_energy, start.total_energy),

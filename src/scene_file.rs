@@ -240,9 +240,25 @@ impl Options for SceneFile {
         let ts = &mut self.timestep;
         v.section(
             "time",
-            "Time integration (kick-drift-kick leapfrog, global step)",
+            "Time integration (kick-drift-kick leapfrog)",
             |v| {
                 v.real("t_end", t_end, Range::POSITIVE, "end time");
+                v.choice(
+                    "timestepping",
+                    &mut ts.timestepping,
+                    &[
+                        ("global", crate::integrate::Timestepping::Global),
+                        ("individual", crate::integrate::Timestepping::Individual),
+                    ],
+                    "global: one step for all; individual: each particle on its own \
+                     power-of-two fraction of the step (faster where few particles need short steps)",
+                );
+                v.flag(
+                    "limiter",
+                    &mut ts.limiter,
+                    "individual steps: no step longer than twice a neighbour's, and particles woken \
+                     when a neighbour's step drops (keep on: off shows what it prevents)",
+                );
                 v.real(
                     "courant",
                     &mut ts.courant,

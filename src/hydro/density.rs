@@ -9,6 +9,7 @@
 
 use crate::boundary::Domain;
 use crate::dim::{Vector, pow_dim};
+use crate::hydro::Active;
 use crate::parallel::{DisjointSlice, PerThread, with_wide_vectors};
 use crate::particles::Particles;
 use crate::tree::{Candidates, Tree};
@@ -327,7 +328,8 @@ fn rate_sums<V: Vector, K: KernelShape>(
     rate
 }
 
-/// Runs the density pass over every particle. Writes h, ρ, Ω, ∇·v and |∇×v|.
+/// Runs the density pass over every particle (or the `active` ones). Writes h, ρ, Ω, ∇·v and
+/// |∇×v|.
 /// With `RATE` (the switch's `DivvRate::FromAcceleration`) it also writes d(∇·v)/dt =
 /// ∇·a − tr[(∇v)²] (Cullen & Dehnen 2010, eq. 10) from the accelerations of the last step.
 pub fn compute<V: Vector, K: KernelShape, const RATE: bool>(
@@ -337,6 +339,7 @@ pub fn compute<V: Vector, K: KernelShape, const RATE: bool>(
     hfact: f64,
     tolerance: f64,
     scratch: &PerThread<DensityScratch<V>>,
+    active: Option<&Active>,
 ) -> DensityStats {
     let Particles {
         x,
@@ -364,8 +367,9 @@ pub fn compute<V: Vector, K: KernelShape, const RATE: bool>(
     let divv_out = DisjointSlice::new(divv);
     let curlv_out = DisjointSlice::new(curlv);
     let d = V::DIM as f64;
+    let leaves = active.map_or(&tree.leaves[..], |a| a.leaves);
 
-    tree.leaves
+    leaves
         .par_iter()
         .map(|&leaf| {
             scratch.with(|s| {
@@ -376,8 +380,9 @@ pub fn compute<V: Vector, K: KernelShape, const RATE: bool>(
                         let (start, end) = (node.start as usize, node.end as usize);
                         let mut stats = DensityStats::default();
                         // SAFETY (all DisjointSlice accesses below): this leaf owns start..end.
-                        let mut hmax =
-                            (start..end).fold(0.0, |a, i| f64::max(a, unsafe { h_out.get(i) }));
+                        let mut hmax = (start..end)
+                            .filter(|&i| Active::has(active, i))
+                            .fold(0.0, |a, i| f64::max(a, unsafe { h_out.get(i) }));
                         let mut widenings = 0;
                         'collect: loop {
                             let radius = K::RADIUS * hmax * SEARCH_MARGIN;
@@ -391,7 +396,7 @@ pub fn compute<V: Vector, K: KernelShape, const RATE: bool>(
                                 &mut s.cand,
                             );
                             stats.candidates += s.cand.len() as u64;
-                            for i in start..end {
+                            for i in (start..end).filter(|&i| Active::has(active, i)) {
                                 let xi = x[i];
                                 let mi = m[i];
                                 let mut hi = unsafe { h_out.get(i) };

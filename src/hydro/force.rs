@@ -11,12 +11,14 @@
 
 use crate::boundary::Domain;
 use crate::dim::{Vector, pow_dim};
-use crate::hydro::ShockCapturing;
+use crate::hydro::{Active, ShockCapturing};
+use crate::integrate::timestep::{TimestepOptions, particle_dt};
 use crate::parallel::{DisjointSlice, PerThread, with_wide_vectors};
 use crate::particles::Particles;
 use crate::tree::{Candidates, Tree};
 use phasma_render::KernelShape;
 use rayon::prelude::*;
+use std::sync::atomic::{AtomicU64, Ordering};
 
 /// Per-thread buffers of the force pass.
 #[derive(Default)]
@@ -77,8 +79,23 @@ impl ForceStats {
     }
 }
 
-/// Computes a, du/dt (when u is evolved) and the Courant signal speed of every free particle.
-/// Needs ρ, Ω, P, c_s from the density pass and the tree's hmax refitted to the current h.
+/// The timestep limiter of individual timesteps (Saitoh & Makino 2009), applied in the force pass
+/// where each particle's neighbours are at hand: every computed particle i, with stable step
+/// dt_i, bounds each neighbour j to 2 dt_i.
+pub struct Limiter<'a> {
+    pub timestep: &'a TimestepOptions,
+    /// The step each particle is on (its last one for those computed now).
+    pub step: &'a [f64],
+    /// In and out: the bound on each particle's next step from its neighbours, as f64 bits
+    /// (positive floats order like their bits, so an atomic minimum on the bits is a minimum on
+    /// the values, and the result does not depend on the order of the threads).
+    pub bound: &'a [AtomicU64],
+}
+
+/// Computes a, du/dt (when u is evolved) and the Courant signal speed of every free particle (or
+/// of the `active` ones). Needs ρ, Ω, P, c_s from the density pass and the tree's hmax refitted
+/// to the current h.
+#[allow(clippy::too_many_arguments)]
 pub fn compute<V: Vector, K: KernelShape>(
     p: &mut Particles<V>,
     tree: &Tree<V>,
@@ -86,6 +103,8 @@ pub fn compute<V: Vector, K: KernelShape>(
     shock: &ShockCapturing,
     work: &mut ForceWork<V>,
     scratch: &PerThread<ForceScratch<V>>,
+    active: Option<&Active>,
+    limiter: Option<&Limiter>,
 ) -> ForceStats {
     let norm = K::NORM[V::DIM - 1];
     let r2k = K::RADIUS * K::RADIUS;
@@ -128,7 +147,8 @@ pub fn compute<V: Vector, K: KernelShape>(
     let beta = shock.beta;
     let alpha_u = shock.alpha_u;
 
-    tree.leaves
+    let leaves = active.map_or(&tree.leaves[..], |a| a.leaves);
+    leaves
         .par_iter()
         .map(|&leaf| {
             scratch.with(|s| {
@@ -157,7 +177,7 @@ pub fn compute<V: Vector, K: KernelShape>(
                                 .iter()
                                 .map(|&j| r2k * h[j as usize] * h[j as usize]),
                         );
-                        for i in start..end {
+                        for i in (start..end).filter(|&i| Active::has(active, i)) {
                             let me = &rec[i];
                             if fixed_kinds
                                 .is_some_and(|k| k[i] == crate::particles::ParticleKind::Boundary)
@@ -231,6 +251,18 @@ pub fn compute<V: Vector, K: KernelShape>(
                                     du.write(i, dudt);
                                 }
                                 vsig_out.write(i, vsig_max);
+                            }
+                            if let Some(lim) = limiter {
+                                let dt_i = particle_dt(h[i], vsig_max, acc, lim.timestep);
+                                // Only neighbours on a step longer than dt_i can need the bound
+                                // (any other already satisfies dt_next ≤ 2 step ≤ 2 dt_i).
+                                let bound = (2.0 * dt_i).to_bits();
+                                for &k in &s.pairs[..count] {
+                                    let j = s.cand.index[k as usize] as usize;
+                                    if lim.step[j] > dt_i {
+                                        lim.bound[j].fetch_min(bound, Ordering::Relaxed);
+                                    }
+                                }
                             }
                         }
                         stats

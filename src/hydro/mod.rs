@@ -10,6 +10,23 @@ pub mod switch;
 
 use phasma_render::Kernel;
 
+/// The particles a density or force pass computes when not all of them are due: with individual
+/// timesteps, those whose step ends now. The others are read as neighbours only.
+#[derive(Clone, Copy)]
+pub struct Active<'a> {
+    /// Leaves holding at least one active particle.
+    pub leaves: &'a [u32],
+    /// Per particle: computed in this pass.
+    pub flag: &'a [bool],
+}
+
+impl Active<'_> {
+    #[inline(always)]
+    pub fn has(active: Option<&Active>, i: usize) -> bool {
+        active.is_none_or(|a| a.flag[i])
+    }
+}
+
 /// How the switch gets d(∇·v)/dt.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
 pub enum DivvRate {

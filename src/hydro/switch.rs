@@ -18,7 +18,9 @@ pub enum Rate<'a> {
 }
 
 /// Updates α after a density pass; `dt` is the time since the previous evaluation, or `None` on
-/// the first one (no time derivative yet: only the decay acts).
+/// the first one (no time derivative yet: only the decay acts). With individual timesteps,
+/// `individual` gives each particle's step (its time since its previous evaluation) and which
+/// particles were evaluated: only those are updated.
 #[allow(clippy::too_many_arguments)]
 pub fn update(
     shock: &ShockCapturing,
@@ -29,6 +31,7 @@ pub fn update(
     h: &[f64],
     cs: &[f64],
     dt: Option<f64>,
+    individual: Option<(&[f64], &[bool])>,
 ) {
     let amax = shock.alpha_max;
     let decay = shock.decay;
@@ -37,6 +40,11 @@ pub fn update(
         Rate::Given(g) => (None, Some(*g)),
     };
     alpha.par_iter_mut().enumerate().for_each(|(i, a)| {
+        let dt = match individual {
+            Some((_, active)) if !active[i] => return,
+            Some((step, _)) => Some(step[i]),
+            None => dt,
+        };
         let (dv, c, hi) = (divv[i], cs[i], h[i]);
         // SAFETY: each i is visited by one task only.
         let dprev = prev.as_ref().map(|p| unsafe { p.get(i) });

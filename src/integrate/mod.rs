@@ -8,6 +8,7 @@
 //! [`Simulation`]: individual time bins will add a per-particle bin array here, allocated only
 //! when the scene asks for individual timesteps.
 
+pub mod individual;
 pub mod timestep;
 
 use crate::boundary::Domain;
@@ -23,7 +24,7 @@ use crate::tree::Tree;
 use phasma_render::with_kernel;
 use rayon::prelude::*;
 use std::time::{Duration, Instant};
-pub use timestep::TimestepOptions;
+pub use timestep::{TimestepOptions, Timestepping};
 
 /// Particles per tree leaf: the walk is done once per leaf, so larger leaves mean fewer walks but
 /// more candidates per particle. With the candidate distances in SIMD, 32 was fastest for both
@@ -54,6 +55,13 @@ pub struct StepReport {
     pub force: ForceStats,
     /// Force evaluations the step needed (more than one when the velocity prediction was off).
     pub velocity_iterations: u32,
+    /// With individual timesteps (one step is then a block): particles per bin at the block's
+    /// start, substeps, particle updates (active particles summed over the substeps) and
+    /// particles the limiter woke.
+    pub bins: [u64; individual::BINS],
+    pub substeps: u32,
+    pub updates: u64,
+    pub woken: u64,
 }
 
 /// The integrator's state beyond the particles: what a snapshot must hold for a restart to
@@ -99,6 +107,8 @@ pub struct Simulation<V: Vector> {
     u_half: Vec<f64>,
     /// Per-chunk (max |Δv|², Σ v², count) of the final kick, reused.
     kick_chunks: Vec<(f64, f64, usize)>,
+    /// The per-particle step state of individual timesteps (empty with a global step).
+    block_state: individual::BlockState,
     initialised: bool,
 }
 
@@ -195,6 +205,7 @@ impl<V: Vector> Simulation<V> {
             v_half: Vec::new(),
             u_half: Vec::new(),
             kick_chunks: Vec::new(),
+            block_state: individual::BlockState::default(),
             initialised: false,
         })
     }
@@ -292,6 +303,7 @@ impl<V: Vector> Simulation<V> {
                 &p.h,
                 &p.cs,
                 self.dt_switch,
+                None,
             );
         }
         self.tree.refit_hmax(&self.particles.h);
@@ -302,7 +314,7 @@ impl<V: Vector> Simulation<V> {
             dt: self.dt_next,
             density: dens,
             force: forces,
-            velocity_iterations: 0,
+            ..StepReport::default()
         }
     }
 
@@ -315,6 +327,7 @@ impl<V: Vector> Simulation<V> {
             self.hydro.hfact,
             self.hydro.h_tolerance,
             &self.density_scratch,
+            None,
         )
     }
 
@@ -330,6 +343,8 @@ impl<V: Vector> Simulation<V> {
             &self.hydro.shock,
             &mut self.force_work,
             &self.force_scratch,
+            None,
+            None,
         ));
         self.dt_next = timestep::global_dt(&self.particles, &self.timestep);
         self.timings.force += t0.elapsed();
@@ -451,13 +466,20 @@ impl<V: Vector> Simulation<V> {
         report.velocity_iterations = iterations;
         self.time += dt;
         self.steps += 1;
+        report.substeps = 1;
+        report.updates = self.particles.len() as u64;
         self.last = StepReport { dt, ..report };
         self.history.push(self.diagnostics());
         self.last
     }
 
-    /// One step with the stable timestep, shortened so as not to pass `t_stop`.
+    /// One step with the stable timestep, shortened so as not to pass `t_stop`. With individual
+    /// timesteps, one block: every particle takes its own steps until all are synchronised again.
     pub fn step(&mut self, t_stop: f64) -> StepReport {
+        if self.timestep.timestepping == Timestepping::Individual {
+            return self.block(t_stop);
+        }
+        self.particles.dt_next = None;
         self.initialise();
         let mut dt = self.dt_next.min(self.timestep.dt_max);
         let remaining = t_stop - self.time;

@@ -4,8 +4,24 @@ use crate::dim::Vector;
 use crate::particles::Particles;
 use rayon::prelude::*;
 
+/// One step for all particles, or each on its own power-of-two bin.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum Timestepping {
+    /// Every particle on the smallest stable step (the reference).
+    #[default]
+    Global,
+    /// Each particle on the largest power-of-two fraction of the block that its criteria allow
+    /// (see [`crate::integrate::individual`]).
+    Individual,
+}
+
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct TimestepOptions {
+    pub timestepping: Timestepping,
+    /// With individual timesteps: no particle's step may exceed twice a neighbour's, and a
+    /// particle whose neighbour's step drops is woken to the shorter step at once (Saitoh &
+    /// Makino 2009). Off only to show what it prevents.
+    pub limiter: bool,
     /// Courant number C_cour.
     pub courant: f64,
     /// Force-criterion factor C_force.
@@ -26,6 +42,8 @@ pub struct TimestepOptions {
 impl Default for TimestepOptions {
     fn default() -> Self {
         TimestepOptions {
+            timestepping: Timestepping::Global,
+            limiter: true,
             courant: 0.3,
             force: 0.25,
             dt_max: f64::INFINITY,

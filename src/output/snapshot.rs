@@ -310,7 +310,7 @@ fn write_file<V: Vector>(path: &Path, data: &SnapshotData<V>) -> Result<(), Stri
 }
 
 /// The per-particle reals and their dataset names (absent optional arrays are `None`).
-fn real_fields<V: Vector>(p: &Particles<V>) -> [(&'static str, Option<&[f64]>); 14] {
+fn real_fields<V: Vector>(p: &Particles<V>) -> [(&'static str, Option<&[f64]>); 15] {
     [
         ("Masses", Some(p.m.as_slice())),
         ("SmoothingLength", Some(p.h.as_slice())),
@@ -326,6 +326,7 @@ fn real_fields<V: Vector>(p: &Particles<V>) -> [(&'static str, Option<&[f64]>); 
         ("ViscosityAlpha", p.alpha.as_deref()),
         ("VelocityDivergencePrevious", p.divv_prev.as_deref()),
         ("VelocityDivergenceRate", p.divv_rate.as_deref()),
+        ("TimestepNext", p.dt_next.as_deref()),
     ]
 }
 
@@ -483,6 +484,7 @@ pub fn read_particles<V: Vector>(path: &Path) -> Result<Particles<V>, String> {
     p.alpha = optional("ViscosityAlpha")?;
     p.divv_prev = optional("VelocityDivergencePrevious")?;
     p.divv_rate = optional("VelocityDivergenceRate")?;
+    p.dt_next = optional("TimestepNext")?;
     p.kind = kind;
     p.id = ids
         .iter()

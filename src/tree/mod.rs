@@ -121,6 +121,39 @@ impl<V: Vector> Tree<V> {
         }
     }
 
+    /// Recomputes every node's box and hmax from the particles as they now are, keeping the tree's
+    /// shape and the particle order: after a drift that moved the particles but did not warrant a
+    /// rebuild (individual timesteps drift everyone on every substep). Boxes may then overlap;
+    /// the searches stay exact, only less tight.
+    pub fn refit(&mut self, x: &[V], h: &[f64]) {
+        let nodes = &mut self.nodes;
+        nodes.par_iter_mut().for_each(|node| {
+            if node.is_leaf() {
+                let range = node.start as usize..node.end as usize;
+                let mut lo = V::splat(f64::INFINITY);
+                let mut hi = V::splat(f64::NEG_INFINITY);
+                for &p in &x[range.clone()] {
+                    lo = lo.min_elem(p);
+                    hi = hi.max_elem(p);
+                }
+                node.centre = (lo + hi) * 0.5;
+                node.half = (hi - lo) * 0.5;
+                node.hmax = h[range].iter().fold(0.0, |a, &b| f64::max(a, b));
+            }
+        });
+        for i in (0..nodes.len()).rev() {
+            if !nodes[i].is_leaf() {
+                let (l, r) = (nodes[i + 1], nodes[i + nodes[i].right as usize]);
+                let lo = (l.centre - l.half).min_elem(r.centre - r.half);
+                let hi = (l.centre + l.half).max_elem(r.centre + r.half);
+                let node = &mut nodes[i];
+                node.centre = (lo + hi) * 0.5;
+                node.half = (hi - lo) * 0.5;
+                node.hmax = l.hmax.max(r.hmax);
+            }
+        }
+    }
+
     /// Gather search: every particle within `radius` of the box (`centre`, `half`), with its position
     /// moved to the periodic image nearest the box. `out` is cleared first.
     #[allow(clippy::too_many_arguments)]

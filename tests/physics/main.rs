@@ -8,4 +8,5 @@ mod kernels;
 mod sedov;
 mod sod;
 mod threads;
+mod timesteps;
 mod waves;

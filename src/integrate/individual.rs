@@ -1,0 +1,512 @@
+//! Individual timesteps: each particle on its own power-of-two fraction of a block, as PHANTOM
+//! does (Price et al. 2018 §2.3.2), with the timestep limiter of Saitoh & Makino (2009).
+//!
+//! A block runs from one time where every particle is synchronised to the next. At its start the
+//! tree is rebuilt and each particle i takes the bin b_i, the smallest b with Δ/2^b ≤ dt_next_i
+//! (its stable step, at most twice its last, bounded by the limiter). Time inside the block is
+//! counted in integer ticks of Δ/2^MAX_BIN, so step ends are exact. Every substep goes to the
+//! next step end: all particles drift with their half-step velocities; the particles whose step
+//! ends there ("active") get density, switch and forces — their neighbours enter with predicted
+//! v and u, and ρ, h, Ω of their last evaluation — then their closing half kick, a new bin and
+//! their opening half kick: one kick–drift–kick leapfrog per particle on its own step. A
+//! particle's step may grow only by one bin, and only where the longer step starts on its own
+//! grid. The limiter: each active particle bounds its neighbours' steps to twice its own; a
+//! neighbour in the middle of a longer step is woken at once (its step is cut to end at the next
+//! tick of its new bin, its opening kick and the drift since then corrected to the new length).
+//! Tree and neighbour work follow the active set: only leaves with active particles are walked,
+//! and the tree is refitted rather than rebuilt inside the block. Linear momentum is not
+//! conserved exactly (pairs are not kicked together): the diagnostics report by how much.
+
+use super::{Simulation, StepReport};
+use crate::dim::Vector;
+use crate::hydro::force::Limiter;
+use crate::hydro::{Active, switch};
+use crate::integrate::timestep::particle_dt;
+use crate::parallel::DisjointSlice;
+use crate::particles::ParticleKind;
+use phasma_render::with_kernel;
+use rayon::prelude::*;
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::time::Instant;
+
+/// The finest bin: steps are Δ/2^b for b = 0 … MAX_BIN (a block never spans more than 2^30 of
+/// its shortest step).
+pub const MAX_BIN: u8 = 30;
+/// Bins counted in [`StepReport::bins`].
+pub const BINS: usize = MAX_BIN as usize + 1;
+const TICKS: u64 = 1 << MAX_BIN;
+
+/// Ticks in one step of bin `b`.
+#[inline]
+fn ticks(b: u8) -> u64 {
+    1 << (MAX_BIN - b)
+}
+
+/// The smallest bin whose step (block / 2^b) is at most `dt`.
+fn bin_for(block: f64, dt: f64) -> u8 {
+    let mut b = 0;
+    let mut step = block;
+    while step > dt && b < MAX_BIN {
+        step *= 0.5;
+        b += 1;
+    }
+    b
+}
+
+/// The integrator's per-particle state inside a block (tree order; rebuilt at each block start).
+#[derive(Default)]
+pub(super) struct BlockState {
+    bin: Vec<u8>,
+    /// Start and end of each particle's current step, in ticks from the block start.
+    start: Vec<u64>,
+    end: Vec<u64>,
+    /// The current step's length in time (its kicks are half of it each).
+    step: Vec<f64>,
+    /// Tick of each particle's last evaluation (a woken particle starts a new step without one),
+    /// and the time since then for the particles evaluated now.
+    evaluated: Vec<u64>,
+    since: Vec<f64>,
+    active: Vec<bool>,
+    active_leaves: Vec<u32>,
+    /// The limiter's bound on each particle's next step (f64 bits; +∞ when none).
+    bound: Vec<AtomicU64>,
+    /// Particles woken in the current block.
+    woken_total: u64,
+}
+
+impl<V: Vector> Simulation<V> {
+    /// One block of individual timesteps, from now to the next time every particle is
+    /// synchronised (at most `t_stop`).
+    pub(super) fn block(&mut self, t_stop: f64) -> StepReport {
+        self.initialise();
+        let n = self.particles.len();
+        if self.particles.dt_next.is_none() {
+            // First block (or a restart from a global-step snapshot): the criteria as they are.
+            let p = &self.particles;
+            let dt: Vec<f64> = (0..n)
+                .into_par_iter()
+                .map(|i| particle_dt(p.h[i], p.vsig[i], p.a[i], &self.timestep))
+                .collect();
+            self.particles.dt_next = Some(dt);
+        }
+        self.rebuild_tree();
+        let t0 = Instant::now();
+        let opts = self.timestep;
+        let dt_next = self.particles.dt_next.as_deref().expect("allocated above");
+        let (dt_lo, dt_hi) = dt_next
+            .par_iter()
+            .fold(
+                || (f64::INFINITY, 0.0f64),
+                |(lo, hi), &d| (lo.min(d), hi.max(d)),
+            )
+            .reduce(
+                || (f64::INFINITY, 0.0f64),
+                |a, b| (a.0.min(b.0), a.1.max(b.1)),
+            );
+        let mut delta = dt_hi
+            .min(opts.dt_max)
+            .min(dt_lo * TICKS as f64)
+            .min(f64::MAX);
+        let remaining = t_stop - self.time;
+        if remaining < delta * (1.0 + 1e-12) {
+            delta = remaining;
+        } else if remaining < 2.0 * delta {
+            delta = 0.5 * remaining;
+        }
+        let unit = delta / TICKS as f64;
+
+        // Bins, and the opening half kicks.
+        let b = &mut self.block_state;
+        b.bin.clear();
+        b.bin
+            .par_extend(dt_next.par_iter().map(|&d| bin_for(delta, d)));
+        b.start.clear();
+        b.start.resize(n, 0);
+        b.evaluated.clear();
+        b.evaluated.resize(n, 0);
+        b.since.clear();
+        b.since.resize(n, 0.0);
+        b.end.clear();
+        b.end.par_extend(b.bin.par_iter().map(|&bin| ticks(bin)));
+        b.step.clear();
+        b.step
+            .par_extend(b.end.par_iter().map(|&e| e as f64 * unit));
+        b.active.clear();
+        b.active.resize(n, false);
+        if b.bound.len() != n {
+            b.bound = (0..n)
+                .map(|_| AtomicU64::new(f64::INFINITY.to_bits()))
+                .collect();
+        }
+        b.woken_total = 0;
+        let mut report = StepReport::default();
+        for &bin in &b.bin {
+            report.bins[bin as usize] += 1;
+        }
+        let p = &mut self.particles;
+        self.v_half.clear();
+        self.v_half.par_extend(
+            (0..n)
+                .into_par_iter()
+                .map(|i| p.v[i] + p.a[i] * (0.5 * b.step[i])),
+        );
+        if let (Some(u), Some(du)) = (&p.u, &p.du) {
+            self.u_half.clear();
+            self.u_half.par_extend(
+                (0..n)
+                    .into_par_iter()
+                    .map(|i| u[i] + du[i] * (0.5 * b.step[i])),
+            );
+        }
+        self.timings.integrate += t0.elapsed();
+
+        let mut now = 0u64;
+        while now < TICKS {
+            let next = self
+                .block_state
+                .end
+                .par_iter()
+                .copied()
+                .min()
+                .unwrap_or(TICKS);
+            let dt = (next - now) as f64 * unit;
+            now = next;
+            self.substep(now, dt, unit, &mut report);
+        }
+        self.time += delta;
+        self.steps += 1;
+        let dt_next = self.particles.dt_next.as_deref().expect("allocated");
+        self.dt_next = dt_next.iter().copied().fold(f64::INFINITY, f64::min);
+        report.dt = delta;
+        report.woken = self.block_state.woken_total;
+        self.last = report;
+        self.history.push(self.diagnostics());
+        report
+    }
+
+    /// Drifts everyone by `dt` to tick `now`, then evaluates and kicks the particles whose step
+    /// ends there; then wakes, evaluates and kicks the particles the limiter cuts short.
+    fn substep(&mut self, now: u64, dt: f64, unit: f64, report: &mut StepReport) {
+        let t0 = Instant::now();
+        let domain = self.domain;
+        // Taken out for the substep, so that the passes can borrow the simulation.
+        let mut bs = std::mem::take(&mut self.block_state);
+        {
+            let b = &mut bs;
+            let p = &mut self.particles;
+            let fixed = p.kind.as_deref();
+            let is_fixed = |i: usize| fixed.is_some_and(|k| k[i] == ParticleKind::Boundary);
+            let vh = &self.v_half;
+            p.x.par_iter_mut().enumerate().for_each(|(i, x)| {
+                if !is_fixed(i) {
+                    *x = domain.wrap(*x + vh[i] * dt);
+                }
+            });
+            b.active
+                .par_iter_mut()
+                .zip(&b.end)
+                .for_each(|(a, &e)| *a = e == now);
+            // Predicted v and u of everyone at this time: the neighbours' state the active
+            // particles see.
+            let (a, step, start) = (&p.a, &b.step, &b.start);
+            p.v.par_iter_mut().enumerate().for_each(|(i, v)| {
+                if !is_fixed(i) {
+                    let since_mid = (now - start[i]) as f64 * unit - 0.5 * step[i];
+                    *v = vh[i] + a[i] * since_mid;
+                }
+            });
+            if let (Some(u), Some(du)) = (p.u.as_mut(), p.du.as_ref()) {
+                let uh = &self.u_half;
+                u.par_iter_mut().enumerate().for_each(|(i, u)| {
+                    let since_mid = (now - start[i]) as f64 * unit - 0.5 * step[i];
+                    *u = uh[i] + du[i] * since_mid;
+                });
+            }
+        }
+        self.timings.integrate += t0.elapsed();
+        self.evaluate_active(&mut bs, now, unit, report);
+        let final_tick = now == TICKS;
+        self.close_and_open(&mut bs, now, unit, final_tick);
+        if !final_tick && self.timestep.limiter && self.wake(&mut bs, now, unit) {
+            self.open_woken(&mut bs, now, unit);
+        }
+        self.block_state = bs;
+    }
+
+    /// Density, EOS, switch and forces of the active particles (h predicted from ∇·v first).
+    fn evaluate_active(
+        &mut self,
+        b: &mut BlockState,
+        now: u64,
+        unit: f64,
+        report: &mut StepReport,
+    ) {
+        let t1 = Instant::now();
+        {
+            let d = V::DIM as f64;
+            let p = &mut self.particles;
+            let (active, evaluated) = (&b.active, &b.evaluated);
+            b.since.par_iter_mut().enumerate().for_each(|(i, since)| {
+                if active[i] {
+                    *since = (now - evaluated[i]) as f64 * unit;
+                }
+            });
+            let (divv, since) = (&p.divv, &b.since);
+            p.h.par_iter_mut().enumerate().for_each(|(i, h)| {
+                if active[i] {
+                    *h *= (since[i] * divv[i] / d).clamp(-0.5, 0.5).exp();
+                }
+            });
+            b.active_leaves.clear();
+            let tree = &self.tree;
+            b.active_leaves
+                .par_extend(tree.leaves.par_iter().copied().filter(|&l| {
+                    let node = &tree.nodes[l as usize];
+                    active[node.start as usize..node.end as usize]
+                        .iter()
+                        .any(|&a| a)
+                }));
+        }
+        self.tree.refit(&self.particles.x, &self.particles.h);
+        self.density_scratch.ensure();
+        let from_acceleration = self.particles.divv_rate.is_some();
+        let active = Active {
+            leaves: &b.active_leaves,
+            flag: &b.active,
+        };
+        let p = &mut self.particles;
+        let (hfact, tol) = (self.hydro.hfact, self.hydro.h_tolerance);
+        let (tree, dom, scratch) = (&self.tree, &self.domain, &self.density_scratch);
+        let dens = with_kernel!(self.hydro.kernel, K => if from_acceleration {
+            crate::hydro::density::compute::<V, K, true>(p, tree, dom, hfact, tol, scratch, Some(&active))
+        } else {
+            crate::hydro::density::compute::<V, K, false>(p, tree, dom, hfact, tol, scratch, Some(&active))
+        });
+        self.apply_eos();
+        if self.hydro.shock.switch {
+            let p = &mut self.particles;
+            switch::update(
+                &self.hydro.shock,
+                p.alpha.as_mut().expect("switch allocates alpha"),
+                match (p.divv_prev.as_deref_mut(), p.divv_rate.as_deref()) {
+                    (Some(prev), _) => switch::Rate::Successive(prev),
+                    (None, Some(rate)) => switch::Rate::Given(rate),
+                    (None, None) => unreachable!("the switch allocates one of them"),
+                },
+                &p.divv,
+                &p.curlv,
+                &p.h,
+                &p.cs,
+                None,
+                Some((&b.since, &b.active)),
+            );
+        }
+        self.tree.refit_hmax(&self.particles.h);
+        self.timings.density += t1.elapsed();
+        self.density_totals = self.density_totals.merge(dens);
+        report.density = report.density.merge(dens);
+
+        let t2 = Instant::now();
+        self.force_scratch.ensure();
+        let limiter = self.timestep.limiter.then(|| Limiter {
+            timestep: &self.timestep,
+            step: &b.step,
+            bound: &b.bound,
+        });
+        let forces = with_kernel!(self.hydro.kernel, K => crate::hydro::force::compute::<V, K>(
+            &mut self.particles,
+            &self.tree,
+            &self.domain,
+            &self.hydro.shock,
+            &mut self.force_work,
+            &self.force_scratch,
+            Some(&active),
+            limiter.as_ref(),
+        ));
+        self.timings.force += t2.elapsed();
+        report.force.pairs += forces.pairs;
+        report.force.candidates += forces.candidates;
+        report.updates += b.active.par_iter().filter(|&&a| a).count() as u64;
+        report.substeps += 1;
+    }
+
+    /// The closing half kick of the active particles, their next step (unless the block ends
+    /// here) and its opening half kick.
+    fn close_and_open(&mut self, b: &mut BlockState, now: u64, unit: f64, final_tick: bool) {
+        let t3 = Instant::now();
+        let opts = self.timestep;
+        let p = &mut self.particles;
+        let dt_next = DisjointSlice::new(p.dt_next.as_mut().expect("allocated"));
+        let (a, h, vsig) = (&p.a, &p.h, &p.vsig);
+        let fixed = p.kind.as_deref();
+        let is_fixed = |i: usize| fixed.is_some_and(|k| k[i] == ParticleKind::Boundary);
+        let bin_out = DisjointSlice::new(&mut b.bin);
+        let start_out = DisjointSlice::new(&mut b.start);
+        let end_out = DisjointSlice::new(&mut b.end);
+        let step_out = DisjointSlice::new(&mut b.step);
+        let evaluated_out = DisjointSlice::new(&mut b.evaluated);
+        let vh_out = DisjointSlice::new(&mut self.v_half);
+        let uh_out = (!self.u_half.is_empty()).then(|| DisjointSlice::new(&mut self.u_half));
+        let v_out = DisjointSlice::new(&mut p.v);
+        let u_out = p.u.as_deref_mut().map(DisjointSlice::new);
+        let du = p.du.as_deref();
+        let (active, bound) = (&b.active, &b.bound);
+        (0..a.len()).into_par_iter().for_each(|i| {
+            if !active[i] {
+                return;
+            }
+            // SAFETY (all DisjointSlice accesses): each i is visited once.
+            unsafe {
+                let bound_i =
+                    f64::from_bits(bound[i].swap(f64::INFINITY.to_bits(), Ordering::Relaxed));
+                let step_i = step_out.get(i);
+                let moves = !is_fixed(i);
+                if moves {
+                    v_out.write(i, vh_out.get(i) + a[i] * (0.5 * step_i));
+                }
+                if let (Some(u), Some(uh), Some(du)) = (&u_out, &uh_out, du) {
+                    u.write(i, uh.get(i) + du[i] * (0.5 * step_i));
+                }
+                let want = particle_dt(h[i], vsig[i], a[i], &opts)
+                    .min(2.0 * step_i)
+                    .min(bound_i);
+                dt_next.write(i, want);
+                evaluated_out.write(i, now);
+                if final_tick {
+                    return;
+                }
+                let old = bin_out.get(i);
+                let mut bin = bin_for(delta_of(unit), want).max(old.saturating_sub(1));
+                if bin < old && !now.is_multiple_of(ticks(bin)) {
+                    bin = old;
+                }
+                // To the next tick of the bin (a woken particle may sit between two).
+                let len = ticks(bin);
+                let end = (now / len + 1) * len;
+                let step = (end - now) as f64 * unit;
+                bin_out.write(i, bin);
+                start_out.write(i, now);
+                end_out.write(i, end);
+                step_out.write(i, step);
+                if moves {
+                    vh_out.write(i, v_out.get(i) + a[i] * (0.5 * step));
+                }
+                if let (Some(u), Some(uh), Some(du)) = (&u_out, &uh_out, du) {
+                    uh.write(i, u.get(i) + du[i] * (0.5 * step));
+                }
+            }
+        });
+        self.timings.integrate += t3.elapsed();
+    }
+
+    /// The woken particles start a new step now, on the bin their bound asks, to its next tick;
+    /// with no new evaluation, its opening kick takes the acceleration they have. (Evaluating
+    /// them here and closing with the trapezoid of old and new accelerations was tried: the
+    /// energy error of the Sedov blast was larger, 2.4e-3 against 1.0e-4 at 32 across and
+    /// C_cour = 0.075.)
+    fn open_woken(&mut self, b: &mut BlockState, now: u64, unit: f64) {
+        let p = &mut self.particles;
+        let a = &p.a;
+        let fixed = p.kind.as_deref();
+        let is_fixed = |i: usize| fixed.is_some_and(|k| k[i] == ParticleKind::Boundary);
+        let du = p.du.as_deref();
+        let u = p.u.as_deref();
+        let (v, bound, active) = (&p.v, &b.bound, &b.active);
+        b.bin
+            .par_iter_mut()
+            .zip(&mut b.start)
+            .zip(&mut b.end)
+            .zip(&mut b.step)
+            .zip(&mut self.v_half)
+            .enumerate()
+            .for_each(|(i, ((((bin, start), end), step), vh))| {
+                if !active[i] {
+                    return;
+                }
+                let bound_i =
+                    f64::from_bits(bound[i].swap(f64::INFINITY.to_bits(), Ordering::Relaxed));
+                *bin = bin_for(delta_of(unit), bound_i).max(*bin);
+                let len = ticks(*bin);
+                *start = now;
+                *end = (now / len + 1) * len;
+                *step = (*end - now) as f64 * unit;
+                if !is_fixed(i) {
+                    *vh = v[i] + a[i] * (0.5 * *step);
+                }
+            });
+        if let (Some(u), Some(du)) = (u, du) {
+            let (step, active) = (&b.step, &b.active);
+            self.u_half.par_iter_mut().enumerate().for_each(|(i, uh)| {
+                if active[i] {
+                    *uh = u[i] + du[i] * (0.5 * step[i]);
+                }
+            });
+        }
+    }
+
+    /// The limiter's wake-up (Saitoh & Makino 2009): a particle whose bound from its neighbours is
+    /// below its current step ends that step now. Its opening kick and the drift since are
+    /// corrected to the step's true length, closed with the acceleration it started with (the
+    /// neighbour whose step dropped has not yet changed it much: the limiter acts a kernel ahead).
+    /// Returns whether any particle was woken.
+    fn wake(&mut self, b: &mut BlockState, now: u64, unit: f64) -> bool {
+        let t0 = Instant::now();
+        let domain = self.domain;
+        let p = &mut self.particles;
+        let a = &p.a;
+        let fixed = p.kind.as_deref();
+        let is_fixed = |i: usize| fixed.is_some_and(|k| k[i] == ParticleKind::Boundary);
+        let x_out = DisjointSlice::new(&mut p.x);
+        let v_out = DisjointSlice::new(&mut p.v);
+        let u_out = p.u.as_deref_mut().map(DisjointSlice::new);
+        let du = p.du.as_deref();
+        let vh_out = DisjointSlice::new(&mut self.v_half);
+        let uh_out = (!self.u_half.is_empty()).then(|| DisjointSlice::new(&mut self.u_half));
+        let step_out = DisjointSlice::new(&mut b.step);
+        let (start, bound, end, bin) = (&b.start, &b.bound, &b.end, &b.bin);
+        let woken = b
+            .active
+            .par_iter_mut()
+            .enumerate()
+            .map(|(i, act)| {
+                let bound_i = f64::from_bits(bound[i].load(Ordering::Relaxed));
+                // SAFETY (all DisjointSlice accesses): each i is visited once.
+                unsafe {
+                    let step_i = step_out.get(i);
+                    // Woken only if the bin the bound asks ends before the current step does.
+                    let len = ticks(bin_for(delta_of(unit), bound_i).max(bin[i]));
+                    *act = end[i] > now && bound_i < step_i && (now / len + 1) * len < end[i];
+                    if !*act {
+                        bound[i].store(f64::INFINITY.to_bits(), Ordering::Relaxed);
+                        return 0u64;
+                    }
+                    let since_start = (now - start[i]) as f64 * unit;
+                    let closing = 0.5 * (since_start - step_i);
+                    if !is_fixed(i) {
+                        let correction = a[i] * closing;
+                        let vh = vh_out.get(i) + correction;
+                        vh_out.write(i, vh);
+                        x_out.write(i, domain.wrap(x_out.get(i) + correction * since_start));
+                        v_out.write(i, vh + a[i] * (0.5 * since_start));
+                    }
+                    if let (Some(u), Some(uh), Some(du)) = (&u_out, &uh_out, du) {
+                        let uhalf = uh.get(i) + du[i] * closing;
+                        uh.write(i, uhalf);
+                        u.write(i, uhalf + du[i] * (0.5 * since_start));
+                    }
+                    step_out.write(i, since_start);
+                }
+                1
+            })
+            .sum::<u64>();
+        self.timings.integrate += t0.elapsed();
+        b.woken_total += woken;
+        woken > 0
+    }
+}
+
+/// The block length from the tick length.
+#[inline]
+fn delta_of(unit: f64) -> f64 {
+    unit * TICKS as f64
+}
