@@ -248,6 +248,42 @@ pub fn run_all(quick: bool) -> Result<(), String> {
     Ok(())
 }
 
+/// The settings that turn every output off.
+const NO_OUTPUTS: [&str; 4] = [
+    "output.render_every=0",
+    "output.render_every_steps=0",
+    "output.dump_every=0",
+    "output.movie=false",
+];
+
+/// Runs `scene` with `sets` then `extra` into a fresh `dir`; returns the wall time and the
+/// run's summary.json.
+fn timed_run(
+    scene: &str,
+    sets: &[String],
+    extra: &[String],
+    dir: &std::path::Path,
+    threads: usize,
+) -> Result<(f64, serde_json::Value), String> {
+    use crate::pipeline::{RunRequest, run};
+    let stop = std::sync::atomic::AtomicBool::new(false);
+    let _ = std::fs::remove_dir_all(dir);
+    let mut all = sets.to_vec();
+    all.extend_from_slice(extra);
+    let t0 = Instant::now();
+    let summary = run(
+        &RunRequest {
+            scene: scene.into(),
+            sets: all,
+            out: Some(dir.to_path_buf()),
+            threads: Some(threads),
+            ..RunRequest::default()
+        },
+        &stop,
+    )?;
+    Ok((t0.elapsed().as_secs_f64(), summary.json))
+}
+
 /// `phasma bench pipeline`: the wall time of a scene run with its default outputs (renders,
 /// snapshots, movies) against the same run with none, medians of `runs` alternating runs in this
 /// process. Prints both and the overhead ratio.
@@ -257,35 +293,9 @@ pub fn pipeline_overhead(
     runs: usize,
     threads: usize,
 ) -> Result<(), String> {
-    use crate::pipeline::{RunRequest, run};
     let dir = std::env::temp_dir().join("phasma-bench-pipeline");
-    let quiet: Vec<String> = [
-        "output.render_every=0",
-        "output.render_every_steps=0",
-        "output.dump_every=0",
-        "output.movie=false",
-    ]
-    .iter()
-    .map(|s| s.to_string())
-    .collect();
-    let stop = std::sync::atomic::AtomicBool::new(false);
-    let timed = |extra: &[String]| -> Result<(f64, serde_json::Value), String> {
-        let _ = std::fs::remove_dir_all(&dir);
-        let mut all = sets.to_vec();
-        all.extend_from_slice(extra);
-        let t0 = Instant::now();
-        let summary = run(
-            &RunRequest {
-                scene: scene.into(),
-                sets: all,
-                out: Some(dir.clone()),
-                threads: Some(threads),
-                ..RunRequest::default()
-            },
-            &stop,
-        )?;
-        Ok((t0.elapsed().as_secs_f64(), summary.json))
-    };
+    let quiet: Vec<String> = NO_OUTPUTS.iter().map(|s| s.to_string()).collect();
+    let timed = |extra: &[String]| timed_run(scene, sets, extra, &dir, threads);
     let (mut with, mut without) = (Vec::new(), Vec::new());
     let mut last = serde_json::Value::Null;
     for _ in 0..runs.max(1) {
@@ -326,35 +336,11 @@ pub fn pipeline_overhead(
 /// updates, each run's errors against the analytic solution and energy conservation, and the
 /// individual run's particles per bin.
 pub fn timesteps(scene: &str, sets: &[String], runs: usize, threads: usize) -> Result<(), String> {
-    use crate::pipeline::{RunRequest, run};
     let dir = std::env::temp_dir().join("phasma-bench-timesteps");
-    let stop = std::sync::atomic::AtomicBool::new(false);
-    let timed = |mode: &str| -> Result<(f64, serde_json::Value), String> {
-        let _ = std::fs::remove_dir_all(&dir);
-        let mut all = sets.to_vec();
-        all.extend(
-            [
-                "output.render_every=0",
-                "output.render_every_steps=0",
-                "output.dump_every=0",
-                "output.movie=false",
-            ]
-            .iter()
-            .map(|s| s.to_string()),
-        );
-        all.push(format!("time.timestepping={mode}"));
-        let t0 = Instant::now();
-        let summary = run(
-            &RunRequest {
-                scene: scene.into(),
-                sets: all,
-                out: Some(dir.clone()),
-                threads: Some(threads),
-                ..RunRequest::default()
-            },
-            &stop,
-        )?;
-        Ok((t0.elapsed().as_secs_f64(), summary.json))
+    let timed = |mode: &str| {
+        let mut extra: Vec<String> = NO_OUTPUTS.iter().map(|s| s.to_string()).collect();
+        extra.push(format!("time.timestepping={mode}"));
+        timed_run(scene, sets, &extra, &dir, threads)
     };
     let (mut global, mut individual) = (Vec::new(), Vec::new());
     let (mut jg, mut ji) = (serde_json::Value::Null, serde_json::Value::Null);

@@ -19,8 +19,8 @@
 
 use super::{Simulation, StepReport};
 use crate::dim::Vector;
+use crate::hydro::Active;
 use crate::hydro::force::Limiter;
-use crate::hydro::{Active, switch};
 use crate::integrate::timestep::particle_dt;
 use crate::parallel::DisjointSlice;
 use crate::particles::ParticleKind;
@@ -283,24 +283,7 @@ impl<V: Vector> Simulation<V> {
             crate::hydro::density::compute::<V, K, false>(p, tree, dom, hfact, tol, scratch, Some(&active))
         });
         self.apply_eos();
-        if self.hydro.shock.switch {
-            let p = &mut self.particles;
-            switch::update(
-                &self.hydro.shock,
-                p.alpha.as_mut().expect("switch allocates alpha"),
-                match (p.divv_prev.as_deref_mut(), p.divv_rate.as_deref()) {
-                    (Some(prev), _) => switch::Rate::Successive(prev),
-                    (None, Some(rate)) => switch::Rate::Given(rate),
-                    (None, None) => unreachable!("the switch allocates one of them"),
-                },
-                &p.divv,
-                &p.curlv,
-                &p.h,
-                &p.cs,
-                None,
-                Some((&b.since, &b.active)),
-            );
-        }
+        self.update_switch(None, Some((&b.since, &b.active)));
         self.tree.refit_hmax(&self.particles.h);
         self.timings.density += t1.elapsed();
         self.density_totals = self.density_totals.merge(dens);

@@ -288,24 +288,7 @@ impl<V: Vector> Simulation<V> {
         });
         // The EOS runs once here: the switch needs c_s and the forces P and c_s.
         self.apply_eos();
-        if self.hydro.shock.switch {
-            let p = &mut self.particles;
-            switch::update(
-                &self.hydro.shock,
-                p.alpha.as_mut().expect("switch allocates alpha"),
-                match (p.divv_prev.as_deref_mut(), p.divv_rate.as_deref()) {
-                    (Some(prev), _) => switch::Rate::Successive(prev),
-                    (None, Some(rate)) => switch::Rate::Given(rate),
-                    (None, None) => unreachable!("the switch allocates one of them"),
-                },
-                &p.divv,
-                &p.curlv,
-                &p.h,
-                &p.cs,
-                self.dt_switch,
-                None,
-            );
-        }
+        self.update_switch(self.dt_switch, None);
         self.tree.refit_hmax(&self.particles.h);
         self.timings.density += t0.elapsed();
         self.density_totals = self.density_totals.merge(dens);
@@ -316,6 +299,30 @@ impl<V: Vector> Simulation<V> {
             force: forces,
             ..StepReport::default()
         }
+    }
+
+    /// The switch after a density pass: `dt` since the previous evaluation (global step), or
+    /// each particle's time since its own and which were evaluated (individual timesteps).
+    fn update_switch(&mut self, dt: Option<f64>, individual: Option<(&[f64], &[bool])>) {
+        if !self.hydro.shock.switch {
+            return;
+        }
+        let p = &mut self.particles;
+        switch::update(
+            &self.hydro.shock,
+            p.alpha.as_mut().expect("switch allocates alpha"),
+            match (p.divv_prev.as_deref_mut(), p.divv_rate.as_deref()) {
+                (Some(prev), _) => switch::Rate::Successive(prev),
+                (None, Some(rate)) => switch::Rate::Given(rate),
+                (None, None) => unreachable!("the switch allocates one of them"),
+            },
+            &p.divv,
+            &p.curlv,
+            &p.h,
+            &p.cs,
+            dt,
+            individual,
+        );
     }
 
     /// The density pass with the kernel `K`; `RATE` adds the switch's d(∇·v)/dt from ∇·a.
