@@ -224,7 +224,13 @@ pub fn compute<V: Vector, K: KernelShape>(
                                 let approach = proj.min(0.0);
                                 let vsig_a = me.alpha * ci - beta * approach;
                                 let vsig_b = nb.alpha * nb.cs - beta * approach;
-                                vsig_max = vsig_max.max(ci - beta * approach);
+                                // The Courant signal speed takes the pair's faster sound speed:
+                                // a cold particle beside hot gas must resolve the hot gas's
+                                // sound crossing its kernel. (With a global step the minimum is
+                                // set by the hot gas anyway; with individual steps, taking only
+                                // its own c_s put a blast's cold neighbours on steps too long,
+                                // and the Sedov energy error rose 15×.)
+                                vsig_max = vsig_max.max(ci.max(nb.cs) - beta * approach);
                                 // (P + q)/(ρ²Ω) with q/(ρ²Ω) = −½ v_sig proj⁻ / (ρ Ω), times F.
                                 let ga =
                                     (me.pro2 - 0.5 * vsig_a * approach * me.inv_rho_omega) * fa;

@@ -11,8 +11,10 @@
 //! their opening half kick: one kick–drift–kick leapfrog per particle on its own step. A
 //! particle's step may grow only by one bin, and only where the longer step starts on its own
 //! grid. The limiter: each active particle bounds its neighbours' steps to twice its own; a
-//! neighbour in the middle of a longer step is woken at once (its step is cut to end at the next
-//! tick of its new bin, its opening kick and the drift since then corrected to the new length).
+//! neighbour in the middle of a longer step is woken at once: its step ends now (its opening kick
+//! and the drift since corrected to the step's true length), it is evaluated now and starts a
+//! step of the shorter bin. The Courant signal speed takes the pair's faster sound speed (see
+//! the force pass), so a cold particle beside hot gas chooses a step the hot gas can live with.
 //! Tree and neighbour work follow the active set: only leaves with active particles are walked,
 //! and the tree is refitted rather than rebuilt inside the block. Linear momentum is not
 //! conserved exactly (pairs are not kicked together): the diagnostics report by how much.
@@ -228,7 +230,14 @@ impl<V: Vector> Simulation<V> {
         let final_tick = now == TICKS;
         self.close_and_open(&mut bs, now, unit, final_tick);
         if !final_tick && self.timestep.limiter && self.wake(&mut bs, now, unit) {
-            self.open_woken(&mut bs, now, unit);
+            // The woken particles' steps end now: evaluated here, closed with the trapezoid of
+            // their old and new accelerations, and started again on the shorter step. (Opening
+            // the new step with the old acceleration instead, with no evaluation, was tried: the
+            // Sedov energy error at 16 across, C_cour = 0.3, with a block every 0.0025 was
+            // 2.1e-3 against 1.5e-3 this way; keeping the step's start and closing with the new
+            // acceleration left an error floor of 2e-3.)
+            self.evaluate_active(&mut bs, now, unit, report);
+            self.close_and_open(&mut bs, now, unit, false);
         }
         self.block_state = bs;
     }
@@ -382,55 +391,9 @@ impl<V: Vector> Simulation<V> {
         self.timings.integrate += t3.elapsed();
     }
 
-    /// The woken particles start a new step now, on the bin their bound asks, to its next tick;
-    /// with no new evaluation, its opening kick takes the acceleration they have. (Evaluating
-    /// them here and closing with the trapezoid of old and new accelerations was tried: the
-    /// energy error of the Sedov blast was larger, 2.4e-3 against 1.0e-4 at 32 across and
-    /// C_cour = 0.075.)
-    fn open_woken(&mut self, b: &mut BlockState, now: u64, unit: f64) {
-        let p = &mut self.particles;
-        let a = &p.a;
-        let fixed = p.kind.as_deref();
-        let is_fixed = |i: usize| fixed.is_some_and(|k| k[i] == ParticleKind::Boundary);
-        let du = p.du.as_deref();
-        let u = p.u.as_deref();
-        let (v, bound, active) = (&p.v, &b.bound, &b.active);
-        b.bin
-            .par_iter_mut()
-            .zip(&mut b.start)
-            .zip(&mut b.end)
-            .zip(&mut b.step)
-            .zip(&mut self.v_half)
-            .enumerate()
-            .for_each(|(i, ((((bin, start), end), step), vh))| {
-                if !active[i] {
-                    return;
-                }
-                let bound_i =
-                    f64::from_bits(bound[i].swap(f64::INFINITY.to_bits(), Ordering::Relaxed));
-                *bin = bin_for(delta_of(unit), bound_i).max(*bin);
-                let len = ticks(*bin);
-                *start = now;
-                *end = (now / len + 1) * len;
-                *step = (*end - now) as f64 * unit;
-                if !is_fixed(i) {
-                    *vh = v[i] + a[i] * (0.5 * *step);
-                }
-            });
-        if let (Some(u), Some(du)) = (u, du) {
-            let (step, active) = (&b.step, &b.active);
-            self.u_half.par_iter_mut().enumerate().for_each(|(i, uh)| {
-                if active[i] {
-                    *uh = u[i] + du[i] * (0.5 * step[i]);
-                }
-            });
-        }
-    }
-
     /// The limiter's wake-up (Saitoh & Makino 2009): a particle whose bound from its neighbours is
     /// below its current step ends that step now. Its opening kick and the drift since are
-    /// corrected to the step's true length, closed with the acceleration it started with (the
-    /// neighbour whose step dropped has not yet changed it much: the limiter acts a kernel ahead).
+    /// corrected to the step's true length, and it becomes active for an evaluation now.
     /// Returns whether any particle was woken.
     fn wake(&mut self, b: &mut BlockState, now: u64, unit: f64) -> bool {
         let t0 = Instant::now();

@@ -14,9 +14,16 @@ struct Outcome {
     woken: u64,
 }
 
-fn run(sedov: &Sedov, courant: f64, timestepping: Timestepping, limiter: bool) -> Outcome {
+fn run(
+    sedov: &Sedov,
+    courant: f64,
+    timestepping: Timestepping,
+    limiter: bool,
+    dt_max: f64,
+) -> Outcome {
     let mut sim: Simulation<V3> = sedov.build_3d().unwrap();
     sim.timestep.courant = courant;
+    sim.timestep.dt_max = dt_max;
     sim.timestep.timestepping = timestepping;
     sim.timestep.limiter = limiter;
     sim.initialise();
@@ -38,29 +45,49 @@ fn run(sedov: &Sedov, courant: f64, timestepping: Timestepping, limiter: bool) -
     }
 }
 
-/// Sedov 3D (32 across, C_cour = 0.075): with individual timesteps and the limiter, energy to
-/// 2e-4 (PHANTOM's tolerance; measured 1.04e-4, the global step 2.3e-4) and the shock radius
-/// within 1% of the global step's, in 14% of the particle updates. (Not yet robust: at 16 across
-/// and C_cour = 0.05 the energy error is 8.0e-4, against 9.3e-5 with the global step; how a woken
-/// particle's step is closed changes it by factors of a few.) momentum is not conserved exactly with
-/// individual steps (pairs are not kicked together), so it is bounded, not at round-off. Without
-/// the limiter the ambient gas keeps the long step it took before the shock arrived, the shock
-/// runs into gas that does not respond, and the blast is wrong by tens of percent (measured: the
-/// radius 25% short, energy off by 60%).
+/// Sedov 3D (16 across, C_cour = 0.05: the global-step test's set-up), as one block from t = 0 to
+/// the end and as blocks of t_end/20 (the pipeline ends blocks at each frame): with individual
+/// timesteps and the limiter, energy to 2e-4 (PHANTOM's tolerance; measured 3.7e-5 and 1.1e-4,
+/// the global step 8.8e-5) and the shock radius within 1% of the global step's, in under half
+/// the particle updates; momentum is not conserved exactly with individual steps (pairs are not
+/// kicked together), so it is bounded, not at round-off. Without the limiter the ambient gas keeps
+/// the long step it took before the shock arrived, the shock runs into gas that does not
+/// respond, and the blast is wrong by tens of percent (asserted: the radius more than 10% short
+/// and the energy off by more than 10%).
 #[test]
 fn sedov_with_individual_timesteps_matches_the_global_step() {
     let sedov = Sedov {
-        nx: 32,
+        nx: 16,
         ..Sedov::default()
     };
-    let courant = 0.075;
-    let global = run(&sedov, courant, Timestepping::Global, true);
-    let ind = run(&sedov, courant, Timestepping::Individual, true);
-    let free = run(&sedov, courant, Timestepping::Individual, false);
+    let courant = 0.05;
+    let global = run(&sedov, courant, Timestepping::Global, true, f64::INFINITY);
+    let one_block = run(
+        &sedov,
+        courant,
+        Timestepping::Individual,
+        true,
+        f64::INFINITY,
+    );
+    let blocks = run(
+        &sedov,
+        courant,
+        Timestepping::Individual,
+        true,
+        sedov.t_end / 20.0,
+    );
+    let free = run(
+        &sedov,
+        courant,
+        Timestepping::Individual,
+        false,
+        f64::INFINITY,
+    );
     let exact = sedov.exact().shock_radius(sedov.t_end);
     for (name, o) in [
         ("global", &global),
-        ("individual", &ind),
+        ("individual, one block", &one_block),
+        ("individual, 20 blocks", &blocks),
         ("no limiter", &free),
     ] {
         println!(
@@ -74,21 +101,23 @@ fn sedov_with_individual_timesteps_matches_the_global_step() {
             o.woken
         );
     }
-    assert!(ind.energy.abs() < 2e-4, "energy error {}", ind.energy);
-    let dr = ind.radius / global.radius - 1.0;
-    assert!(
-        dr.abs() < 0.01,
-        "radius {:.3}% off the global step's",
-        100.0 * dr
-    );
-    assert!(ind.momentum < 1e-4, "momentum error {}", ind.momentum);
-    assert!(ind.woken > 0, "the limiter never woke a particle");
-    assert!(
-        (ind.updates as f64) < 0.25 * global.updates as f64,
-        "{} updates against {} with the global step",
-        ind.updates,
-        global.updates
-    );
+    for ind in [&one_block, &blocks] {
+        assert!(ind.energy.abs() < 2e-4, "energy error {}", ind.energy);
+        let dr = ind.radius / global.radius - 1.0;
+        assert!(
+            dr.abs() < 0.01,
+            "radius {:.3}% off the global step's",
+            100.0 * dr
+        );
+        assert!(ind.momentum < 1e-4, "momentum error {}", ind.momentum);
+        assert!(ind.woken > 0, "the limiter never woke a particle");
+        assert!(
+            (ind.updates as f64) < 0.5 * global.updates as f64,
+            "{} updates against {} with the global step",
+            ind.updates,
+            global.updates
+        );
+    }
     // Without the limiter: the failure it prevents.
     let dr_free = free.radius / global.radius - 1.0;
     assert!(
