@@ -68,6 +68,11 @@ pub(super) struct BlockState {
     /// and the time since then for the particles evaluated now.
     evaluated: Vec<u64>,
     since: Vec<f64>,
+    /// h and ρ at each particle's last evaluation: between evaluations both are predicted from
+    /// ∇·v (d ln ρ/dt = −∇·v, d ln h/dt = ∇·v/d), as GADGET drifts its inactive particles, so
+    /// that the active ones see neighbours whose density has followed the flow.
+    h_eval: Vec<f64>,
+    rho_eval: Vec<f64>,
     active: Vec<bool>,
     active_leaves: Vec<u32>,
     /// The limiter's bound on each particle's next step (f64 bits; +∞ when none).
@@ -128,6 +133,10 @@ impl<V: Vector> Simulation<V> {
         b.evaluated.resize(n, 0);
         b.since.clear();
         b.since.resize(n, 0.0);
+        b.h_eval.clear();
+        b.h_eval.extend_from_slice(&self.particles.h);
+        b.rho_eval.clear();
+        b.rho_eval.extend_from_slice(&self.particles.rho);
         b.end.clear();
         b.end.par_extend(b.bin.par_iter().map(|&bin| ticks(bin)));
         b.step.clear();
@@ -260,12 +269,19 @@ impl<V: Vector> Simulation<V> {
                     *since = (now - evaluated[i]) as f64 * unit;
                 }
             });
-            let (divv, since) = (&p.divv, &b.since);
-            p.h.par_iter_mut().enumerate().for_each(|(i, h)| {
-                if active[i] {
-                    *h *= (since[i] * divv[i] / d).clamp(-0.5, 0.5).exp();
-                }
-            });
+            // Everyone's h and ρ predicted from their last evaluation: the active particles'
+            // h is the starting guess of their density iterations, the others' are what the
+            // active ones see.
+            let (divv, h_eval, rho_eval) = (&p.divv, &b.h_eval, &b.rho_eval);
+            p.h.par_iter_mut()
+                .zip(p.rho.par_iter_mut())
+                .enumerate()
+                .for_each(|(i, (h, rho))| {
+                    let tau = (now - evaluated[i]) as f64 * unit;
+                    let x = (tau * divv[i]).clamp(-0.5 * d, 0.5 * d);
+                    *h = h_eval[i] * (x / d).exp();
+                    *rho = rho_eval[i] * (-x).exp();
+                });
             b.active_leaves.clear();
             let tree = &self.tree;
             b.active_leaves
@@ -291,6 +307,20 @@ impl<V: Vector> Simulation<V> {
         } else {
             crate::hydro::density::compute::<V, K, false>(p, tree, dom, hfact, tol, scratch, Some(&active))
         });
+        {
+            let p = &self.particles;
+            let active = &b.active;
+            b.h_eval
+                .par_iter_mut()
+                .zip(b.rho_eval.par_iter_mut())
+                .enumerate()
+                .for_each(|(i, (h, rho))| {
+                    if active[i] {
+                        *h = p.h[i];
+                        *rho = p.rho[i];
+                    }
+                });
+        }
         self.apply_eos();
         self.update_switch(None, Some((&b.since, &b.active)));
         self.tree.refit_hmax(&self.particles.h);
