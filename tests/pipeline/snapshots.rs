@@ -298,3 +298,22 @@ fn a_restart_keeps_the_run_name_and_numbers_on_from_snapshot_zero() {
     );
     assert_eq!(times[0], 0.0);
 }
+
+#[test]
+fn a_restart_with_individual_timesteps_reaches_the_same_state_as_an_uninterrupted_run() {
+    // Blocks end at snapshot and frame times; a snapshot holds each particle's next step.
+    restart_matches(
+        "restart-sedov-individual",
+        "sedov",
+        &[
+            "setup.dimension=2",
+            "setup.nx=24",
+            "time.t_end=0.006",
+            "time.timestepping=individual",
+            "output.dump_every=0.002",
+            "output.render_every=0.001",
+            "output.movie=false",
+        ],
+        2,
+    );
+}
