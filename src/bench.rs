@@ -140,7 +140,8 @@ impl Measurement {
 }
 
 /// Peak resident memory of this process (VmHWM), in bytes.
-fn peak_rss_bytes() -> Option<f64> {
+/// The process's peak resident memory (VmHWM), where /proc says it.
+pub fn peak_rss_bytes() -> Option<f64> {
     let status = std::fs::read_to_string("/proc/self/status").ok()?;
     let line = status.lines().find(|l| l.starts_with("VmHWM:"))?;
     let kb: f64 = line.split_whitespace().nth(1)?.parse().ok()?;

@@ -5,6 +5,7 @@
 //! [`diagnostics`] and the [`pipeline`] read the state: renders, snapshots, time series. See ARCHITECTURE.md.
 
 pub mod bench;
+pub mod bench_matrix;
 pub mod boundary;
 pub mod diagnostics;
 pub mod dim;

@@ -116,6 +116,17 @@ enum BenchCommand {
         #[arg(long, default_value_t = 1)]
         threads: usize,
     },
+    /// Speed against accuracy: a matrix of solver and renderer runs, results.csv and charts.
+    Matrix {
+        /// A small matrix that runs in a few minutes (checks the command; not for figures).
+        #[arg(long)]
+        quick: bool,
+        /// Where results.csv, the charts and tables.md go.
+        #[arg(short, long, default_value = "bench")]
+        out: PathBuf,
+        #[arg(long, default_value_t = 2)]
+        threads: usize,
+    },
     /// A scene with the global step against individual timesteps: wall time and accuracy.
     Timesteps {
         #[arg(default_value = "sedov")]
@@ -278,6 +289,11 @@ fn main() -> ExitCode {
                 runs,
                 threads,
             } => phasma::bench::pipeline_overhead(&scene, &sets, runs, threads),
+            BenchCommand::Matrix {
+                quick,
+                out,
+                threads,
+            } => phasma::bench_matrix::run(quick, threads, &out),
             BenchCommand::Timesteps {
                 scene,
                 sets,

@@ -34,7 +34,9 @@ pub use grid::Grid;
 pub use kernel::{CubicM4, Kernel, KernelShape, QuinticM6, WendlandC4};
 pub use levels::{H_MIN, default_h_min};
 pub use particles::{Particles, RenderOptions};
-pub use plot::{Annotation, Layout, LinePlot, Style1D, figure, line_plot, save};
+pub use plot::{
+    Annotation, Chart, Layout, LinePlot, Series, Style1D, chart, figure, line_plot, save,
+};
 pub use project::{Weighting, column_density, project};
 pub use slice::{slice, slice_density};
 pub use splat::Mode;

@@ -141,12 +141,63 @@ fn frame(img: &mut RgbImage, r: [i64; 4], lw: i64, c: [u8; 3]) {
 /// Ticks and labels along the bottom (x) and left (y) edges of the plot rectangle `r` for data
 /// ranges `xr`, `yr`.
 fn axes(img: &mut RgbImage, st: &Style, r: [i64; 4], xr: [f64; 2], yr: [f64; 2], ann: &Annotation) {
+    axes_with(img, st, r, &linear_ticks(xr), &linear_ticks(yr), ann)
+}
+
+/// Ticks of a linear axis over `range`: (fraction along the axis, label).
+fn linear_ticks(range: [f64; 2]) -> Vec<(f64, String)> {
+    let (ticks, step) = nice_ticks(range[0], range[1], 6);
+    ticks
+        .into_iter()
+        .map(|v| ((v - range[0]) / (range[1] - range[0]), tick_label(v, step)))
+        .collect()
+}
+
+/// Ticks of a logarithmic axis whose `range` is in log10: every decade (every second or third
+/// when there are many), labelled 10ⁿ; with less than a decade, 2× and 5× as well.
+fn log_ticks(range: [f64; 2]) -> Vec<(f64, String)> {
+    let (lo, hi) = (range[0], range[1]);
+    let frac = |v: f64| (v - lo) / (hi - lo);
+    let decades = (hi - lo).max(1e-9);
+    let every = if decades > 12.0 {
+        3
+    } else if decades > 7.0 {
+        2
+    } else {
+        1
+    };
+    let mut out = Vec::new();
+    for e in (lo.ceil() as i32)..=(hi.floor() as i32) {
+        if e.rem_euclid(every) == 0 {
+            out.push((frac(e as f64), power_of_ten(e)));
+        }
+    }
+    if decades < 2.0 {
+        for e in (lo.floor() as i32)..=(hi.ceil() as i32) {
+            for m in [2.0f64, 5.0] {
+                let v = e as f64 + m.log10();
+                if v >= lo && v <= hi {
+                    out.push((frac(v), format!("{}×{}", m, power_of_ten(e))));
+                }
+            }
+        }
+    }
+    out
+}
+
+/// Ticks (fraction along each axis, label), axis labels and title around the plot area `r`.
+fn axes_with(
+    img: &mut RgbImage,
+    st: &Style,
+    r: [i64; 4],
+    xticks: &[(f64, String)],
+    yticks: &[(f64, String)],
+    ann: &Annotation,
+) {
     let [x0, y0, x1, y1] = r;
     let (pw, ph) = ((x1 - x0) as f64, (y1 - y0) as f64);
-    let (xt, xs) = nice_ticks(xr[0], xr[1], 6);
-    for v in xt {
-        let px = x0 as f64 + (v - xr[0]) / (xr[1] - xr[0]) * pw;
-        let px = px.round() as i64;
+    for (f, label) in xticks {
+        let px = (x0 as f64 + f * pw).round() as i64;
         fill_rect(
             img,
             px - st.line / 2,
@@ -158,7 +209,7 @@ fn axes(img: &mut RgbImage, st: &Style, r: [i64; 4], xr: [f64; 2], yr: [f64; 2],
         let y = (y1 + st.line + st.tick_len) as f32 + 3.0 * st.s;
         draw(
             img,
-            &tick_label(v, xs),
+            label,
             px as f32,
             y,
             st.tick_font,
@@ -167,11 +218,9 @@ fn axes(img: &mut RgbImage, st: &Style, r: [i64; 4], xr: [f64; 2], yr: [f64; 2],
             false,
         );
     }
-    let (yt, ys) = nice_ticks(yr[0], yr[1], 6);
     let mut widest: f32 = 0.0;
-    for v in yt {
-        let py = y1 as f64 - (v - yr[0]) / (yr[1] - yr[0]) * ph;
-        let py = py.round() as i64;
+    for (f, label) in yticks {
+        let py = (y1 as f64 - f * ph).round() as i64;
         fill_rect(
             img,
             x0 - st.line - st.tick_len,
@@ -180,12 +229,11 @@ fn axes(img: &mut RgbImage, st: &Style, r: [i64; 4], xr: [f64; 2], yr: [f64; 2],
             py - st.line / 2 + st.line,
             BLACK,
         );
-        let label = tick_label(v, ys);
-        widest = widest.max(measure(&label, st.tick_font).0);
+        widest = widest.max(measure(label, st.tick_font).0);
         let x = (x0 - st.line - st.tick_len) as f32 - 4.0 * st.s;
         draw(
             img,
-            &label,
+            label,
             x,
             py as f32,
             st.tick_font,
@@ -650,4 +698,197 @@ pub fn line_plot(p: &LinePlot, width: u32) -> Result<(RgbImage, Option<f64>)> {
         ly += measure(&text, st.tick_font).1 + 4.0 * s;
     }
     Ok((img, l1))
+}
+
+/// One series of a [`Chart`]: points joined in the given order, with markers.
+#[derive(Clone, Debug)]
+pub struct Series {
+    pub label: String,
+    pub points: Vec<(f64, f64)>,
+}
+
+/// Several series against shared axes, each linear or logarithmic, with a legend: what the
+/// benchmark charts (error against wall time, cost against N) are drawn with.
+#[derive(Clone, Debug, Default)]
+pub struct Chart {
+    pub series: Vec<Series>,
+    pub log_x: bool,
+    pub log_y: bool,
+    pub annotation: Annotation,
+}
+
+/// matplotlib's "tab10" colours, one per series in turn.
+const TAB10: [[u8; 3]; 10] = [
+    [31, 119, 180],
+    [255, 127, 14],
+    [44, 160, 44],
+    [214, 39, 40],
+    [148, 103, 189],
+    [140, 86, 75],
+    [227, 119, 194],
+    [127, 127, 127],
+    [188, 189, 34],
+    [23, 190, 207],
+];
+
+/// Draws a chart `width` px wide (height 0.75 × width). Points that cannot be shown (non-finite,
+/// or ≤ 0 on a log axis) are left out; a chart with none is an error.
+pub fn chart(c: &Chart, width: u32) -> Result<RgbImage> {
+    if !(200..=20000).contains(&width) {
+        return Err(RenderError::BadOption(format!(
+            "figure width {width} px must be 200 to 20000"
+        )));
+    }
+    let map = |v: f64, log: bool| -> Option<f64> {
+        if !v.is_finite() || (log && v <= 0.0) {
+            None
+        } else if log {
+            Some(v.log10())
+        } else {
+            Some(v)
+        }
+    };
+    let shown: Vec<Vec<(f64, f64)>> = c
+        .series
+        .iter()
+        .map(|s| {
+            s.points
+                .iter()
+                .filter_map(|&(x, y)| Some((map(x, c.log_x)?, map(y, c.log_y)?)))
+                .collect()
+        })
+        .collect();
+    let all: Vec<(f64, f64)> = shown.iter().flatten().copied().collect();
+    if all.is_empty() {
+        return Err(RenderError::BadOption(
+            "a chart needs a point to show".into(),
+        ));
+    }
+    let range = |vals: &mut dyn Iterator<Item = f64>, log: bool| -> [f64; 2] {
+        let (lo, hi) = vals.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
+            (a.min(v), b.max(v))
+        });
+        let d = if hi > lo {
+            0.06 * (hi - lo)
+        } else if log {
+            0.5
+        } else {
+            0.5 * lo.abs().max(1.0)
+        };
+        [lo - d, hi + d]
+    };
+    let xr = range(&mut all.iter().map(|p| p.0), c.log_x);
+    let yr = range(&mut all.iter().map(|p| p.1), c.log_y);
+    let st = Style::for_width(width);
+    let s = st.s;
+    let height = (0.75 * width as f32) as i64;
+    let mut img = RgbImage::from_pixel(width, height as u32, Rgb(WHITE));
+    let r = [
+        (95.0 * s) as i64,
+        (25.0 * s) as i64,
+        width as i64 - (25.0 * s) as i64,
+        height - (70.0 * s) as i64,
+    ];
+    let to_px = |x: f64, y: f64| {
+        (
+            r[0] as f64 + (x - xr[0]) / (xr[1] - xr[0]) * (r[2] - r[0]) as f64,
+            r[3] as f64 - (y - yr[0]) / (yr[1] - yr[0]) * (r[3] - r[1]) as f64,
+        )
+    };
+    for (k, pts) in shown.iter().enumerate() {
+        let colour = TAB10[k % TAB10.len()];
+        for w in pts.windows(2) {
+            segment(
+                &mut img,
+                to_px(w[0].0, w[0].1),
+                to_px(w[1].0, w[1].1),
+                2.0 * s as f64,
+                colour,
+                r,
+            );
+        }
+        for &(x, y) in pts {
+            let (px, py) = to_px(x, y);
+            disc(&mut img, px, py, 4.0 * s as f64, colour);
+        }
+    }
+    frame(&mut img, r, st.line, BLACK);
+    let ticks = |range: [f64; 2], log: bool| {
+        if log {
+            log_ticks(range)
+        } else {
+            linear_ticks(range)
+        }
+    };
+    axes_with(
+        &mut img,
+        &st,
+        r,
+        &ticks(xr, c.log_x),
+        &ticks(yr, c.log_y),
+        &c.annotation,
+    );
+    // Legend, top right.
+    let mut ly = r[1] as f32 + 10.0 * s;
+    let lx = r[2] as f32 - 10.0 * s;
+    for (k, series) in c.series.iter().enumerate() {
+        let text = format!("● {}", series.label);
+        draw(
+            &mut img,
+            &text,
+            lx,
+            ly,
+            st.tick_font,
+            TAB10[k % TAB10.len()],
+            Anchor::At(2, 0),
+            false,
+        );
+        ly += measure(&text, st.tick_font).1 + 4.0 * s;
+    }
+    Ok(img)
+}
+
+#[cfg(test)]
+mod chart_tests {
+    use super::*;
+
+    #[test]
+    fn log_ticks_fall_on_decades() {
+        let t = log_ticks([-3.2, 1.1]);
+        let labels: Vec<&str> = t.iter().map(|t| t.1.as_str()).collect();
+        assert_eq!(labels, ["10⁻³", "10⁻²", "10⁻¹", "10⁰", "10¹"]);
+        // 10⁻³ sits at (−3 + 3.2)/4.3 of the axis.
+        assert!((t[0].0 - 0.2 / 4.3).abs() < 1e-12);
+    }
+
+    #[test]
+    fn a_chart_places_its_points_and_refuses_an_empty_one() {
+        let c = Chart {
+            series: vec![Series {
+                label: "a".into(),
+                points: vec![(1.0, 10.0), (100.0, 1000.0), (-1.0, 5.0)],
+            }],
+            log_x: true,
+            log_y: true,
+            annotation: Annotation::new("x", "y", ""),
+        };
+        let img = chart(&c, 800).unwrap();
+        assert_eq!((img.width(), img.height()), (800, 600));
+        // The two shown points are the corners of the data range, 6% in from the frame: the
+        // marker of (1, 10) is drawn in the series colour at the lower left.
+        let s = 1.0;
+        let r = [95.0 * s, 25.0 * s, 800.0 - 25.0 * s, 600.0 - 70.0 * s];
+        let px = r[0] + 0.06 / 1.12 * (r[2] - r[0]);
+        let py = r[3] - 0.06 / 1.12 * (r[3] - r[1]);
+        assert_eq!(img.get_pixel(px as u32, py as u32).0, TAB10[0]);
+        let empty = Chart {
+            series: vec![Series {
+                label: "none".into(),
+                points: vec![(0.0, 1.0)],
+            }],
+            log_x: true,
+            ..Chart::default()
+        };
+        assert!(chart(&empty, 800).is_err());
+    }
 }

@@ -184,6 +184,9 @@ impl<V: Vector> Simulation<V> {
             now = next;
             self.substep(now, dt, unit, &mut report);
         }
+        // Synchronised again: back into the periodic box (forces use nearest images, so this
+        // changes nothing but the stored positions).
+        self.wrap_positions();
         self.time += delta;
         self.steps += 1;
         let dt_next = self.particles.dt_next.as_deref().expect("allocated");
@@ -199,7 +202,6 @@ impl<V: Vector> Simulation<V> {
     /// ends there; then wakes, evaluates and kicks the particles the limiter cuts short.
     fn substep(&mut self, now: u64, dt: f64, unit: f64, report: &mut StepReport) {
         let t0 = Instant::now();
-        let domain = self.domain;
         // Taken out for the substep, so that the passes can borrow the simulation.
         let mut bs = std::mem::take(&mut self.block_state);
         {
@@ -210,7 +212,10 @@ impl<V: Vector> Simulation<V> {
             let vh = &self.v_half;
             p.x.par_iter_mut().enumerate().for_each(|(i, x)| {
                 if !is_fixed(i) {
-                    *x = domain.wrap(*x + vh[i] * dt);
+                    // Not wrapped inside a block: the tree is refitted, not rebuilt, and a leaf
+                    // whose particle jumped to the far side of a periodic box would span the
+                    // whole box, beyond what the search's periodic images allow.
+                    *x += vh[i] * dt;
                 }
             });
             b.active
@@ -427,7 +432,6 @@ impl<V: Vector> Simulation<V> {
     /// Returns whether any particle was woken.
     fn wake(&mut self, b: &mut BlockState, now: u64, unit: f64) -> bool {
         let t0 = Instant::now();
-        let domain = self.domain;
         let p = &mut self.particles;
         let a = &p.a;
         let fixed = p.kind.as_deref();
@@ -462,7 +466,7 @@ impl<V: Vector> Simulation<V> {
                         let correction = a[i] * closing;
                         let vh = vh_out.get(i) + correction;
                         vh_out.write(i, vh);
-                        x_out.write(i, domain.wrap(x_out.get(i) + correction * since_start));
+                        x_out.write(i, x_out.get(i) + correction * since_start);
                         v_out.write(i, vh + a[i] * (0.5 * since_start));
                     }
                     if let (Some(u), Some(uh), Some(du)) = (&u_out, &uh_out, du) {

@@ -177,3 +177,34 @@ fn individual_timesteps_are_deterministic_and_counted() {
         assert_eq!(x.to_bits(), y.to_bits());
     }
 }
+
+/// A shear flow in a periodic box, where particles cross the box edges all the time and nearly
+/// all share one bin: individual timesteps must give the global step's answer (measured at
+/// 64², t = 1: energy error 1.10e-6 against 1.09e-6, mode amplitude 0.027638 against 0.027604).
+/// This caught positions wrapped inside a block, which made a refitted leaf span the whole box
+/// beyond what the periodic search allows (energy error 0.47).
+#[test]
+fn kelvin_helmholtz_with_individual_timesteps_matches_the_global_step() {
+    use phasma::scenes::kelvin_helmholtz::{KelvinHelmholtz, mode_amplitude};
+    let kh = KelvinHelmholtz {
+        n: 64,
+        t_end: 1.0,
+        ..KelvinHelmholtz::default()
+    };
+    let go = |timestepping: Timestepping| {
+        let mut sim = kh.build_2d().unwrap();
+        sim.timestep.timestepping = timestepping;
+        sim.initialise();
+        let e0 = sim.diagnostics().total_energy;
+        sim.run_until(kh.t_end, |_, _| {});
+        let e = (sim.diagnostics().total_energy - e0) / e0;
+        (e, mode_amplitude(&sim.particles))
+    };
+    let (eg, ag) = go(Timestepping::Global);
+    let (ei, ai) = go(Timestepping::Individual);
+    println!(
+        "KH 64²: energy {eg:.3e} / {ei:.3e}, amplitude {ag:.6} / {ai:.6} (global / individual)"
+    );
+    assert!(ei.abs() < 1e-5, "energy error {ei}");
+    assert!((ai / ag - 1.0).abs() < 0.01, "amplitude {ai} against {ag}");
+}

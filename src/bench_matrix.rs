@@ -1,0 +1,572 @@
+//! `phasma bench matrix`: speed against accuracy, measured over a matrix of runs, written to
+//! `results.csv` and drawn as charts with the renderer's own plotting code.
+//!
+//! Solver: Sod 1D and 3D (PHANTOM's tube), Sedov 3D and Kelvin–Helmholtz 2D, each at three
+//! resolutions × every kernel × both timestepping modes. Every run is `phasma run` in a child
+//! process (so its peak memory is its own), outputs off; its summary.json gives the wall time,
+//! the particle updates, the steps and the error against the analytic solution: L1(ρ) for Sod, the
+//! shock radius's relative error for Sedov, and for Kelvin–Helmholtz the growth-rate error
+//! |ln(A/A_ref)| / t against the highest resolution with the same kernel and mode (every
+//! resolution starts from the same seed amplitude, so the ratio of the final amplitudes is the
+//! difference of the mean growth rates).
+//!
+//! Renderer: a Plummer sphere of 10⁵–10⁷ particles, column density at 512²–2048², fast and exact
+//! sub-pixel modes, on each backend present; error against a converged reference (exact mode at
+//! the largest image, averaged down): L1 over pixels relative to the reference's total, and the
+//! relative mass error of the image; time per frame.
+
+use phasma_render::{Annotation, Chart, Grid, Mode, RenderOptions, Series, View, chart};
+use std::collections::BTreeMap;
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::time::Instant;
+
+/// One solver run of the matrix.
+#[derive(Clone, Debug)]
+struct SolverCase {
+    scene: &'static str,
+    /// Resolution: particles across (the scene's own measure).
+    resolution: usize,
+    kernel: &'static str,
+    timestepping: &'static str,
+    sets: Vec<String>,
+}
+
+/// One row of results.csv.
+#[derive(Clone, Debug, Default)]
+struct Row {
+    kind: String,
+    scene: String,
+    resolution: usize,
+    particles: u64,
+    kernel: String,
+    timestepping: String,
+    mode: String,
+    backend: String,
+    image: usize,
+    wall_seconds: f64,
+    updates: f64,
+    updates_per_second: f64,
+    ns_per_update: f64,
+    peak_bytes: f64,
+    steps: f64,
+    error_name: String,
+    error: f64,
+    mass_error: f64,
+}
+
+const HEADER: &str = "kind,scene,resolution,particles,kernel,timestepping,mode,backend,image,wall_seconds,updates,updates_per_second,ns_per_update,peak_bytes,steps,error_name,error,mass_error";
+
+impl Row {
+    fn csv(&self) -> String {
+        format!(
+            "{},{},{},{},{},{},{},{},{},{:.6e},{:.6e},{:.6e},{:.6e},{:.6e},{:.6e},{},{:.6e},{:.6e}",
+            self.kind,
+            self.scene,
+            self.resolution,
+            self.particles,
+            self.kernel,
+            self.timestepping,
+            self.mode,
+            self.backend,
+            self.image,
+            self.wall_seconds,
+            self.updates,
+            self.updates_per_second,
+            self.ns_per_update,
+            self.peak_bytes,
+            self.steps,
+            self.error_name,
+            self.error,
+            self.mass_error
+        )
+    }
+}
+
+const KERNELS: [&str; 3] = ["cubic", "quintic", "wendland-c4"];
+const MODES: [&str; 2] = ["global", "individual"];
+
+fn solver_cases(quick: bool) -> Vec<SolverCase> {
+    // (scene, resolutions, the key that sets the resolution, fixed settings)
+    let scenes: [(&str, [usize; 3], &str, &[&str]); 4] = if quick {
+        [
+            (
+                "sod-1d",
+                [32, 48, 64],
+                "setup.nx_left",
+                &["time.t_end=0.05"],
+            ),
+            (
+                "sod-3d",
+                [12, 16, 20],
+                "setup.nx_left",
+                &["setup.dimension=3", "time.t_end=0.02"],
+            ),
+            ("sedov-3d", [10, 12, 14], "setup.nx", &["time.t_end=0.01"]),
+            (
+                "kelvin-helmholtz",
+                [16, 24, 32],
+                "setup.n",
+                &["time.t_end=0.1"],
+            ),
+        ]
+    } else {
+        [
+            ("sod-1d", [128, 256, 512], "setup.nx_left", &[]),
+            (
+                "sod-3d",
+                [32, 48, 64],
+                "setup.nx_left",
+                &["setup.dimension=3"],
+            ),
+            ("sedov-3d", [16, 24, 32], "setup.nx", &[]),
+            (
+                "kelvin-helmholtz",
+                [32, 64, 128],
+                "setup.n",
+                &["time.t_end=1.0"],
+            ),
+        ]
+    };
+    let mut out = Vec::new();
+    for (scene, resolutions, key, fixed) in scenes {
+        for kernel in KERNELS {
+            for timestepping in MODES {
+                for resolution in resolutions {
+                    let mut sets: Vec<String> = fixed.iter().map(|s| s.to_string()).collect();
+                    sets.push(format!("{key}={resolution}"));
+                    sets.push(format!("hydro.kernel={kernel}"));
+                    sets.push(format!("time.timestepping={timestepping}"));
+                    sets.extend(
+                        [
+                            "output.render_every=0",
+                            "output.render_every_steps=0",
+                            "output.dump_every=0",
+                            "output.movie=false",
+                        ]
+                        .iter()
+                        .map(|s| s.to_string()),
+                    );
+                    out.push(SolverCase {
+                        scene,
+                        resolution,
+                        kernel,
+                        timestepping,
+                        sets,
+                    });
+                }
+            }
+        }
+    }
+    out
+}
+
+/// The built-in scene a matrix scene runs.
+fn base_scene(scene: &str) -> &str {
+    match scene {
+        "sod-1d" | "sod-3d" => "sod",
+        "sedov-3d" => "sedov",
+        other => other,
+    }
+}
+
+/// Runs one case as `phasma run` in a child process and reads its summary.json.
+fn run_solver_case(
+    c: &SolverCase,
+    threads: usize,
+    dir: &Path,
+) -> Result<serde_json::Value, String> {
+    let _ = std::fs::remove_dir_all(dir);
+    let exe = std::env::current_exe().map_err(|e| format!("cannot find the phasma binary: {e}"))?;
+    let mut cmd = Command::new(exe);
+    cmd.arg("--quiet")
+        .arg("run")
+        .arg(base_scene(c.scene))
+        .arg("-o")
+        .arg(dir)
+        .arg("--threads")
+        .arg(threads.to_string());
+    for s in &c.sets {
+        cmd.arg("--set").arg(s);
+    }
+    let out = cmd
+        .output()
+        .map_err(|e| format!("cannot start a matrix run: {e}"))?;
+    if !out.status.success() {
+        return Err(format!(
+            "{} {:?}: {}",
+            c.scene,
+            c.sets,
+            String::from_utf8_lossy(&out.stderr).trim()
+        ));
+    }
+    let summary = find_summary(dir).ok_or_else(|| format!("{}: no summary.json", dir.display()))?;
+    let text =
+        std::fs::read_to_string(&summary).map_err(|e| format!("{}: {e}", summary.display()))?;
+    serde_json::from_str(&text).map_err(|e| format!("{}: {e}", summary.display()))
+}
+
+fn find_summary(dir: &Path) -> Option<PathBuf> {
+    let direct = dir.join("summary.json");
+    if direct.exists() {
+        return Some(direct);
+    }
+    std::fs::read_dir(dir)
+        .ok()?
+        .flatten()
+        .map(|e| e.path().join("summary.json"))
+        .find(|p| p.exists())
+}
+
+fn num(j: &serde_json::Value) -> f64 {
+    j.as_f64().unwrap_or(f64::NAN)
+}
+
+/// The solver rows; KH errors are filled in once the reference (highest resolution) is known.
+fn solver_rows(quick: bool, threads: usize, dir: &Path) -> Result<Vec<Row>, String> {
+    let cases = solver_cases(quick);
+    let mut rows = Vec::new();
+    let mut amplitudes = Vec::new();
+    for (k, c) in cases.iter().enumerate() {
+        eprintln!(
+            "[{}/{}] {} {} {} {}",
+            k + 1,
+            cases.len(),
+            c.scene,
+            c.resolution,
+            c.kernel,
+            c.timestepping
+        );
+        let j = run_solver_case(c, threads, &dir.join("run"))?;
+        let a = &j["against_analytic"];
+        let (error_name, error) = match c.scene {
+            "sod-1d" | "sod-3d" => ("L1_density", num(&a["L1_density"])),
+            "sedov-3d" => (
+                "shock_radius_relative_error",
+                num(&a["shock_radius_relative_error"]).abs(),
+            ),
+            _ => ("growth_rate_error", f64::NAN),
+        };
+        amplitudes.push((num(&a["mode_amplitude"]), num(&j["time"])));
+        rows.push(Row {
+            kind: "solver".into(),
+            scene: c.scene.into(),
+            resolution: c.resolution,
+            particles: j["particles"].as_u64().unwrap_or(0),
+            kernel: c.kernel.into(),
+            timestepping: c.timestepping.into(),
+            mode: String::new(),
+            backend: "cpu".into(),
+            image: 0,
+            wall_seconds: num(&j["wall_seconds"]),
+            updates: num(&j["particle_updates"]),
+            updates_per_second: num(&j["particle_updates_per_second"]),
+            ns_per_update: num(&j["ns_per_particle_update"]),
+            peak_bytes: num(&j["peak_memory_bytes"]),
+            steps: num(&j["steps"]),
+            error_name: error_name.into(),
+            error,
+            mass_error: f64::NAN,
+        });
+    }
+    // Kelvin–Helmholtz: against the highest resolution of the same kernel and mode.
+    let reference: BTreeMap<(String, String), (usize, f64)> = rows
+        .iter()
+        .zip(&amplitudes)
+        .filter(|(r, _)| r.scene == "kelvin-helmholtz")
+        .fold(BTreeMap::new(), |mut m, (r, &(amp, _))| {
+            let key = (r.kernel.clone(), r.timestepping.clone());
+            let e = m.entry(key).or_insert((0, f64::NAN));
+            if r.resolution > e.0 {
+                *e = (r.resolution, amp);
+            }
+            m
+        });
+    for (r, &(amp, t)) in rows.iter_mut().zip(&amplitudes) {
+        if r.scene == "kelvin-helmholtz" {
+            let (res, amp_ref) = reference[&(r.kernel.clone(), r.timestepping.clone())];
+            // The reference itself has no error to show on a log chart: left out (NaN).
+            r.error = if r.resolution == res {
+                f64::NAN
+            } else {
+                (amp / amp_ref).ln().abs() / t
+            };
+        }
+    }
+    Ok(rows)
+}
+
+/// A Plummer sphere (scale radius 1, mass 1, truncated at r < 5) of `n` equal-mass particles
+/// from a fixed seed, h = 1.2 (m/ρ)^(1/3) from the analytic density.
+fn plummer(n: usize) -> [Vec<f64>; 5] {
+    let mut seed = 12345u64;
+    let mut uni = || {
+        seed = seed.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = seed;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
+    };
+    let m = 1.0 / n as f64;
+    let (mut x, mut y, mut z, mut h) = (vec![], vec![], vec![], vec![]);
+    while x.len() < n {
+        let r = 1.0 / (uni().max(1e-300).powf(-2.0 / 3.0) - 1.0).sqrt();
+        if r >= 5.0 {
+            continue;
+        }
+        let c = 2.0 * uni() - 1.0;
+        let ph = 2.0 * std::f64::consts::PI * uni();
+        let s = (1.0 - c * c).sqrt();
+        x.push(r * s * ph.cos());
+        y.push(r * s * ph.sin());
+        z.push(r * c);
+        let rho = 3.0 / (4.0 * std::f64::consts::PI) * (1.0 + r * r).powf(-2.5);
+        h.push(1.2 * (m / rho).cbrt());
+    }
+    [x, y, z, h, vec![m; n]]
+}
+
+/// Averages `fine` (a multiple of `width` on a side) down to `width` pixels.
+fn downsample(fine: &Grid, width: usize) -> Vec<f64> {
+    let f = fine.width / width;
+    let mut out = vec![0.0; width * width];
+    for j in 0..fine.height {
+        for i in 0..fine.width {
+            out[(j / f) * width + i / f] += fine.data[j * fine.width + i] / (f * f) as f64;
+        }
+    }
+    out
+}
+
+fn render_rows(quick: bool) -> Result<Vec<Row>, String> {
+    let (counts, sizes): (&[usize], &[usize]) = if quick {
+        (&[10_000, 30_000], &[128, 256])
+    } else {
+        (&[100_000, 1_000_000, 10_000_000], &[512, 1024, 2048])
+    };
+    let extent = [-3.0, 3.0];
+    let largest = *sizes.last().expect("sizes");
+    let mut rows = Vec::new();
+    for &n in counts {
+        let [x, y, z, h, m] = plummer(n);
+        let p = phasma_render::Particles::new_3d(&x, &y, &z, &m, &h);
+        let draw = |size: usize, mode: Mode| -> Result<(Grid, f64), String> {
+            let view = View::new(extent, extent, size, size);
+            let opts = RenderOptions {
+                mode,
+                ..RenderOptions::default()
+            };
+            let t0 = Instant::now();
+            let g = phasma_render::column_density(&p, &view, &opts).map_err(|e| e.to_string())?;
+            Ok((g, t0.elapsed().as_secs_f64()))
+        };
+        eprintln!("render reference: {n} particles, exact, {largest}²");
+        let (reference, _) = draw(largest, Mode::Exact)?;
+        for &size in sizes {
+            let ref_here = downsample(&reference, size);
+            let ref_total: f64 = ref_here.iter().sum();
+            for (mode, name) in [(Mode::Fast, "fast"), (Mode::Exact, "exact")] {
+                eprintln!("render: {n} particles, {name}, {size}²");
+                let (g, seconds) = draw(size, mode)?;
+                let l1: f64 = g
+                    .data
+                    .iter()
+                    .zip(&ref_here)
+                    .map(|(a, b)| (a - b).abs())
+                    .sum::<f64>()
+                    / ref_total;
+                let total: f64 = g.data.iter().sum();
+                rows.push(Row {
+                    kind: "render".into(),
+                    scene: "plummer".into(),
+                    resolution: size,
+                    particles: n as u64,
+                    mode: name.into(),
+                    backend: "cpu".into(),
+                    image: size,
+                    wall_seconds: seconds,
+                    updates: n as f64,
+                    updates_per_second: n as f64 / seconds,
+                    ns_per_update: seconds * 1e9 / n as f64,
+                    peak_bytes: f64::NAN,
+                    steps: 1.0,
+                    error_name: "L1_over_pixels".into(),
+                    // The reference against itself: left out of the charts (NaN).
+                    error: if size == largest && mode == Mode::Exact {
+                        f64::NAN
+                    } else {
+                        l1
+                    },
+                    // Against the converged image's (kernels spill over the image's edges, so
+                    // the mass of the particles inside is not the reference).
+                    mass_error: (total - ref_total).abs() / ref_total,
+                    ..Row::default()
+                });
+            }
+        }
+    }
+    Ok(rows)
+}
+
+/// The charts: per solver scene, error against wall time with one line per kernel and mode
+/// across resolutions (a Pareto chart); the same for the renderer (one line per particle count
+/// and mode across image sizes); and the cost per particle update against N.
+fn charts(rows: &[Row], dir: &Path) -> Result<Vec<PathBuf>, String> {
+    let mut written = Vec::new();
+    let mut save = |c: &Chart, name: &str| -> Result<(), String> {
+        let img = chart(c, 1000).map_err(|e| format!("{name}: {e}"))?;
+        let path = dir.join(name);
+        phasma_render::output::write_png(&path, &img).map_err(|e| format!("{name}: {e}"))?;
+        written.push(path);
+        Ok(())
+    };
+    let scenes: Vec<String> = rows
+        .iter()
+        .filter(|r| r.kind == "solver")
+        .map(|r| r.scene.clone())
+        .fold(Vec::new(), |mut v, s| {
+            if !v.contains(&s) {
+                v.push(s);
+            }
+            v
+        });
+    for scene in &scenes {
+        let mut series: BTreeMap<String, Vec<(f64, f64)>> = BTreeMap::new();
+        let mut error_name = String::new();
+        for r in rows.iter().filter(|r| &r.scene == scene) {
+            error_name = r.error_name.clone();
+            series
+                .entry(format!("{}, {}", r.kernel, r.timestepping))
+                .or_default()
+                .push((r.wall_seconds, r.error));
+        }
+        save(
+            &Chart {
+                series: series
+                    .into_iter()
+                    .map(|(label, points)| Series { label, points })
+                    .collect(),
+                log_x: true,
+                log_y: true,
+                annotation: Annotation {
+                    title: format!(
+                        "{scene}: error against wall time (each line: three resolutions)"
+                    ),
+                    ..Annotation::new("wall time [s]", &error_name, "")
+                },
+            },
+            &format!("pareto_{scene}.png"),
+        )?;
+    }
+    let mut cost: BTreeMap<String, Vec<(f64, f64)>> = BTreeMap::new();
+    for r in rows
+        .iter()
+        .filter(|r| r.kind == "solver" && r.kernel == "quintic")
+    {
+        cost.entry(format!("{}, {}", r.scene, r.timestepping))
+            .or_default()
+            .push((r.particles as f64, r.ns_per_update));
+    }
+    save(
+        &Chart {
+            series: cost
+                .into_iter()
+                .map(|(label, points)| Series { label, points })
+                .collect(),
+            log_x: true,
+            log_y: true,
+            annotation: Annotation {
+                title: "cost per particle update against N (M6 quintic)".into(),
+                ..Annotation::new("particles N", "ns per particle update", "")
+            },
+        },
+        "cost_per_update.png",
+    )?;
+    let mut render: BTreeMap<String, Vec<(f64, f64)>> = BTreeMap::new();
+    for r in rows.iter().filter(|r| r.kind == "render") {
+        render
+            .entry(format!(
+                "N = {:.0e}, {} ({})",
+                r.particles as f64, r.mode, r.backend
+            ))
+            .or_default()
+            .push((r.wall_seconds, r.error));
+    }
+    if !render.is_empty() {
+        save(
+            &Chart {
+                series: render
+                    .into_iter()
+                    .map(|(label, points)| Series { label, points })
+                    .collect(),
+                log_x: true,
+                log_y: true,
+                annotation: Annotation {
+                    title: "renderer: L1 error against time per frame (each line: image sizes)"
+                        .into(),
+                    ..Annotation::new("time per frame [s]", "L1 over pixels", "")
+                },
+            },
+            "pareto_renderer.png",
+        )?;
+    }
+    Ok(written)
+}
+
+/// The markdown tables of the results (for BENCHMARKS.md).
+fn tables(rows: &[Row]) -> String {
+    let mut md = String::new();
+    md.push_str("| scene | N | kernel | timestepping | wall [s] | steps | ns / update | peak bytes / particle | error |\n|---|---|---|---|---|---|---|---|---|\n");
+    for r in rows.iter().filter(|r| r.kind == "solver") {
+        let _ = writeln!(
+            md,
+            "| {} | {} | {} | {} | {:.3} | {:.0} | {:.0} | {:.0} | {} = {:.3e} |",
+            r.scene,
+            r.particles,
+            r.kernel,
+            r.timestepping,
+            r.wall_seconds,
+            r.steps,
+            r.ns_per_update,
+            r.peak_bytes / r.particles.max(1) as f64,
+            r.error_name,
+            r.error
+        );
+    }
+    md.push_str("\n| particles | image | mode | backend | time per frame [s] | L1 over pixels | mass error |\n|---|---|---|---|---|---|---|\n");
+    for r in rows.iter().filter(|r| r.kind == "render") {
+        let _ = writeln!(
+            md,
+            "| {} | {}² | {} | {} | {:.4} | {:.3e} | {:.2e} |",
+            r.particles, r.image, r.mode, r.backend, r.wall_seconds, r.error, r.mass_error
+        );
+    }
+    md
+}
+
+/// Runs the matrix and writes `results.csv`, the charts and `tables.md` into `dir`.
+pub fn run(quick: bool, threads: usize, dir: &Path) -> Result<(), String> {
+    std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+    let work = std::env::temp_dir().join(format!("phasma-bench-matrix-{}", std::process::id()));
+    let mut rows = solver_rows(quick, threads, &work)?;
+    let _ = std::fs::remove_dir_all(&work);
+    rows.extend(render_rows(quick)?);
+    let mut csv = String::from(HEADER);
+    csv.push('\n');
+    for r in &rows {
+        csv.push_str(&r.csv());
+        csv.push('\n');
+    }
+    crate::output::write_text_atomic(&dir.join("results.csv"), &csv)?;
+    let charts = charts(&rows, dir)?;
+    crate::output::write_text_atomic(&dir.join("tables.md"), &tables(&rows))?;
+    println!(
+        "{} runs: {}, {} charts and tables.md in {}",
+        rows.len(),
+        dir.join("results.csv").display(),
+        charts.len(),
+        dir.display()
+    );
+    Ok(())
+}
