@@ -13,7 +13,11 @@
 //! Renderer: a Plummer sphere of 10⁵–10⁷ particles, column density at 512²–2048², fast and exact
 //! sub-pixel modes, on each backend present; error against a converged reference (exact mode at
 //! the largest image, averaged down): L1 over pixels relative to the reference's total, and the
-//! relative mass error of the image; time per frame.
+//! relative mass error of the image against the reference's; time per frame.
+//!
+//! results.csv has one row per run (the references themselves are run but not listed: their
+//! error is zero by definition); a column that does not apply to a row's kind is empty (peak
+//! memory, updates and steps for renders; the mass error for solver runs).
 
 use phasma_render::{Annotation, Chart, Grid, Mode, RenderOptions, Series, View, chart};
 use std::collections::BTreeMap;
@@ -59,9 +63,17 @@ struct Row {
 const HEADER: &str = "kind,scene,resolution,particles,kernel,timestepping,mode,backend,image,wall_seconds,updates,updates_per_second,ns_per_update,peak_bytes,steps,error_name,error,mass_error";
 
 impl Row {
+    /// The CSV line; quantities that do not apply to the row's kind are left empty.
     fn csv(&self) -> String {
+        let v = |x: f64| {
+            if x.is_nan() {
+                String::new()
+            } else {
+                format!("{x:.6e}")
+            }
+        };
         format!(
-            "{},{},{},{},{},{},{},{},{},{:.6e},{:.6e},{:.6e},{:.6e},{:.6e},{:.6e},{},{:.6e},{:.6e}",
+            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
             self.kind,
             self.scene,
             self.resolution,
@@ -71,15 +83,15 @@ impl Row {
             self.mode,
             self.backend,
             self.image,
-            self.wall_seconds,
-            self.updates,
-            self.updates_per_second,
-            self.ns_per_update,
-            self.peak_bytes,
-            self.steps,
+            v(self.wall_seconds),
+            v(self.updates),
+            v(self.updates_per_second),
+            v(self.ns_per_update),
+            v(self.peak_bytes),
+            v(self.steps),
             self.error_name,
-            self.error,
-            self.mass_error
+            v(self.error),
+            v(self.mass_error)
         )
     }
 }
@@ -286,7 +298,7 @@ fn solver_rows(quick: bool, threads: usize, dir: &Path) -> Result<Vec<Row>, Stri
     for (r, &(amp, t)) in rows.iter_mut().zip(&amplitudes) {
         if r.scene == "kelvin-helmholtz" {
             let (res, amp_ref) = reference[&(r.kernel.clone(), r.timestepping.clone())];
-            // The reference itself has no error to show on a log chart: left out (NaN).
+            // The reference itself has no error: its row is dropped below.
             r.error = if r.resolution == res {
                 f64::NAN
             } else {
@@ -294,6 +306,7 @@ fn solver_rows(quick: bool, threads: usize, dir: &Path) -> Result<Vec<Row>, Stri
             };
         }
     }
+    rows.retain(|r| !(r.scene == "kelvin-helmholtz" && r.error.is_nan()));
     Ok(rows)
 }
 
@@ -367,6 +380,9 @@ fn render_rows(quick: bool) -> Result<Vec<Row>, String> {
             let ref_here = downsample(&reference, size);
             let ref_total: f64 = ref_here.iter().sum();
             for (mode, name) in [(Mode::Fast, "fast"), (Mode::Exact, "exact")] {
+                if size == largest && mode == Mode::Exact {
+                    continue; // the reference itself
+                }
                 eprintln!("render: {n} particles, {name}, {size}²");
                 let (g, seconds) = draw(size, mode)?;
                 let l1: f64 = g
@@ -386,18 +402,13 @@ fn render_rows(quick: bool) -> Result<Vec<Row>, String> {
                     backend: "cpu".into(),
                     image: size,
                     wall_seconds: seconds,
-                    updates: n as f64,
+                    updates: f64::NAN,
                     updates_per_second: n as f64 / seconds,
                     ns_per_update: seconds * 1e9 / n as f64,
                     peak_bytes: f64::NAN,
-                    steps: 1.0,
+                    steps: f64::NAN,
                     error_name: "L1_over_pixels".into(),
-                    // The reference against itself: left out of the charts (NaN).
-                    error: if size == largest && mode == Mode::Exact {
-                        f64::NAN
-                    } else {
-                        l1
-                    },
+                    error: l1,
                     // Against the converged image's (kernels spill over the image's edges, so
                     // the mass of the particles inside is not the reference).
                     mass_error: (total - ref_total).abs() / ref_total,

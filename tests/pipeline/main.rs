@@ -1,6 +1,7 @@
 //! Tests of what a user touches: scene files, a run's outputs, snapshots and restarts, the rerun
 //! recording and interrupting a run.
 
+mod bench_matrix;
 mod cli;
 mod common;
 mod interrupt;
