@@ -57,7 +57,7 @@ fn the_quick_matrix_writes_finite_results_and_charts() {
             "render" => {
                 render += 1;
                 let m: f64 = row[col("mass_error")].parse().unwrap();
-                assert!(m.is_finite() && m >= 0.0 && m < 1e-2, "mass error {m}");
+                assert!((0.0..1e-2).contains(&m), "mass error {m}");
             }
             other => panic!("kind {other}"),
         }
