@@ -556,24 +556,192 @@ fn tables(rows: &[Row]) -> String {
     md
 }
 
-/// Runs the matrix and writes `results.csv`, the charts and `tables.md` into `dir`.
-pub fn run(quick: bool, threads: usize, dir: &Path) -> Result<(), String> {
-    std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
-    let work = std::env::temp_dir().join(format!("phasma-bench-matrix-{}", std::process::id()));
-    let mut rows = solver_rows(quick, threads, &work)?;
-    let _ = std::fs::remove_dir_all(&work);
-    rows.extend(render_rows(quick)?);
-    let mut csv = String::from(HEADER);
-    csv.push('\n');
-    for r in &rows {
-        csv.push_str(&r.csv());
-        csv.push('\n');
+/// Reads a results.csv written by [`run`] back into rows (empty cells are NaN).
+fn read_csv(path: &Path) -> Result<Vec<Row>, String> {
+    let text = std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
+    let mut lines = text.lines();
+    if lines.next() != Some(HEADER) {
+        return Err(format!(
+            "{}: not a results.csv of this version (the header differs)",
+            path.display()
+        ));
     }
-    crate::output::write_text_atomic(&dir.join("results.csv"), &csv)?;
+    lines
+        .enumerate()
+        .map(|(k, line)| {
+            let f: Vec<&str> = line.split(',').collect();
+            let bad = |what: &str| format!("{} line {}: {what}", path.display(), k + 2);
+            if f.len() != 18 {
+                return Err(bad("expected 18 fields"));
+            }
+            let real = |i: usize| -> Result<f64, String> {
+                if f[i].is_empty() {
+                    Ok(f64::NAN)
+                } else {
+                    f[i].parse()
+                        .map_err(|_| bad(&format!("'{}' is not a number", f[i])))
+                }
+            };
+            let int = |i: usize| -> Result<u64, String> {
+                f[i].parse()
+                    .map_err(|_| bad(&format!("'{}' is not a count", f[i])))
+            };
+            Ok(Row {
+                kind: f[0].into(),
+                scene: f[1].into(),
+                resolution: int(2)? as usize,
+                particles: int(3)?,
+                kernel: f[4].into(),
+                timestepping: f[5].into(),
+                mode: f[6].into(),
+                backend: f[7].into(),
+                image: int(8)? as usize,
+                wall_seconds: real(9)?,
+                updates: real(10)?,
+                updates_per_second: real(11)?,
+                ns_per_update: real(12)?,
+                peak_bytes: real(13)?,
+                steps: real(14)?,
+                error_name: f[15].into(),
+                error: real(16)?,
+                mass_error: real(17)?,
+            })
+        })
+        .collect()
+}
+
+/// Where and when the matrix was measured (kept beside results.csv as run.json).
+fn provenance(quick: bool, threads: usize) -> serde_json::Value {
+    let cpu = std::fs::read_to_string("/proc/cpuinfo")
+        .ok()
+        .and_then(|t| {
+            t.lines()
+                .find(|l| l.starts_with("model name"))
+                .and_then(|l| l.split(':').nth(1))
+                .map(|s| s.trim().to_string())
+        })
+        .unwrap_or_else(|| "unknown CPU".into());
+    let cores = std::thread::available_parallelism().map_or(0, |n| n.get());
+    let commit = Command::new("git")
+        .args(["rev-parse", "--short", "HEAD"])
+        .output()
+        .ok()
+        .filter(|o| o.status.success())
+        .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string())
+        .unwrap_or_else(|| "unknown".into());
+    let date = Command::new("date")
+        .args(["-u", "+%Y-%m-%d %H:%M UTC"])
+        .output()
+        .ok()
+        .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string())
+        .unwrap_or_default();
+    serde_json::json!({
+        "cpu": cpu,
+        "cores": cores,
+        "commit": commit,
+        "finished": date,
+        "threads": threads,
+        "command": format!("phasma bench matrix{} --threads {threads}", if quick { " --quick" } else { "" }),
+    })
+}
+
+/// The markdown summary: provenance, the charts (linked relative to `links`) and the tables.
+fn summary(run: &serde_json::Value, rows: &[Row], links: &str) -> String {
+    let mut md = String::new();
+    let _ = writeln!(
+        md,
+        "Measured with `{}` on {} ({} cores), commit {}, finished {}; every solver run is `phasma run` in its own process, outputs off; renders in one process.\n",
+        run["command"].as_str().unwrap_or("?"),
+        run["cpu"].as_str().unwrap_or("?"),
+        run["cores"],
+        run["commit"].as_str().unwrap_or("?"),
+        run["finished"].as_str().unwrap_or("?"),
+    );
+    for chart in [
+        "pareto_sod-1d",
+        "pareto_sod-3d",
+        "pareto_sedov-3d",
+        "pareto_kelvin-helmholtz",
+        "pareto_renderer",
+        "cost_per_update",
+    ] {
+        let _ = writeln!(md, "![{chart}]({links}{chart}.png)");
+    }
+    md.push('\n');
+    md.push_str(&tables(rows));
+    md
+}
+
+const START: &str = "<!-- bench-matrix:start (written by phasma bench matrix --benchmarks) -->";
+const END: &str = "<!-- bench-matrix:end -->";
+
+/// Replaces the text between the markers in `file` (appending them if absent).
+fn update_benchmarks(file: &Path, section: &str) -> Result<(), String> {
+    let text = std::fs::read_to_string(file).map_err(|e| format!("{}: {e}", file.display()))?;
+    let new = match (text.find(START), text.find(END)) {
+        (Some(a), Some(b)) if b > a => {
+            format!("{}{START}\n{section}{}", &text[..a], &text[b..])
+        }
+        _ => format!("{text}\n{START}\n{section}{END}\n"),
+    };
+    crate::output::write_text_atomic(file, &new)
+}
+
+/// Runs the matrix (or, with `from`, reads an earlier results.csv) and writes `results.csv`,
+/// `run.json`, the charts, `tables.md` and `SUMMARY.md` into `dir`; with `benchmarks`, also the
+/// summary into that file between its bench-matrix markers.
+pub fn run(
+    quick: bool,
+    threads: usize,
+    dir: &Path,
+    from: Option<&Path>,
+    benchmarks: Option<&Path>,
+) -> Result<(), String> {
+    std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+    let run_json = dir.join("run.json");
+    let rows = match from {
+        Some(csv) => read_csv(csv)?,
+        None => {
+            let work =
+                std::env::temp_dir().join(format!("phasma-bench-matrix-{}", std::process::id()));
+            let mut rows = solver_rows(quick, threads, &work)?;
+            let _ = std::fs::remove_dir_all(&work);
+            rows.extend(render_rows(quick)?);
+            let mut csv = String::from(HEADER);
+            csv.push('\n');
+            for r in &rows {
+                csv.push_str(&r.csv());
+                csv.push('\n');
+            }
+            crate::output::write_text_atomic(&dir.join("results.csv"), &csv)?;
+            let prov = serde_json::to_string_pretty(&provenance(quick, threads))
+                .map_err(|e| e.to_string())?;
+            crate::output::write_text_atomic(&run_json, &prov)?;
+            rows
+        }
+    };
+    // The provenance of the measurement: run.json beside the CSV it came from.
+    let prov_path = from
+        .and_then(|csv| csv.parent())
+        .map_or(run_json.clone(), |d| d.join("run.json"));
+    let prov: serde_json::Value = std::fs::read_to_string(&prov_path)
+        .ok()
+        .and_then(|t| serde_json::from_str(&t).ok())
+        .unwrap_or_else(|| provenance(quick, threads));
     let charts = charts(&rows, dir)?;
     crate::output::write_text_atomic(&dir.join("tables.md"), &tables(&rows))?;
+    crate::output::write_text_atomic(&dir.join("SUMMARY.md"), &summary(&prov, &rows, ""))?;
+    if let Some(file) = benchmarks {
+        // Links from the file's folder to the charts.
+        let base = file.parent().unwrap_or(Path::new("."));
+        let rel = dir
+            .strip_prefix(base)
+            .map(|p| format!("{}/", p.display()))
+            .unwrap_or_else(|_| format!("{}/", dir.display()));
+        update_benchmarks(file, &summary(&prov, &rows, &rel))?;
+    }
     println!(
-        "{} runs: {}, {} charts and tables.md in {}",
+        "{} runs: {}, {} charts, tables.md and SUMMARY.md in {}",
         rows.len(),
         dir.join("results.csv").display(),
         charts.len(),

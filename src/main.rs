@@ -126,6 +126,12 @@ enum BenchCommand {
         out: PathBuf,
         #[arg(long, default_value_t = 2)]
         threads: usize,
+        /// Redraw the charts and tables from an earlier results.csv instead of measuring.
+        #[arg(long, value_name = "RESULTS.csv")]
+        from: Option<PathBuf>,
+        /// Also write the summary into this file (BENCHMARKS.md) between its bench-matrix markers.
+        #[arg(long, value_name = "FILE.md")]
+        benchmarks: Option<PathBuf>,
     },
     /// A scene with the global step against individual timesteps: wall time and accuracy.
     Timesteps {
@@ -293,7 +299,15 @@ fn main() -> ExitCode {
                 quick,
                 out,
                 threads,
-            } => phasma::bench_matrix::run(quick, threads, &out),
+                from,
+                benchmarks,
+            } => phasma::bench_matrix::run(
+                quick,
+                threads,
+                &out,
+                from.as_deref(),
+                benchmarks.as_deref(),
+            ),
             BenchCommand::Timesteps {
                 scene,
                 sets,
