@@ -828,22 +828,67 @@ pub fn chart(c: &Chart, width: u32) -> Result<RgbImage> {
         &ticks(yr, c.log_y),
         &c.annotation,
     );
-    // Legend, top right.
-    let mut ly = r[1] as f32 + 10.0 * s;
-    let lx = r[2] as f32 - 10.0 * s;
-    for (k, series) in c.series.iter().enumerate() {
-        let text = format!("● {}", series.label);
+    // Legend: in the corner of the plot area that covers the fewest points, on white.
+    let texts: Vec<String> = c.series.iter().map(|x| format!("● {}", x.label)).collect();
+    let pad = 8.0 * s;
+    let gap = 4.0 * s;
+    let w = texts
+        .iter()
+        .map(|t| measure(t, st.tick_font).0)
+        .fold(0.0f32, f32::max)
+        + 2.0 * pad;
+    let h = texts
+        .iter()
+        .map(|t| measure(t, st.tick_font).1 + gap)
+        .sum::<f32>()
+        + 2.0 * pad;
+    let points_px: Vec<(f64, f64)> = shown.iter().flatten().map(|&(x, y)| to_px(x, y)).collect();
+    let corners = [
+        (r[2] as f32 - w - 4.0 * s, r[1] as f32 + 4.0 * s),
+        (r[0] as f32 + 4.0 * s, r[1] as f32 + 4.0 * s),
+        (r[2] as f32 - w - 4.0 * s, r[3] as f32 - h - 4.0 * s),
+        (r[0] as f32 + 4.0 * s, r[3] as f32 - h - 4.0 * s),
+    ];
+    let covered = |(x0, y0): (f32, f32)| {
+        points_px
+            .iter()
+            .filter(|&&(x, y)| {
+                x >= x0 as f64 && x <= (x0 + w) as f64 && y >= y0 as f64 && y <= (y0 + h) as f64
+            })
+            .count()
+    };
+    let (bx, by) = corners
+        .iter()
+        .copied()
+        .min_by_key(|&c| covered(c))
+        .expect("four corners");
+    fill_rect(
+        &mut img,
+        bx as i64,
+        by as i64,
+        (bx + w) as i64,
+        (by + h) as i64,
+        WHITE,
+    );
+    frame(
+        &mut img,
+        [bx as i64, by as i64, (bx + w) as i64, (by + h) as i64],
+        1,
+        [180, 180, 180],
+    );
+    let mut ly = by + pad;
+    for (k, text) in texts.iter().enumerate() {
         draw(
             &mut img,
-            &text,
-            lx,
+            text,
+            bx + pad,
             ly,
             st.tick_font,
             TAB10[k % TAB10.len()],
-            Anchor::At(2, 0),
+            Anchor::At(0, 0),
             false,
         );
-        ly += measure(&text, st.tick_font).1 + 4.0 * s;
+        ly += measure(text, st.tick_font).1 + gap;
     }
     Ok(img)
 }
