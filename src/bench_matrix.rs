@@ -310,36 +310,6 @@ fn solver_rows(quick: bool, threads: usize, dir: &Path) -> Result<Vec<Row>, Stri
     Ok(rows)
 }
 
-/// A Plummer sphere (scale radius 1, mass 1, truncated at r < 5) of `n` equal-mass particles
-/// from a fixed seed, h = 1.2 (m/ρ)^(1/3) from the analytic density.
-fn plummer(n: usize) -> [Vec<f64>; 5] {
-    let mut seed = 12345u64;
-    let mut uni = || {
-        seed = seed.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = seed;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
-    };
-    let m = 1.0 / n as f64;
-    let (mut x, mut y, mut z, mut h) = (vec![], vec![], vec![], vec![]);
-    while x.len() < n {
-        let r = 1.0 / (uni().max(1e-300).powf(-2.0 / 3.0) - 1.0).sqrt();
-        if r >= 5.0 {
-            continue;
-        }
-        let c = 2.0 * uni() - 1.0;
-        let ph = 2.0 * std::f64::consts::PI * uni();
-        let s = (1.0 - c * c).sqrt();
-        x.push(r * s * ph.cos());
-        y.push(r * s * ph.sin());
-        z.push(r * c);
-        let rho = 3.0 / (4.0 * std::f64::consts::PI) * (1.0 + r * r).powf(-2.5);
-        h.push(1.2 * (m / rho).cbrt());
-    }
-    [x, y, z, h, vec![m; n]]
-}
-
 /// Averages `fine` (a multiple of `width` on a side) down to `width` pixels.
 fn downsample(fine: &Grid, width: usize) -> Vec<f64> {
     let f = fine.width / width;
@@ -362,7 +332,8 @@ fn render_rows(quick: bool) -> Result<Vec<Row>, String> {
     let largest = *sizes.last().expect("sizes");
     let mut rows = Vec::new();
     for &n in counts {
-        let [x, y, z, h, m] = plummer(n);
+        let (x, y, z, h, mass) = phasma_render::plummer::plummer(n);
+        let m = vec![mass; n];
         let p = phasma_render::Particles::new_3d(&x, &y, &z, &m, &h);
         let draw = |size: usize, mode: Mode| -> Result<(Grid, f64), String> {
             let view = View::new(extent, extent, size, size);
@@ -420,6 +391,13 @@ fn render_rows(quick: bool) -> Result<Vec<Row>, String> {
     Ok(rows)
 }
 
+/// Series from (label → points), in label order.
+fn to_series(map: BTreeMap<String, Vec<(f64, f64)>>) -> Vec<Series> {
+    map.into_iter()
+        .map(|(label, points)| Series { label, points })
+        .collect()
+}
+
 /// The charts: per solver scene, error against wall time with one line per kernel and mode
 /// across resolutions (a Pareto chart); the same for the renderer (one line per particle count
 /// and mode across image sizes); and the cost per particle update against N.
@@ -454,10 +432,7 @@ fn charts(rows: &[Row], dir: &Path) -> Result<Vec<PathBuf>, String> {
         }
         save(
             &Chart {
-                series: series
-                    .into_iter()
-                    .map(|(label, points)| Series { label, points })
-                    .collect(),
+                series: to_series(series),
                 log_x: true,
                 log_y: true,
                 annotation: Annotation {
@@ -481,10 +456,7 @@ fn charts(rows: &[Row], dir: &Path) -> Result<Vec<PathBuf>, String> {
     }
     save(
         &Chart {
-            series: cost
-                .into_iter()
-                .map(|(label, points)| Series { label, points })
-                .collect(),
+            series: to_series(cost),
             log_x: true,
             log_y: true,
             annotation: Annotation {
@@ -507,10 +479,7 @@ fn charts(rows: &[Row], dir: &Path) -> Result<Vec<PathBuf>, String> {
     if !render.is_empty() {
         save(
             &Chart {
-                series: render
-                    .into_iter()
-                    .map(|(label, points)| Series { label, points })
-                    .collect(),
+                series: to_series(render),
                 log_x: true,
                 log_y: true,
                 annotation: Annotation {

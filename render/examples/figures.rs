@@ -3,8 +3,7 @@
 //!
 //!     CARGO_TARGET_DIR=/work/target-render cargo run -p phasma-render --release --example figures -- OUTDIR
 
-#[path = "common/plummer.rs"]
-mod plummer;
+use phasma_render::plummer;
 
 use phasma_render::colour::{ColourScale, Limits};
 use phasma_render::plot::{Annotation, LinePlot, Style1D, line_plot, save};

@@ -12,8 +12,7 @@
 //!     its analytic density, ±6.5 on 512² (h from 1 to 80 pixels): pointwise relative errors where
 //!     the column density is above 10⁻³ of its peak, and relative to the peak.
 
-#[path = "common/plummer.rs"]
-mod plummer;
+use phasma_render::plummer;
 
 use phasma_render::{
     Grid, Kernel, Mode, Particles, RenderOptions, View, column_density, slice_density,

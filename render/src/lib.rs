@@ -19,6 +19,7 @@ mod levels;
 pub mod output;
 pub mod particles;
 pub mod plot;
+pub mod plummer;
 pub mod project;
 mod rows;
 pub mod slice;

@@ -334,22 +334,13 @@ impl<V: Vector> Simulation<V> {
         report.density = report.density.merge(dens);
 
         let t2 = Instant::now();
-        self.force_scratch.ensure();
-        let limiter = self.timestep.limiter.then(|| Limiter {
-            timestep: &self.timestep,
+        let timestep = self.timestep;
+        let limiter = timestep.limiter.then(|| Limiter {
+            timestep: &timestep,
             step: &b.step,
             bound: &b.bound,
         });
-        let forces = with_kernel!(self.hydro.kernel, K => crate::hydro::force::compute::<V, K>(
-            &mut self.particles,
-            &self.tree,
-            &self.domain,
-            &self.hydro.shock,
-            &mut self.force_work,
-            &self.force_scratch,
-            Some(&active),
-            limiter.as_ref(),
-        ));
+        let forces = self.forces(Some(&active), limiter.as_ref());
         self.timings.force += t2.elapsed();
         report.force.pairs += forces.pairs;
         report.force.candidates += forces.candidates;

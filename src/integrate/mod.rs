@@ -341,21 +341,31 @@ impl<V: Vector> Simulation<V> {
     /// Forces and the next timestep with the current density and pressures: also the
     /// re-evaluation with a corrected velocity, which needs no new density.
     fn force_pass(&mut self) -> ForceStats {
-        self.force_scratch.ensure();
         let t0 = Instant::now();
-        let forces = with_kernel!(self.hydro.kernel, K => force::compute::<V, K>(
+        let forces = self.forces(None, None);
+        self.dt_next = timestep::global_dt(&self.particles, &self.timestep);
+        self.timings.force += t0.elapsed();
+        forces
+    }
+
+    /// The force pass over every particle or the `active` ones, with the limiter's bounds when
+    /// given (individual timesteps).
+    fn forces(
+        &mut self,
+        active: Option<&crate::hydro::Active>,
+        limiter: Option<&force::Limiter>,
+    ) -> ForceStats {
+        self.force_scratch.ensure();
+        with_kernel!(self.hydro.kernel, K => force::compute::<V, K>(
             &mut self.particles,
             &self.tree,
             &self.domain,
             &self.hydro.shock,
             &mut self.force_work,
             &self.force_scratch,
-            None,
-            None,
-        ));
-        self.dt_next = timestep::global_dt(&self.particles, &self.timestep);
-        self.timings.force += t0.elapsed();
-        forces
+            active,
+            limiter,
+        ))
     }
 
     fn apply_eos(&mut self) {

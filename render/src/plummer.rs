@@ -1,6 +1,6 @@
-//! A Plummer sphere for the examples: scale radius 1, mass 1, truncated at r < 5, N equal-mass
-//! particles from a fixed seed, h = 1.2 (m/ρ)^(1/3) from the analytic density (no neighbour
-//! search needed for an example; the benchmark uses the 32nd neighbour instead).
+//! A Plummer sphere as sample data for the examples and benchmarks: scale radius 1, mass 1,
+//! truncated at r < 5, N equal-mass particles from a fixed seed, h = 1.2 (m/ρ)^(1/3) from the
+//! analytic density (no neighbour search needed).
 
 /// (x, y, z, h, mass per particle) of `n` particles.
 pub fn plummer(n: usize) -> (Vec<f64>, Vec<f64>, Vec<f64>, Vec<f64>, f64) {
