@@ -94,7 +94,8 @@ pub struct Limiter<'a> {
 
 /// Computes a, du/dt (when u is evolved) and the Courant signal speed of every free particle (or
 /// of the `active` ones). Needs ρ, Ω, P, c_s from the density pass and the tree's hmax refitted
-/// to the current h.
+/// to the current h. `pair_courant` (individual timesteps) makes the Courant signal speed take
+/// the pair's faster sound speed.
 #[allow(clippy::too_many_arguments)]
 pub fn compute<V: Vector, K: KernelShape>(
     p: &mut Particles<V>,
@@ -105,6 +106,7 @@ pub fn compute<V: Vector, K: KernelShape>(
     scratch: &PerThread<ForceScratch<V>>,
     active: Option<&Active>,
     limiter: Option<&Limiter>,
+    pair_courant: bool,
 ) -> ForceStats {
     let norm = K::NORM[V::DIM - 1];
     let r2k = K::RADIUS * K::RADIUS;
@@ -224,13 +226,15 @@ pub fn compute<V: Vector, K: KernelShape>(
                                 let approach = proj.min(0.0);
                                 let vsig_a = me.alpha * ci - beta * approach;
                                 let vsig_b = nb.alpha * nb.cs - beta * approach;
-                                // The Courant signal speed takes the pair's faster sound speed:
-                                // a cold particle beside hot gas must resolve the hot gas's
-                                // sound crossing its kernel. (With a global step the minimum is
-                                // set by the hot gas anyway; with individual steps, taking only
-                                // its own c_s put a blast's cold neighbours on steps too long,
-                                // and the Sedov energy error rose 15×.)
-                                vsig_max = vsig_max.max(ci.max(nb.cs) - beta * approach);
+                                // With individual timesteps the Courant signal speed takes the
+                                // pair's faster sound speed: a cold particle beside hot gas
+                                // must resolve the hot gas's sound crossing its kernel (with its
+                                // own c_s only, a blast's cold neighbours took steps too long
+                                // and the Sedov energy error rose 15×). The global step keeps
+                                // PHANTOM's own-c_s form, whose minimum the hot gas sets anyway
+                                // except where the cold gas has the smaller h.
+                                let c_courant = if pair_courant { ci.max(nb.cs) } else { ci };
+                                vsig_max = vsig_max.max(c_courant - beta * approach);
                                 // (P + q)/(ρ²Ω) with q/(ρ²Ω) = −½ v_sig proj⁻ / (ρ Ω), times F.
                                 let ga =
                                     (me.pro2 - 0.5 * vsig_a * approach * me.inv_rho_omega) * fa;
@@ -259,6 +263,10 @@ pub fn compute<V: Vector, K: KernelShape>(
                                 vsig_out.write(i, vsig_max);
                             }
                             if let Some(lim) = limiter {
+                                // i's own criteria. (Bounding by min(dt_i, 2 step_i), which
+                                // passes a chain of short steps on at once, was tried: on the
+                                // Sedov blast it cost 20% more updates for a larger energy
+                                // error, 1.8e-4 against 3.9e-5.)
                                 let dt_i = particle_dt(h[i], vsig_max, acc, lim.timestep);
                                 // Only neighbours on a step longer than dt_i can need the bound
                                 // (any other already satisfies dt_next ≤ 2 step ≤ 2 dt_i).

@@ -100,18 +100,34 @@ impl<V: Vector> Simulation<V> {
         let t0 = Instant::now();
         let opts = self.timestep;
         let dt_next = self.particles.dt_next.as_deref().expect("allocated above");
-        let (dt_lo, dt_hi) = dt_next
-            .par_iter()
+        // Over the free particles (boundary particles never move, so their steps do not matter).
+        let p = &self.particles;
+        let (dt_lo, dt_hi, v_max) = (0..n)
+            .into_par_iter()
+            .filter(|&i| !p.is_fixed(i))
             .fold(
-                || (f64::INFINITY, 0.0f64),
-                |(lo, hi), &d| (lo.min(d), hi.max(d)),
+                || (f64::INFINITY, 0.0f64, 0.0f64),
+                |(lo, hi, v), i| {
+                    let d = dt_next[i];
+                    (lo.min(d), hi.max(d), v.max(p.v[i].length()))
+                },
             )
             .reduce(
-                || (f64::INFINITY, 0.0f64),
-                |a, b| (a.0.min(b.0), a.1.max(b.1)),
+                || (f64::INFINITY, 0.0f64, 0.0f64),
+                |a, b| (a.0.min(b.0), a.1.max(b.1), a.2.max(b.2)),
             );
+        // Inside a block the tree is refitted, not rebuilt: in a periodic box a block lasts
+        // at most the time the fastest particle takes to cross a twentieth of the box, so that
+        // the leaves stay well inside what the periodic search allows.
+        let crossing = if self.domain.any_periodic() && v_max > 0.0 {
+            0.05 * self.domain.min_period() / v_max
+        } else {
+            f64::INFINITY
+        };
+        let dt_hi = if dt_hi > 0.0 { dt_hi } else { dt_lo };
         let mut delta = dt_hi
             .min(opts.dt_max)
+            .min(crossing)
             .min(dt_lo * TICKS as f64)
             .min(f64::MAX);
         let remaining = t_stop - self.time;
@@ -189,8 +205,12 @@ impl<V: Vector> Simulation<V> {
         self.wrap_positions();
         self.time += delta;
         self.steps += 1;
-        let dt_next = self.particles.dt_next.as_deref().expect("allocated");
-        self.dt_next = dt_next.iter().copied().fold(f64::INFINITY, f64::min);
+        let p = &self.particles;
+        let dt_next = p.dt_next.as_deref().expect("allocated");
+        self.dt_next = (0..n)
+            .filter(|&i| !p.is_fixed(i))
+            .map(|i| dt_next[i])
+            .fold(f64::INFINITY, f64::min);
         report.dt = delta;
         report.woken = self.block_state.woken_total;
         self.last = report;

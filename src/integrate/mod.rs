@@ -219,8 +219,8 @@ impl<V: Vector> Simulation<V> {
         &self.tree
     }
 
-    /// Rebuilds the tree and puts the particles (and the integrator's half-step arrays) in tree
-    /// order.
+    /// Rebuilds the tree and puts the particles in tree order (the integrators fill their
+    /// half-step arrays afterwards).
     fn rebuild_tree(&mut self) {
         let t0 = Instant::now();
         let order = self.tree.build(&self.particles.x);
@@ -356,6 +356,8 @@ impl<V: Vector> Simulation<V> {
         limiter: Option<&force::Limiter>,
     ) -> ForceStats {
         self.force_scratch.ensure();
+        // Also for the evaluations before the first block, whose signal speeds set its bins.
+        let pair_courant = self.timestep.timestepping == Timestepping::Individual;
         with_kernel!(self.hydro.kernel, K => force::compute::<V, K>(
             &mut self.particles,
             &self.tree,
@@ -365,6 +367,7 @@ impl<V: Vector> Simulation<V> {
             &self.force_scratch,
             active,
             limiter,
+            pair_courant,
         ))
     }
 
