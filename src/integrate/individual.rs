@@ -125,11 +125,36 @@ impl<V: Vector> Simulation<V> {
             f64::INFINITY
         };
         let dt_hi = if dt_hi > 0.0 { dt_hi } else { dt_lo };
-        let mut delta = dt_hi
+        let longest = dt_hi
             .min(opts.dt_max)
             .min(crossing)
             .min(dt_lo * TICKS as f64)
             .min(f64::MAX);
+        // Each particle's step is rounded down to Δ/2^b: with Δ the longest step, a bulk of
+        // particles just short of it would all sit a bin lower, at half their step. Of eight
+        // block lengths between the longest step and half of it, take the one that needs the
+        // fewest updates per unit time, Σ 2^b_i / Δ.
+        let free = |i: &usize| !p.is_fixed(*i);
+        let mut delta = longest;
+        if longest.is_finite() && longest < f64::MAX {
+            let cost = |d: f64| -> f64 {
+                (0..n)
+                    .into_par_iter()
+                    .filter(free)
+                    .map(|i| (1u64 << bin_for(d, dt_next[i])) as f64)
+                    .sum::<f64>()
+                    / d
+            };
+            let mut best = cost(longest);
+            for k in 1..8 {
+                let d = longest * 2f64.powf(-(k as f64) / 8.0);
+                let c = cost(d);
+                if c < best {
+                    best = c;
+                    delta = d;
+                }
+            }
+        }
         let remaining = t_stop - self.time;
         if remaining < delta * (1.0 + 1e-12) {
             delta = remaining;

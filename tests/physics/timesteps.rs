@@ -47,7 +47,7 @@ fn run(
 
 /// Sedov 3D (16 across, C_cour = 0.05: the global-step test's set-up), as one block from t = 0 to
 /// the end and as blocks of t_end/20 (the pipeline ends blocks at each frame): with individual
-/// timesteps and the limiter, energy to 2e-4 (PHANTOM's tolerance; measured 3.7e-5 and 1.1e-4,
+/// timesteps and the limiter, energy to 2e-4 (PHANTOM's tolerance; measured 3.9e-5 and 6.5e-6,
 /// the global step 8.8e-5) and the shock radius within 1% of the global step's, in under half
 /// the particle updates; momentum is not conserved exactly with individual steps (pairs are not
 /// kicked together), so it is bounded, not at round-off. Without the limiter the ambient gas keeps
@@ -180,7 +180,7 @@ fn individual_timesteps_are_deterministic_and_counted() {
 
 /// A shear flow in a periodic box, where particles cross the box edges all the time and nearly
 /// all share one bin: individual timesteps must give the global step's answer (measured at
-/// 64², t = 1: energy error 1.10e-6 against 1.09e-6, mode amplitude 0.027638 against 0.027604).
+/// 64², t = 1: energy error 7.0e-7 against 1.09e-6, mode amplitude 0.027603 against 0.027604).
 /// This caught positions wrapped inside a block, which made a refitted leaf span the whole box
 /// beyond what the periodic search allows (energy error 0.47).
 #[test]
