@@ -48,7 +48,7 @@ fn run(
 /// Sedov 3D (16 across, C_cour = 0.05: the global-step test's set-up), as one block from t = 0 to
 /// the end and as blocks of t_end/20 (the pipeline ends blocks at each frame): with individual
 /// timesteps and the limiter, energy to 2e-4 (PHANTOM's tolerance; measured 3.9e-5 and 6.5e-6,
-/// the global step 8.8e-5) and the shock radius within 1% of the global step's, in under half
+/// the global step 9.3e-5) and the shock radius within 1% of the global step's, in under half
 /// the particle updates; momentum is not conserved exactly with individual steps (pairs are not
 /// kicked together), so it is bounded, not at round-off. Without the limiter the ambient gas keeps
 /// the long step it took before the shock arrived, the shock runs into gas that does not
