@@ -685,7 +685,7 @@ fn summary_json(
     };
     let scale = start.momentum_scale.max(end.momentum_scale).max(1e-300);
     // Updates of particles, counted as computed: N per global step, the active ones per substep.
-    let particle_steps = driven.updates as f64;
+    let updates = driven.updates as f64;
     let seconds = wall.as_secs_f64();
     let errors: serde_json::Map<String, serde_json::Value> = config
         .scene
@@ -713,8 +713,8 @@ fn summary_json(
         "peak_memory_bytes": crate::bench::peak_rss_bytes(),
         "wall_seconds": seconds,
         "particle_updates": driven.updates,
-        "particle_updates_per_second": if seconds > 0.0 { particle_steps / seconds } else { 0.0 },
-        "ns_per_particle_update": if particle_steps > 0.0 { seconds * 1e9 / particle_steps } else { 0.0 },
+        "particle_updates_per_second": if seconds > 0.0 { updates / seconds } else { 0.0 },
+        "ns_per_particle_update": if updates > 0.0 { seconds * 1e9 / updates } else { 0.0 },
         "timestepping": {
             "mode": if driven.bins.is_empty() { "global" } else { "individual" },
             "substeps": driven.substeps,

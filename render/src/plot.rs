@@ -557,6 +557,27 @@ fn segment(img: &mut RgbImage, a: (f64, f64), b: (f64, f64), w: f64, c: [u8; 3],
     }
 }
 
+/// A white figure `width` px wide and 0.75 × width high, its style, and the plot area
+/// [x0, y0, x1, y1] inside the margins for tick labels and axis labels.
+fn canvas(width: u32) -> Result<(Style, RgbImage, [i64; 4])> {
+    if !(200..=20000).contains(&width) {
+        return Err(RenderError::BadOption(format!(
+            "figure width {width} px must be 200 to 20000"
+        )));
+    }
+    let st = Style::for_width(width);
+    let s = st.s;
+    let height = (0.75 * width as f32) as i64;
+    let img = RgbImage::from_pixel(width, height as u32, Rgb(WHITE));
+    let r = [
+        (95.0 * s) as i64,
+        (25.0 * s) as i64,
+        width as i64 - (25.0 * s) as i64,
+        height - (70.0 * s) as i64,
+    ];
+    Ok((st, img, r))
+}
+
 /// Draw a 1D plot `width` px wide (height 0.75 × width). Returns the image and the L1 error if an
 /// analytic curve was given.
 pub fn line_plot(p: &LinePlot, width: u32) -> Result<(RgbImage, Option<f64>)> {
@@ -572,21 +593,8 @@ pub fn line_plot(p: &LinePlot, width: u32) -> Result<(RgbImage, Option<f64>)> {
             "a line plot needs at least one point".into(),
         ));
     }
-    if !(200..=20000).contains(&width) {
-        return Err(RenderError::BadOption(format!(
-            "figure width {width} px must be 200 to 20000"
-        )));
-    }
-    let st = Style::for_width(width);
+    let (st, mut img, r) = canvas(width)?;
     let s = st.s;
-    let height = (0.75 * width as f32) as i64;
-    let mut img = RgbImage::from_pixel(width, height as u32, Rgb(WHITE));
-    let r = [
-        (95.0 * s) as i64,
-        (25.0 * s) as i64,
-        width as i64 - (25.0 * s) as i64,
-        height - (70.0 * s) as i64,
-    ];
     let fin = |v: &&f64| v.is_finite();
     let (xmin, xmax) =
         p.x.iter()
@@ -734,11 +742,6 @@ const TAB10: [[u8; 3]; 10] = [
 /// Draws a chart `width` px wide (height 0.75 × width). Points that cannot be shown (non-finite,
 /// or ≤ 0 on a log axis) are left out; a chart with none is an error.
 pub fn chart(c: &Chart, width: u32) -> Result<RgbImage> {
-    if !(200..=20000).contains(&width) {
-        return Err(RenderError::BadOption(format!(
-            "figure width {width} px must be 200 to 20000"
-        )));
-    }
     let map = |v: f64, log: bool| -> Option<f64> {
         if !v.is_finite() || (log && v <= 0.0) {
             None
@@ -779,16 +782,8 @@ pub fn chart(c: &Chart, width: u32) -> Result<RgbImage> {
     };
     let xr = range(&mut all.iter().map(|p| p.0), c.log_x);
     let yr = range(&mut all.iter().map(|p| p.1), c.log_y);
-    let st = Style::for_width(width);
+    let (st, mut img, r) = canvas(width)?;
     let s = st.s;
-    let height = (0.75 * width as f32) as i64;
-    let mut img = RgbImage::from_pixel(width, height as u32, Rgb(WHITE));
-    let r = [
-        (95.0 * s) as i64,
-        (25.0 * s) as i64,
-        width as i64 - (25.0 * s) as i64,
-        height - (70.0 * s) as i64,
-    ];
     let to_px = |x: f64, y: f64| {
         (
             r[0] as f64 + (x - xr[0]) / (xr[1] - xr[0]) * (r[2] - r[0]) as f64,
