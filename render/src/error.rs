@@ -35,6 +35,10 @@ pub enum RenderError {
     },
     #[error("{0}")]
     BadOption(String),
+    #[error("backend = \"gpu\" but there is no usable GPU: {0}")]
+    NoGpu(String),
+    #[error("GPU renderer: {0}")]
+    Gpu(String),
     #[error("this operation needs {0}")]
     Missing(&'static str),
     #[error("writing {path}: {source}")]

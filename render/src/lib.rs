@@ -9,10 +9,13 @@
 //! `particles` (input), `project` and `slice` (the sums), `splat` (one particle's footprint,
 //! exact pixel integration), `rows` (vectorised row spans), `tiles` (parallel deposit), `levels`
 //! (fast mode's coarse grids for large particles), `colour` (scaling and maps), `text` and `plot`
-//! (figures), `output` (files).
+//! (figures), `output` (files), `backend` (CPU or GPU) and `gpu` (the wgpu compute backend).
 
+pub mod backend;
 pub mod colour;
 pub mod error;
+#[cfg(feature = "gpu")]
+pub mod gpu;
 pub mod grid;
 pub mod kernel;
 mod levels;
@@ -29,6 +32,7 @@ pub mod text;
 mod tiles;
 pub mod view;
 
+pub use backend::{Backend, Resolved, resolve};
 pub use colour::{ColourScale, Limits, Scale};
 pub use error::{RenderError, Result};
 pub use grid::Grid;

@@ -152,6 +152,9 @@ pub struct RenderOptions {
     /// in accuracy of ~(1/H)⁴ (figures at [`H_MIN`](crate::H_MIN), the default). `None`: every particle is
     /// sampled at every pixel centre of the image. Must be at least 1.
     pub multilevel: Option<f64>,
+    /// Which renderer draws ([`Backend::Cpu`](crate::Backend) unless asked). The GPU draws the
+    /// same sums; its fast mode always samples the image itself (`multilevel` is a CPU option).
+    pub backend: crate::Backend,
 }
 
 impl Default for RenderOptions {
@@ -161,6 +164,7 @@ impl Default for RenderOptions {
             mode: Mode::Fast,
             tile: DEFAULT_TILE,
             multilevel: Some(crate::levels::H_MIN),
+            backend: crate::Backend::Cpu,
         }
     }
 }
@@ -173,6 +177,10 @@ impl RenderOptions {
             self.multilevel = Some(crate::levels::default_h_min(kernel));
         }
         self.kernel = kernel;
+        self
+    }
+    pub fn with_backend(mut self, backend: crate::Backend) -> Self {
+        self.backend = backend;
         self
     }
     pub fn with_mode(mut self, mode: Mode) -> Self {

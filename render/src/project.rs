@@ -1,6 +1,7 @@
 //! Projections: column density and line-of-sight averages of any quantity (3D data), or direct
 //! renders of 2D data (the same sums with the 2D kernel in place of the projected one).
 
+use crate::backend::{Job, Target, on_gpu};
 use crate::error::{RenderError, Result};
 use crate::grid::Grid;
 use crate::particles::{Particles, RenderOptions, make_splats};
@@ -44,10 +45,28 @@ fn grid(view: &View, data: Vec<f64>) -> Grid {
 /// Column density Σ m F(|R − R_b|/h_b)/h_b² (3D data) or surface density Σ m W₂ (2D data).
 /// Each particle puts exactly its mass into the plane (Σ pixel × area).
 pub fn column_density(p: &Particles, view: &View, opts: &RenderOptions) -> Result<Grid> {
+    column_density_on(Target::Options, p, view, opts)
+}
+
+pub(crate) fn column_density_on(
+    target: Target,
+    p: &Particles,
+    view: &View,
+    opts: &RenderOptions,
+) -> Result<Grid> {
     p.validate(false)?;
     view.validate()?;
     opts.validate()?;
     let prof = profile_for(p, opts)?;
+    let job = Job {
+        slice: false,
+        volume: false,
+        quantity: false,
+        two: false,
+    };
+    if let Some(img) = on_gpu(target, p, None, job, view, opts, prof)? {
+        return Ok(grid(view, img));
+    }
     let splats = make_splats::<1>(p, view, prof, false, |b, _| [p.mass[b]]);
     let img = deposit(
         &splats,
@@ -68,12 +87,32 @@ pub fn project(
     view: &View,
     opts: &RenderOptions,
 ) -> Result<Grid> {
+    project_on(Target::Options, p, a, weighting, view, opts)
+}
+
+pub(crate) fn project_on(
+    target: Target,
+    p: &Particles,
+    a: &[f64],
+    weighting: Weighting,
+    view: &View,
+    opts: &RenderOptions,
+) -> Result<Grid> {
     let need_rho = weighting != Weighting::DensityWeighted;
     p.validate(need_rho)?;
     view.validate()?;
     opts.validate()?;
     p.check_quantity(a)?;
     let prof = profile_for(p, opts)?;
+    let job = Job {
+        slice: false,
+        volume: weighting != Weighting::DensityWeighted,
+        quantity: true,
+        two: weighting != Weighting::ColumnIntegral,
+    };
+    if let Some(img) = on_gpu(target, p, Some(a), job, view, opts, prof)? {
+        return Ok(grid(view, img));
+    }
     let g = view.geom();
     let data = match weighting {
         Weighting::ColumnIntegral => {

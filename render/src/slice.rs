@@ -2,6 +2,7 @@
 //! optionally normalised by Σ m/ρ W. For 2D data the plane is the data's own (the same sums with
 //! the 2D kernel).
 
+use crate::backend::{Job, Target, on_gpu};
 use crate::error::{RenderError, Result};
 use crate::grid::Grid;
 use crate::particles::{Particles, RenderOptions, make_splats};
@@ -23,10 +24,28 @@ fn profile_for(p: &Particles, opts: &RenderOptions) -> Result<&'static Profile> 
 
 /// Density in the plane: Σ m W (no ρ needed).
 pub fn slice_density(p: &Particles, view: &View, opts: &RenderOptions) -> Result<Grid> {
+    slice_density_on(Target::Options, p, view, opts)
+}
+
+pub(crate) fn slice_density_on(
+    target: Target,
+    p: &Particles,
+    view: &View,
+    opts: &RenderOptions,
+) -> Result<Grid> {
     p.validate(false)?;
     view.validate()?;
     opts.validate()?;
     let prof = profile_for(p, opts)?;
+    let job = Job {
+        slice: true,
+        volume: false,
+        quantity: false,
+        two: false,
+    };
+    if let Some(img) = on_gpu(target, p, None, job, view, opts, prof)? {
+        return Ok(grid_for(view, img));
+    }
     // The plane integral of m W(√(R² + dz²), h) is m/h · ∫ g(q² + q0²) d²q (2D: m).
     let dim = p.dim;
     let s = make_splats::<1>(p, view, prof, true, |b, plane| {
@@ -55,11 +74,31 @@ pub fn slice(
     view: &View,
     opts: &RenderOptions,
 ) -> Result<Grid> {
+    slice_on(Target::Options, p, a, normalise, view, opts)
+}
+
+pub(crate) fn slice_on(
+    target: Target,
+    p: &Particles,
+    a: &[f64],
+    normalise: bool,
+    view: &View,
+    opts: &RenderOptions,
+) -> Result<Grid> {
     p.validate(true)?;
     view.validate()?;
     opts.validate()?;
     p.check_quantity(a)?;
     let prof = profile_for(p, opts)?;
+    let job = Job {
+        slice: true,
+        volume: true,
+        quantity: true,
+        two: normalise,
+    };
+    if let Some(img) = on_gpu(target, p, Some(a), job, view, opts, prof)? {
+        return Ok(grid_for(view, img));
+    }
     let dim = p.dim;
     let vol = |b: usize, plane: f64| {
         let v = p.mass[b] / p.rho[b];

@@ -15,7 +15,7 @@ pub const TABLE_SIZE: usize = 1 << 14;
 pub const FAST_TABLE_SIZE: usize = 1 << 12;
 
 /// What a profile represents.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum ProfileKind {
     /// F(q): the 3D kernel integrated along the line of sight (∫ F d²q = 1).
     Projected,
@@ -33,9 +33,9 @@ pub struct Profile {
     /// R².
     pub radius2: f64,
     /// Table index per unit q².
-    scale: f64,
+    pub(crate) scale: f64,
     /// g at q² = k R²/TABLE_SIZE, k = 0..=TABLE_SIZE, plus one zero so that k + 1 is always valid.
-    values: Vec<f64>,
+    pub(crate) values: Vec<f64>,
     /// A coarser copy in f32 ([`FAST_TABLE_SIZE`] intervals, 16 KiB, so that it stays in L1) for
     /// the vectorised fast-mode rows: linear interpolation there is good to ~3e-6 of the peak.
     pub(crate) values32: Vec<f32>,
@@ -45,7 +45,7 @@ pub struct Profile {
     pub(crate) pairs32: Vec<[f32; 2]>,
     /// Cumulative plane integral ∫_{q² > s} g d²q as a function of s (same nodes): the integral of
     /// a slice at depth offset q₀ is `plane_integral(q₀²)` for 3D kernels.
-    tail: Vec<f64>,
+    pub(crate) tail: Vec<f64>,
     /// ∫_{q² > s} q² g d²q on the same nodes (for the footprint's second moment).
     tail1: Vec<f64>,
     /// What the profile is (slices of 3D data have no fixed 2D shape, so no [`Cumulative`]).

@@ -6,6 +6,8 @@ mod common;
 mod dims;
 mod errors;
 mod fields;
+#[cfg(feature = "gpu")]
+mod gpu;
 mod levels;
 mod modes;
 mod one_particle;
