@@ -45,6 +45,10 @@ enum Command {
         /// Stream to a running rerun viewer (default 127.0.0.1:9876).
         #[arg(long, value_name = "ADDR", num_args = 0..=1, default_missing_value = "")]
         rerun_connect: Option<String>,
+        /// Renderer for every map: auto (the GPU if a hardware adapter exists), cpu or gpu
+        /// (overrides each render's `backend`).
+        #[arg(long, value_name = "auto|cpu|gpu")]
+        backend: Option<phasma_render::Backend>,
     },
     /// List the built-in scenes, or write one's complete scene file.
     Scenes {
@@ -84,6 +88,10 @@ enum Command {
         /// Threads (default: all cores).
         #[arg(long)]
         threads: Option<usize>,
+        /// Renderer: auto (the GPU if a hardware adapter exists), cpu or gpu (overrides each
+        /// render's `backend`).
+        #[arg(long, value_name = "auto|cpu|gpu")]
+        backend: Option<phasma_render::Backend>,
     },
     /// Make the movie of a render's frames: DIR/NAME_*.png -> DIR/NAME.mp4 (or .apng).
     Movie {
@@ -232,6 +240,7 @@ fn main() -> ExitCode {
         threads: None,
         rerun: None,
         rerun_connect: None,
+        backend: None,
     });
     let result = match command {
         Command::Run {
@@ -242,6 +251,7 @@ fn main() -> ExitCode {
             threads,
             rerun,
             rerun_connect,
+            backend,
         } => run(RunRequest {
             scene,
             sets,
@@ -251,6 +261,7 @@ fn main() -> ExitCode {
             progress: !cli.quiet,
             rerun_file: rerun,
             rerun_connect: rerun_connect.map(|a| if a.is_empty() { None } else { Some(a) }),
+            render_backend: backend,
         }),
         Command::Scenes { write, out } => scenes(write, out).map(|()| ExitCode::SUCCESS),
         Command::Render {
@@ -263,6 +274,7 @@ fn main() -> ExitCode {
             fps,
             list,
             threads,
+            backend,
         } => render(
             phasma::render_files::RenderRequest {
                 files,
@@ -272,6 +284,7 @@ fn main() -> ExitCode {
                 types,
                 movie: !no_movie,
                 fps,
+                backend,
             },
             list,
             threads,

@@ -44,6 +44,8 @@ pub struct RunRequest {
     pub rerun_file: Option<PathBuf>,
     /// Stream to a viewer: `Some(None)` for the default address.
     pub rerun_connect: Option<Option<String>>,
+    /// The renderer for every map, overriding each render's `backend`.
+    pub render_backend: Option<phasma_render::Backend>,
 }
 
 /// How the run ended.
@@ -160,7 +162,10 @@ pub fn run(req: &RunRequest, stop: &AtomicBool) -> Result<RunSummary, String> {
         ),
     };
     let dim = config.scene.dimension();
-    for spec in &config.renders {
+    for spec in &mut config.renders {
+        if let Some(b) = req.render_backend {
+            spec.backend = b;
+        }
         frames::check_spec(spec, dim)?;
     }
     let threads = req.threads.unwrap_or(config.threads);

@@ -27,6 +27,8 @@ pub struct RenderRequest {
     pub types: Vec<String>,
     pub movie: bool,
     pub fps: usize,
+    /// The renderer for every map, overriding each render's `backend`.
+    pub backend: Option<phasma_render::Backend>,
 }
 
 /// The renders of a request: a `[[render]]` list from a file, or one render from `--set`.
@@ -288,7 +290,10 @@ pub fn run(req: &RenderRequest) -> Result<Rendered, String> {
     if req.files.is_empty() {
         return Err("no files to render".into());
     }
-    let specs = specs(req)?;
+    let mut specs = specs(req)?;
+    if let Some(b) = req.backend {
+        specs.iter_mut().for_each(|s| s.backend = b);
+    }
     let types = parse_types(&req.types)?;
     std::fs::create_dir_all(&req.out)
         .map_err(|e| format!("cannot create {}: {e}", req.out.display()))?;

@@ -387,7 +387,9 @@ pub fn draw(
 ) -> Result<RenderedFrame, String> {
     let path = dir.join(format!("{}_{index:05}.png", spec.name));
     let fail = |e: phasma_render::RenderError| format!("render '{}': {e}", spec.name);
-    let opts = RenderOptions::default().with_kernel(data.kernel);
+    let opts = RenderOptions::default()
+        .with_kernel(data.kernel)
+        .with_backend(spec.backend);
     if spec.kind == RenderKind::Profile {
         return draw_profile(spec, data, exact, path);
     }

@@ -2,7 +2,8 @@
 //! `phasma render`). Each spec reads and writes its own options with range checks.
 
 use crate::options::{Options, Range, Visitor};
-use phasma_render::Weighting;
+use phasma_render::backend::BACKENDS;
+use phasma_render::{Backend, Weighting};
 
 /// What kind of picture.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -143,6 +144,8 @@ pub struct RenderSpec {
     pub profile_axis: ProfileAxis,
     /// Draw the scene's analytic solution over profiles (where it has one).
     pub exact: bool,
+    /// Which renderer draws the maps.
+    pub backend: Backend,
 }
 
 impl Default for RenderSpec {
@@ -166,6 +169,7 @@ impl Default for RenderSpec {
             raw: false,
             profile_axis: ProfileAxis::X,
             exact: true,
+            backend: Backend::Auto,
         }
     }
 }
@@ -212,6 +216,12 @@ impl Options for RenderSpec {
             "column density, projection of a quantity, cross section, or profile against x",
         );
         v.choice("quantity", &mut self.quantity, QUANTITIES, "what is shown");
+        v.choice(
+            "backend",
+            &mut self.backend,
+            BACKENDS,
+            "maps drawn on the GPU (wgpu) where a hardware adapter exists, else the CPU (auto); or always on one (gpu: an error without an adapter)",
+        );
         v.choice(
             "weighting",
             &mut self.weighting,

@@ -147,3 +147,77 @@ fn render_list_prints_the_header_and_the_arrays_of_a_dump() {
         assert!(text.contains(want), "no '{want}' in\n{text}");
     }
 }
+
+/// `phasma render` of a PHANTOM dump with the GPU adapters hidden (PHASMA_HIDE_GPU=1): `auto`
+/// draws on the CPU and says so in one line, `gpu` is an error naming the cause.
+#[test]
+fn render_backends_fall_back_or_fail_without_a_gpu() {
+    let dump = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../shared/phantom-dumps/sedov_n10560_00000");
+    let out = fresh_dir("cli-backend");
+    let run = |backend: &str| {
+        Command::new(env!("CARGO_BIN_EXE_phasma"))
+            .args([
+                "render",
+                dump.to_str().unwrap(),
+                "--no-movie",
+                "--backend",
+                backend,
+            ])
+            .args(["-o", out.join(backend).to_str().unwrap()])
+            .env("PHASMA_HIDE_GPU", "1")
+            .env("RUST_LOG", "info")
+            .output()
+            .expect("run phasma")
+    };
+    let auto = run("auto");
+    assert!(auto.status.success(), "{}", stderr(&auto));
+    let says: Vec<_> = stderr(&auto)
+        .lines()
+        .filter(|l| l.contains("using the CPU renderer"))
+        .map(str::to_string)
+        .collect();
+    assert_eq!(says.len(), 1, "{}", stderr(&auto));
+    assert!(says[0].contains("hidden"), "{}", says[0]);
+    assert!(out.join("auto/column_00000.png").exists());
+    let gpu = run("gpu");
+    assert!(!gpu.status.success());
+    assert!(
+        stderr(&gpu).contains("no usable GPU") && stderr(&gpu).contains("hidden"),
+        "{}",
+        stderr(&gpu)
+    );
+    let bad = phasma(&["render", dump.to_str().unwrap(), "--backend", "tpu"]);
+    assert!(!bad.status.success());
+    assert!(stderr(&bad).contains("tpu"), "{}", stderr(&bad));
+}
+
+/// With an adapter (lavapipe in CI), `--backend gpu` renders and names the adapter.
+#[test]
+fn render_on_the_gpu_names_its_adapter() {
+    let dump = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../shared/phantom-dumps/sedov_n10560_00000");
+    let out = fresh_dir("cli-gpu");
+    let o = Command::new(env!("CARGO_BIN_EXE_phasma"))
+        .args([
+            "render",
+            dump.to_str().unwrap(),
+            "--no-movie",
+            "--backend",
+            "gpu",
+        ])
+        .args(["-o", out.to_str().unwrap()])
+        .env("RUST_LOG", "info")
+        .output()
+        .expect("run phasma");
+    let err = stderr(&o);
+    if !o.status.success() && err.contains("no usable GPU") {
+        let required = std::env::var("PHASMA_REQUIRE_GPU").is_ok_and(|v| v == "1");
+        assert!(!required, "PHASMA_REQUIRE_GPU=1 but: {err}");
+        eprintln!("skipped: no GPU adapter");
+        return;
+    }
+    assert!(o.status.success(), "{err}");
+    assert!(err.contains("GPU renderer:"), "{err}");
+    assert!(out.join("column_00000.png").exists());
+}

@@ -140,6 +140,30 @@ fn gpu_err(what: &str, e: impl fmt::Display) -> RenderError {
 /// adapter is refused (for `auto`).
 pub fn shared(allow_software: bool) -> Result<MutexGuard<'static, GpuRenderer>> {
     static SHARED: OnceLock<std::result::Result<Mutex<GpuRenderer>, String>> = OnceLock::new();
+    let refuse = |name: &str| {
+        RenderError::NoGpu(format!(
+            "the only adapter, {name}, is a software one; the CPU renderer is faster on the same \
+             cores (backend = \"gpu\" uses it anyway)"
+        ))
+    };
+    if !allow_software && SHARED.get().is_none() {
+        // Look before opening a device that `auto` would not use.
+        static PROBE: OnceLock<std::result::Result<(String, bool), String>> = OnceLock::new();
+        let probe = PROBE.get_or_init(|| {
+            let config = GpuConfig::from_env();
+            best_adapter(&config)
+                .map(|a| {
+                    let i = a.get_info();
+                    (i.name, i.device_type == wgpu::DeviceType::Cpu)
+                })
+                .map_err(|e| e.to_string())
+        });
+        match probe {
+            Err(why) => return Err(RenderError::NoGpu(why.clone())),
+            Ok((name, true)) => return Err(refuse(name)),
+            Ok(_) => {}
+        }
+    }
     let made = SHARED.get_or_init(|| {
         GpuRenderer::new(&GpuConfig::from_env())
             .map(|g| {
@@ -158,13 +182,31 @@ pub fn shared(allow_software: bool) -> Result<MutexGuard<'static, GpuRenderer>> 
         .lock()
         .map_err(|_| RenderError::Gpu("an earlier GPU render panicked".into()))?;
     if g.info.software && !allow_software {
-        return Err(RenderError::NoGpu(format!(
-            "the only adapter, {}, is a software one; the CPU renderer is faster on the same cores \
-             (backend = \"gpu\" uses it anyway)",
-            g.info.name
-        )));
+        return Err(refuse(&g.info.name));
     }
     Ok(g)
+}
+
+/// The best adapter with compute shaders: discrete, integrated, virtual, other, then software.
+fn best_adapter(config: &GpuConfig) -> Result<wgpu::Adapter> {
+    if config.hide_adapters {
+        return Err(RenderError::NoGpu(
+            "GPU adapters hidden (PHASMA_HIDE_GPU or GpuConfig::hide_adapters)".into(),
+        ));
+    }
+    let instance =
+        wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle_from_env());
+    let mut adapters = pollster::block_on(instance.enumerate_adapters(wgpu::Backends::all()));
+    adapters.retain(|a| {
+        a.get_downlevel_capabilities()
+            .flags
+            .contains(wgpu::DownlevelFlags::COMPUTE_SHADERS)
+    });
+    adapters.sort_by_key(|a| type_rank(a.get_info().device_type));
+    adapters
+        .into_iter()
+        .next()
+        .ok_or_else(|| RenderError::NoGpu("no GPU adapter with compute shaders was found".into()))
 }
 
 fn type_rank(t: wgpu::DeviceType) -> u8 {
@@ -181,23 +223,7 @@ impl GpuRenderer {
     /// Opens the best adapter (discrete, integrated, virtual, then software) and builds the
     /// pipelines. `RenderError::NoGpu` if there is none.
     pub fn new(config: &GpuConfig) -> Result<GpuRenderer> {
-        if config.hide_adapters {
-            return Err(RenderError::NoGpu(
-                "GPU adapters hidden (PHASMA_HIDE_GPU or GpuConfig::hide_adapters)".into(),
-            ));
-        }
-        let instance =
-            wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle_from_env());
-        let mut adapters = pollster::block_on(instance.enumerate_adapters(wgpu::Backends::all()));
-        adapters.retain(|a| {
-            a.get_downlevel_capabilities()
-                .flags
-                .contains(wgpu::DownlevelFlags::COMPUTE_SHADERS)
-        });
-        adapters.sort_by_key(|a| type_rank(a.get_info().device_type));
-        let adapter = adapters.into_iter().next().ok_or_else(|| {
-            RenderError::NoGpu("no GPU adapter with compute shaders was found".into())
-        })?;
+        let adapter = best_adapter(config)?;
         let ai = adapter.get_info();
         let f64 = !config.force_f32 && adapter.features().contains(wgpu::Features::SHADER_F64);
         let limits = adapter.limits();
