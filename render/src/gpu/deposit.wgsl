@@ -40,8 +40,9 @@ const HAS_Z: u32 = 32u;
 
 // Every invocation stays within a few thousand loop iterations: lavapipe (Mesa's CPU Vulkan)
 // ends loops after ~16k iterations per invocation. Footprints of more pixels than SMALL_AREA
-// therefore go to the passes for large particles: their sum S by a workgroup per particle
-// (a thread per row), their deposit by a workgroup per 64 × 64 tile of the visible part.
+// therefore go to the passes for large particles: a workgroup per particle sums S and deposits
+// (a thread per row); footprints beyond HUGE_AREA, up to the whole image, are deposited by a
+// workgroup per 64 × 64 tile of their visible part.
 const SMALL_AREA: f32 = 1024.0;
 // Footprints of more pixels than this are normalised by the kernel's plane integral: with h of
 // more than ~85 pixels (quintic; 128 for the cubic) the pixel sum equals it to better than 1e-8.
@@ -357,7 +358,8 @@ fn tiles_x(c: Box) -> u32 {
 var<workgroup> red: array<f32, 256>;
 var<workgroup> first_task: u32;
 
-// S of one large particle (a thread per row), and its tiles appended to the task list.
+// One large particle: its S (a thread per row) and its deposit, or for a huge one its tiles
+// appended to the task list.
 @compute @workgroup_size(256)
 fn big_sum(@builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>,
            @builtin(local_invocation_index) lid: u32) {
@@ -392,15 +394,35 @@ fn big_sum(@builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups) nwg: 
         }
         workgroupBarrier();
     }
-    if (live && lid == 0u) {
-        let total = select(red[0], huge_sum(s), huge);
+    let total = select(red[0], huge_sum(s), huge);
+    if (live && !huge) {
+        // Deposited here too, a thread per row (fewer, fuller workgroups than tiles).
+        if (total <= 0.0) {
+            if (lid == 0u) {
+                deposit_centre(s);
+            }
+        } else {
+            let inv = 1.0 / total;
+            let c = on_image(b);
+            for (var j = c.j0 + i32(lid); j < c.j1; j += 256) {
+                for (var i = c.i0; i < c.i1; i++) {
+                    let w = raw(s, i, j);
+                    if (w > 0.0) {
+                        deposit(s, i, j, w * inv);
+                    }
+                }
+            }
+        }
+    }
+    // Huge footprints (up to the whole image) are deposited by tiles.
+    if (live && huge && lid == 0u) {
         sums[k] = total;
         let c = on_image(b);
         let nt = tiles_x(c) * u32((c.j1 - c.j0 + TILE - 1) / TILE);
         first_task = atomicAdd(&tasks[0], nt);
     }
     let base = workgroupUniformLoad(&first_task);
-    if (live) {
+    if (live && huge) {
         let c = on_image(b);
         let nt = tiles_x(c) * u32((c.j1 - c.j0 + TILE - 1) / TILE);
         for (var t = lid; t < nt; t += 256u) {
