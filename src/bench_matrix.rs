@@ -19,7 +19,7 @@
 //! error is zero by definition); a column that does not apply to a row's kind is empty (peak
 //! memory, updates and steps for renders; the mass error for solver runs).
 
-use phasma_render::{Annotation, Chart, Grid, Mode, RenderOptions, Series, View, chart};
+use phasma_render::{Annotation, Backend, Chart, Grid, Mode, RenderOptions, Series, View, chart};
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -330,15 +330,21 @@ fn render_rows(quick: bool) -> Result<Vec<Row>, String> {
     };
     let extent = [-3.0, 3.0];
     let largest = *sizes.last().expect("sizes");
+    // The GPU where there is one; on a software adapter (lavapipe, a CPU Vulkan: tens of times
+    // slower than the CPU renderer) only the smallest cases of the full matrix.
+    let gpu = phasma_render::gpu::shared(true)
+        .ok()
+        .map(|g| g.adapter().software);
     let mut rows = Vec::new();
     for &n in counts {
         let (x, y, z, h, mass) = phasma_render::plummer::plummer(n);
         let m = vec![mass; n];
         let p = phasma_render::Particles::new_3d(&x, &y, &z, &m, &h);
-        let draw = |size: usize, mode: Mode| -> Result<(Grid, f64), String> {
+        let draw = |size: usize, mode: Mode, backend: Backend| -> Result<(Grid, f64), String> {
             let view = View::new(extent, extent, size, size);
             let opts = RenderOptions {
                 mode,
+                backend,
                 ..RenderOptions::default()
             };
             let t0 = Instant::now();
@@ -346,45 +352,57 @@ fn render_rows(quick: bool) -> Result<Vec<Row>, String> {
             Ok((g, t0.elapsed().as_secs_f64()))
         };
         eprintln!("render reference: {n} particles, exact, {largest}²");
-        let (reference, _) = draw(largest, Mode::Exact)?;
+        let (reference, _) = draw(largest, Mode::Exact, Backend::Cpu)?;
         for &size in sizes {
             let ref_here = downsample(&reference, size);
             let ref_total: f64 = ref_here.iter().sum();
-            for (mode, name) in [(Mode::Fast, "fast"), (Mode::Exact, "exact")] {
-                if size == largest && mode == Mode::Exact {
-                    continue; // the reference itself
+            let mut backends = vec![(Backend::Cpu, "cpu")];
+            match gpu {
+                Some(software) if !software || quick || (n <= 100_000 && size <= 1024) => {
+                    backends.push((Backend::Gpu, "gpu"))
                 }
-                eprintln!("render: {n} particles, {name}, {size}²");
-                let (g, seconds) = draw(size, mode)?;
-                let l1: f64 = g
-                    .data
-                    .iter()
-                    .zip(&ref_here)
-                    .map(|(a, b)| (a - b).abs())
-                    .sum::<f64>()
-                    / ref_total;
-                let total: f64 = g.data.iter().sum();
-                rows.push(Row {
-                    kind: "render".into(),
-                    scene: "plummer".into(),
-                    resolution: size,
-                    particles: n as u64,
-                    mode: name.into(),
-                    backend: "cpu".into(),
-                    image: size,
-                    wall_seconds: seconds,
-                    updates: f64::NAN,
-                    updates_per_second: n as f64 / seconds,
-                    ns_per_update: seconds * 1e9 / n as f64,
-                    peak_bytes: f64::NAN,
-                    steps: f64::NAN,
-                    error_name: "L1_over_pixels".into(),
-                    error: l1,
-                    // Against the converged image's (kernels spill over the image's edges, so
-                    // the mass of the particles inside is not the reference).
-                    mass_error: (total - ref_total).abs() / ref_total,
-                    ..Row::default()
-                });
+                _ => {}
+            }
+            for (backend, bname) in backends {
+                for (mode, name) in [(Mode::Fast, "fast"), (Mode::Exact, "exact")] {
+                    if size == largest && mode == Mode::Exact && backend == Backend::Cpu {
+                        continue; // the reference itself
+                    }
+                    eprintln!("render: {n} particles, {name}, {size}², {bname}");
+                    if backend == Backend::Gpu {
+                        draw(size, mode, backend)?; // the upload and pipelines, once
+                    }
+                    let (g, seconds) = draw(size, mode, backend)?;
+                    let l1: f64 = g
+                        .data
+                        .iter()
+                        .zip(&ref_here)
+                        .map(|(a, b)| (a - b).abs())
+                        .sum::<f64>()
+                        / ref_total;
+                    let total: f64 = g.data.iter().sum();
+                    rows.push(Row {
+                        kind: "render".into(),
+                        scene: "plummer".into(),
+                        resolution: size,
+                        particles: n as u64,
+                        mode: name.into(),
+                        backend: bname.into(),
+                        image: size,
+                        wall_seconds: seconds,
+                        updates: f64::NAN,
+                        updates_per_second: n as f64 / seconds,
+                        ns_per_update: seconds * 1e9 / n as f64,
+                        peak_bytes: f64::NAN,
+                        steps: f64::NAN,
+                        error_name: "L1_over_pixels".into(),
+                        error: l1,
+                        // Against the converged image's (kernels spill over the image's edges, so
+                        // the mass of the particles inside is not the reference).
+                        mass_error: (total - ref_total).abs() / ref_total,
+                        ..Row::default()
+                    });
+                }
             }
         }
     }

@@ -6,6 +6,7 @@
 
 pub mod bench;
 pub mod bench_matrix;
+pub mod bench_render;
 pub mod boundary;
 pub mod diagnostics;
 pub mod dim;

@@ -141,6 +141,18 @@ enum BenchCommand {
         #[arg(long, value_name = "FILE.md")]
         benchmarks: Option<PathBuf>,
     },
+    /// Time per frame of the renderer's backends (CPU, GPU) on the same data, side by side.
+    Render {
+        /// Small data and images (checks the command works; not for figures).
+        #[arg(long)]
+        quick: bool,
+        /// Frames timed per case (medians are reported).
+        #[arg(long, default_value_t = 3)]
+        runs: usize,
+        /// CPU renderer threads.
+        #[arg(long, default_value_t = 2)]
+        threads: usize,
+    },
     /// A scene with the global step against individual timesteps: wall time and accuracy.
     Timesteps {
         #[arg(default_value = "sedov")]
@@ -327,6 +339,11 @@ fn main() -> ExitCode {
                 runs,
                 threads,
             } => phasma::bench::timesteps(&scene, &sets, runs, threads),
+            BenchCommand::Render {
+                quick,
+                runs,
+                threads,
+            } => phasma::bench_render::render_backends(quick, runs, threads),
         }
         .map(|()| ExitCode::SUCCESS),
     };

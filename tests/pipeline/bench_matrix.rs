@@ -36,7 +36,7 @@ fn the_quick_matrix_writes_finite_results_and_charts() {
             .unwrap_or_else(|_| panic!("{name} = '{}' in {row:?}", row[col(name)]));
         assert!(v.is_finite() && v > 0.0, "{name} = {v} in {row:?}");
     };
-    let (mut solver, mut render) = (0, 0);
+    let (mut solver, mut render, mut gpu) = (0, 0, 0);
     for row in &rows {
         assert_eq!(row.len(), header.len(), "{row:?}");
         for name in [
@@ -56,6 +56,7 @@ fn the_quick_matrix_writes_finite_results_and_charts() {
             }
             "render" => {
                 render += 1;
+                gpu += usize::from(row[col("backend")] == "gpu");
                 let m: f64 = row[col("mass_error")].parse().unwrap();
                 assert!((0.0..1e-2).contains(&m), "mass error {m}");
             }
@@ -63,8 +64,11 @@ fn the_quick_matrix_writes_finite_results_and_charts() {
         }
     }
     // 4 scenes × 3 resolutions × 3 kernels × 2 modes, less the 6 Kelvin–Helmholtz references;
-    // 2 particle counts × (2 sizes × 2 modes − the exact reference).
-    assert_eq!((solver, render), (66, 6));
+    // 2 particle counts × (2 sizes × 2 modes − the exact reference) on the CPU, and where there
+    // is a GPU adapter (lavapipe in CI) 2 × 2 × 2 on it.
+    let required = std::env::var("PHASMA_REQUIRE_GPU").is_ok_and(|v| v == "1");
+    assert!(gpu == 8 || (gpu == 0 && !required), "{gpu} GPU rows");
+    assert_eq!((solver, render - gpu), (66, 6));
     for chart in [
         "pareto_sod-1d.png",
         "pareto_sod-3d.png",

@@ -1,0 +1,113 @@
+//! `phasma bench render`: time per frame of the renderer's backends side by side on the same
+//! data (a Plummer sphere, column density, fast mode, the matrix's ±3 view).
+//!
+//! Columns: the CPU renderer as the pipeline runs it (multi-level fast mode), the CPU's
+//! single-level fast mode (the sum the GPU computes), and the GPU twice: with new particle data
+//! every frame (as during a run: fingerprints, f32 conversion and upload included) and with the
+//! same data seen from a new view (nothing uploaded). Each is the median of `runs` frames after
+//! one warm-up frame; GPU runs on a software adapter (lavapipe) use one frame, for time. The
+//! GPU's image is checked against the single-level CPU image (largest relative difference over
+//! pixels above 1e-3 of the peak).
+
+use phasma_render::gpu::GpuRenderer;
+use phasma_render::{Grid, Particles, RenderOptions, View};
+use std::time::Instant;
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(f64::total_cmp);
+    v[v.len() / 2]
+}
+
+fn timed<T>(f: impl FnOnce() -> Result<T, String>) -> Result<(T, f64), String> {
+    let t0 = Instant::now();
+    let r = f()?;
+    Ok((r, t0.elapsed().as_secs_f64()))
+}
+
+fn worst_difference(cpu: &Grid, gpu: &Grid) -> f64 {
+    let peak = cpu.data.iter().fold(0f64, |m, v| m.max(v.abs()));
+    cpu.data
+        .iter()
+        .zip(&gpu.data)
+        .filter(|(c, _)| c.abs() > 1e-3 * peak)
+        .map(|(c, g)| ((g - c) / c).abs())
+        .fold(0.0, f64::max)
+}
+
+/// Runs the table and prints it (markdown) with the adapter's name.
+pub fn render_backends(quick: bool, runs: usize, threads: usize) -> Result<(), String> {
+    let (counts, sizes): (&[usize], &[usize]) = if quick {
+        (&[20_000], &[128, 256])
+    } else {
+        (&[1_000_000, 10_000_000], &[1024, 2048])
+    };
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .map_err(|e| e.to_string())?;
+    let mut gpu = phasma_render::gpu::shared(true).ok();
+    let adapter = gpu.as_ref().map(|g| g.adapter().clone());
+    match &adapter {
+        Some(a) => println!("GPU adapter: {a}"),
+        None => println!("no GPU adapter: CPU columns only"),
+    }
+    println!("CPU: {threads} threads; medians of {runs} frames after a warm-up frame\n");
+    println!(
+        "| particles | image | CPU multi-level (s) | CPU single-level (s) | GPU, new data (s) | GPU, same data (s) | CPU / GPU (new data) | GPU vs CPU single-level |"
+    );
+    println!("|---|---|---|---|---|---|---|---|");
+    for &n in counts {
+        let (x, y, z, h, mass) = phasma_render::plummer::plummer(n);
+        let m = vec![mass; n];
+        // A copy shifted by a rounding's worth: different bits (a full upload), the same image.
+        let x2: Vec<f64> = x.iter().map(|v| v + 1e-12).collect();
+        let sets = [
+            Particles::new_3d(&x, &y, &z, &m, &h),
+            Particles::new_3d(&x2, &y, &z, &m, &h),
+        ];
+        for &size in sizes {
+            let view = View::new([-3.0, 3.0], [-3.0, 3.0], size, size);
+            let turned = view.clone().with_euler(0.0, 0.0, 1e-9);
+            let cpu_frames = |opts: RenderOptions| -> Result<(Grid, f64), String> {
+                let mut times = Vec::new();
+                let mut img = None;
+                for k in 0..=runs {
+                    let (g, t) = timed(|| {
+                        pool.install(|| phasma_render::column_density(&sets[0], &view, &opts))
+                            .map_err(|e| e.to_string())
+                    })?;
+                    if k > 0 {
+                        times.push(t);
+                    }
+                    img = Some(g);
+                }
+                Ok((img.expect("frames"), median(times)))
+            };
+            let (_, t_multi) = cpu_frames(RenderOptions::default())?;
+            let (single, t_single) = cpu_frames(RenderOptions::default().with_multilevel(None))?;
+            let mut cells = vec![format!("{t_multi:.3}"), format!("{t_single:.3}")];
+            if let Some(g) = gpu.as_mut() {
+                let frames = if g.adapter().software { 1 } else { runs };
+                let opts = RenderOptions::default();
+                let draw = |g: &mut GpuRenderer, p: &Particles, v: &View| {
+                    timed(|| g.column_density(p, v, &opts).map_err(|e| e.to_string()))
+                };
+                let (first, _) = draw(g, &sets[1], &view)?;
+                let (mut fresh, mut same) = (Vec::new(), Vec::new());
+                for k in 0..frames {
+                    fresh.push(draw(g, &sets[k % 2], &view)?.1);
+                    same.push(draw(g, &sets[k % 2], if k % 2 == 0 { &turned } else { &view })?.1);
+                }
+                let (tf, ts) = (median(fresh), median(same));
+                cells.push(format!("{tf:.3}"));
+                cells.push(format!("{ts:.3}"));
+                cells.push(format!("{:.2}", t_multi / tf));
+                cells.push(format!("{:.1e}", worst_difference(&single, &first)));
+            } else {
+                cells.extend(["", "", "", ""].map(String::from));
+            }
+            println!("| {n} | {size}² | {} |", cells.join(" | "));
+        }
+    }
+    Ok(())
+}
