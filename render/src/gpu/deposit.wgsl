@@ -39,14 +39,17 @@ const EXACT: u32 = 16u;
 const HAS_Z: u32 = 32u;
 
 // Every invocation stays within a few thousand loop iterations: lavapipe (Mesa's CPU Vulkan)
-// ends loops after ~16k iterations per invocation. Footprints of more pixels than SMALL_AREA
-// therefore go to the passes for large particles: a workgroup per particle sums S and deposits
-// (a thread per row); footprints beyond HUGE_AREA, up to the whole image, are deposited by a
-// workgroup per 64 × 64 tile of their visible part.
-const SMALL_AREA: f32 = 1024.0;
+// ends loops after ~16k iterations per invocation. Footprints of more pixel work (pixels ×
+// evaluations per pixel) than SMALL_WORK therefore go to the passes for large particles: a
+// workgroup per particle sums S and deposits (at most 1024 pixels per thread); footprints beyond
+// HUGE_AREA pixels or HUGE_WORK, up to the whole image, are deposited by a workgroup per 64 × 64
+// tile of their visible part.
+const SMALL_WORK: f32 = 2048.0;
 // Footprints of more pixels than this are normalised by the kernel's plane integral: with h of
 // more than ~85 pixels (quintic; 128 for the cubic) the pixel sum equals it to better than 1e-8.
 const HUGE_AREA: f32 = 262144.0;
+// ... or whose pixel work (area × evaluations per pixel) exceeds this.
+const HUGE_WORK: f32 = 1048576.0;
 const TILE: i32 = 64;
 // Particles further than this (pixels) from the image origin are not drawn.
 const FAR: f32 = 268435456.0;
@@ -63,7 +66,7 @@ const G: f32 = 0.28867513459481287;
 @group(0) @binding(4) var<storage, read_write> bigl: array<atomic<u32>>;
 // S of each large particle (by its place in `bigl`).
 @group(0) @binding(5) var<storage, read_write> sums: array<f32>;
-// [count, then (large particle, tile) pairs]: the deposit's work items.
+// [count, overflow flag, then (large particle, tile) pairs]: the deposit's work items.
 @group(0) @binding(6) var<storage, read_write> tasks: array<atomic<u32>>;
 // Indirect dispatch sizes: the sum pass (0..3) and the deposit pass (3..6).
 // (A group of its own: a buffer cannot be storage and indirect in one dispatch.)
@@ -186,6 +189,22 @@ fn bbox(s: Splat) -> Box {
     return b;
 }
 
+// Loop iterations per pixel: 1 in fast mode; in exact mode the Gauss–Legendre pieces (at most
+// h/4 long, at most 8R per axis: the support is 2R h wide), n_y (1 + n_x).
+fn pixel_work(s: Splat) -> f32 {
+    if ((P.dims.w & EXACT) == 0u) {
+        return 1.0;
+    }
+    let cap = 8.0 * sqrt(P.geo.z);
+    let nx = clamp(ceil(s.kx / P.geo.w), 1.0, cap);
+    let ny = clamp(ceil(s.ky / P.geo.w), 1.0, cap);
+    return ny * (1.0 + nx);
+}
+
+fn area(b: Box) -> f32 {
+    return f32(b.i1 - b.i0) * f32(b.j1 - b.j0);
+}
+
 fn on_image(b: Box) -> Box {
     var c: Box;
     c.i0 = max(b.i0, 0);
@@ -263,14 +282,19 @@ fn add_fixed(word: u32, val: f32) {
     }
 }
 
+// x · 2^e in two steps (WGSL leaves ldexp undefined for e > 127; e reaches ~190).
+fn scaled(x: f32, e: i32) -> f32 {
+    return ldexp(ldexp(x, e / 2), e - e / 2);
+}
+
 // Adds the particle's share w/S of each channel to pixel (i, j).
 fn deposit(s: Splat, i: i32, j: i32, share: f32) {
     let p = u32(j) * P.dims.x + u32(i);
     if ((P.dims.w & TWO) != 0u) {
-        add_fixed(4u * p, ldexp(share * s.c0 * P.chan.x, P.chan_e.x));
-        add_fixed(4u * p + 2u, ldexp(share * s.c1 * P.chan.y, P.chan_e.y));
+        add_fixed(4u * p, scaled(share * s.c0 * P.chan.x, P.chan_e.x));
+        add_fixed(4u * p + 2u, scaled(share * s.c1 * P.chan.y, P.chan_e.y));
     } else {
-        add_fixed(2u * p, ldexp(share * s.c0 * P.chan.x, P.chan_e.x));
+        add_fixed(2u * p, scaled(share * s.c0 * P.chan.x, P.chan_e.x));
     }
 }
 
@@ -301,8 +325,7 @@ fn small(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups)
     if (c.i0 >= c.i1 || c.j0 >= c.j1) {
         return;
     }
-    let area = f32(b.i1 - b.i0) * f32(b.j1 - b.j0);
-    if (area > SMALL_AREA) {
+    if (area(b) * pixel_work(s) > SMALL_WORK) {
         let k = atomicAdd(&bigl[0], 1u);
         atomicStore(&bigl[1u + k], i);
         return;
@@ -358,8 +381,8 @@ fn tiles_x(c: Box) -> u32 {
 var<workgroup> red: array<f32, 256>;
 var<workgroup> first_task: u32;
 
-// One large particle: its S (a thread per row) and its deposit, or for a huge one its tiles
-// appended to the task list.
+// One large particle: its S and its deposit, or for a huge one its tiles appended to the task
+// list.
 @compute @workgroup_size(256)
 fn big_sum(@builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>,
            @builtin(local_invocation_index) lid: u32) {
@@ -372,18 +395,20 @@ fn big_sum(@builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups) nwg: 
     if (live) {
         s = make_splat(atomicLoad(&bigl[1u + k]));
         b = bbox(s);
-        huge = f32(b.i1 - b.i0) * f32(b.j1 - b.j0) > HUGE_AREA;
+        huge = area(b) > HUGE_AREA || area(b) * pixel_work(s) > HUGE_WORK;
     }
     var sum = 0.0;
     var comp = 0.0;
     if (live && !huge) {
-        for (var j = b.j0 + i32(lid); j < b.j1; j += 256) {
-            for (var i = b.i0; i < b.i1; i++) {
-                let y = raw(s, i, j) - comp;
-                let t = sum + y;
-                comp = (t - sum) - y;
-                sum = t;
-            }
+        // Pixel by pixel over the flattened footprint: at most 1024 per thread, whatever its
+        // shape.
+        let bw = u32(b.i1 - b.i0);
+        let na = bw * u32(b.j1 - b.j0);
+        for (var q = lid; q < na; q += 256u) {
+            let y = raw(s, b.i0 + i32(q % bw), b.j0 + i32(q / bw)) - comp;
+            let t = sum + y;
+            comp = (t - sum) - y;
+            sum = t;
         }
     }
     red[lid] = sum;
@@ -396,7 +421,7 @@ fn big_sum(@builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups) nwg: 
     }
     let total = select(red[0], huge_sum(s), huge);
     if (live && !huge) {
-        // Deposited here too, a thread per row (fewer, fuller workgroups than tiles).
+        // Deposited here too (fewer, fuller workgroups than tiles).
         if (total <= 0.0) {
             if (lid == 0u) {
                 deposit_centre(s);
@@ -404,12 +429,14 @@ fn big_sum(@builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups) nwg: 
         } else {
             let inv = 1.0 / total;
             let c = on_image(b);
-            for (var j = c.j0 + i32(lid); j < c.j1; j += 256) {
-                for (var i = c.i0; i < c.i1; i++) {
-                    let w = raw(s, i, j);
-                    if (w > 0.0) {
-                        deposit(s, i, j, w * inv);
-                    }
+            let cw = u32(c.i1 - c.i0);
+            let nc = cw * u32(c.j1 - c.j0);
+            for (var q = lid; q < nc; q += 256u) {
+                let i = c.i0 + i32(q % cw);
+                let j = c.j0 + i32(q / cw);
+                let w = raw(s, i, j);
+                if (w > 0.0) {
+                    deposit(s, i, j, w * inv);
                 }
             }
         }
@@ -419,7 +446,13 @@ fn big_sum(@builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups) nwg: 
         sums[k] = total;
         let c = on_image(b);
         let nt = tiles_x(c) * u32((c.j1 - c.j0 + TILE - 1) / TILE);
-        first_task = atomicAdd(&tasks[0], nt);
+        let old = atomicAdd(&tasks[0], nt);
+        // Past the capacity (and so before the count could wrap): flag it, the host retries
+        // with fewer particles at a time.
+        if (old > P.range.z || nt > P.range.z - old) {
+            atomicStore(&tasks[1], 1u);
+        }
+        first_task = old;
     }
     let base = workgroupUniformLoad(&first_task);
     if (live && huge) {
@@ -428,8 +461,8 @@ fn big_sum(@builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups) nwg: 
         for (var t = lid; t < nt; t += 256u) {
             let at = base + t;
             if (at < P.range.z) {
-                atomicStore(&tasks[1u + 2u * at], k);
-                atomicStore(&tasks[2u + 2u * at], t);
+                atomicStore(&tasks[2u + 2u * at], k);
+                atomicStore(&tasks[3u + 2u * at], t);
             }
         }
     }
@@ -443,8 +476,8 @@ fn big_deposit(@builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups) n
     if (task >= min(atomicLoad(&tasks[0]), P.range.z)) {
         return;
     }
-    let k = atomicLoad(&tasks[1u + 2u * task]);
-    let t = atomicLoad(&tasks[2u + 2u * task]);
+    let k = atomicLoad(&tasks[2u + 2u * task]);
+    let t = atomicLoad(&tasks[3u + 2u * task]);
     let s = make_splat(atomicLoad(&bigl[1u + k]));
     let total = sums[k];
     if (total <= 0.0) {

@@ -30,7 +30,6 @@ use crate::project::Weighting;
 use crate::splat::Mode;
 use crate::tables::{Profile, ProfileKind, TABLE_SIZE};
 use crate::view::View;
-use rayon::prelude::*;
 use std::collections::HashMap;
 use std::fmt;
 use std::sync::{Arc, Mutex, MutexGuard, OnceLock};
@@ -438,6 +437,43 @@ impl GpuRenderer {
         opts: &RenderOptions,
         prof: &'static Profile,
     ) -> Result<Vec<f64>> {
+        if let (true, Some(a)) = (job.quantity, a)
+            && let Some((i, v)) = a.iter().enumerate().find(|(_, v)| !v.is_finite())
+        {
+            return Err(RenderError::BadOption(format!(
+                "quantity of particle {i} is {v}: the GPU renders finite values only"
+            )));
+        }
+        // Every device error of this render (buffers, uploads, passes) is caught here; after any
+        // failure the cached buffers are dropped, so that the next render starts clean.
+        let validation = self.device.push_error_scope(wgpu::ErrorFilter::Validation);
+        let oom = self.device.push_error_scope(wgpu::ErrorFilter::OutOfMemory);
+        let result = self.render_inner(p, a, job, view, opts, prof);
+        let oom = pollster::block_on(oom.pop());
+        let validation = pollster::block_on(validation.pop());
+        let result = match (result, oom, validation) {
+            (Err(e), ..) => Err(e),
+            (_, Some(e), _) => Err(gpu_err("out of GPU memory", e)),
+            (_, _, Some(e)) => Err(gpu_err("render", e)),
+            (ok, None, None) => ok,
+        };
+        if result.is_err() {
+            self.image = None;
+            self.work = None;
+            self.store = Store::new(self.store.chunk_capacity());
+        }
+        result
+    }
+
+    fn render_inner(
+        &mut self,
+        p: &Particles,
+        a: Option<&[f64]>,
+        job: Job,
+        view: &View,
+        opts: &RenderOptions,
+        prof: &'static Profile,
+    ) -> Result<Vec<f64>> {
         let g = view.geom();
         let channels: u64 = if job.two { 2 } else { 1 };
         let npix = (g.nx * g.ny) as u64;
@@ -582,14 +618,18 @@ impl GpuRenderer {
             self.dispatch(&base, &ranges, size, kernel, prof.kind)?;
             let work = self.work.as_ref().expect("made above");
             let counts: Vec<u32> = {
-                let view = read_back(&self.device, &work.counts_read, 4 * ranges.len() as u64)?;
+                let view = read_back(&work.counts_read, 8 * ranges.len() as u64)?;
                 bytemuck::cast_slice(&view[..]).to_vec()
             };
             work.counts_read.unmap();
-            if counts.iter().all(|&c| (c as u64) <= work.task_cap) {
+            // (count, overflow flag) per range.
+            if counts
+                .chunks(2)
+                .all(|c| c[1] == 0 && (c[0] as u64) <= work.task_cap)
+            {
                 self.stats.last_chunks = self.store.chunks().len();
                 let img = self.image.as_ref().expect("made above");
-                break read_back(&self.device, &img.readback, size)?;
+                break read_back(&img.readback, size)?;
             }
             self.image.as_ref().expect("made above").readback.unmap();
             if longest <= 1 {
@@ -606,20 +646,18 @@ impl GpuRenderer {
             sums[1] * inv_area * 2f64.powi(-FIXED_BITS),
         ];
         let fixed = |k: usize| ((words[k + 1] as u64) << 32 | words[k] as u64) as i64 as f64;
-        let out: Vec<f64> = if job.two {
-            (0..npix as usize)
-                .into_par_iter()
-                .map(|p| {
+        let mut out = vec![0.0; npix as usize];
+        in_threads_mut(&mut out, 1 << 16, |first, block| {
+            for (q, o) in block.iter_mut().enumerate() {
+                let p = first + q;
+                *o = if job.two {
                     let (n, d) = (fixed(4 * p) * unit[0], fixed(4 * p + 2) * unit[1]);
                     if d > 0.0 { n / d } else { 0.0 }
-                })
-                .collect()
-        } else {
-            (0..npix as usize)
-                .into_par_iter()
-                .map(|p| fixed(2 * p) * unit[0])
-                .collect()
-        };
+                } else {
+                    fixed(2 * p) * unit[0]
+                };
+            }
+        });
         drop(view_bytes);
         self.image.as_ref().expect("made above").readback.unmap();
         Ok(out)
@@ -678,7 +716,7 @@ impl GpuRenderer {
             sums: make("large sums", longest * 4, storage),
             tasks: make(
                 "tile tasks",
-                (2 * task_cap + 1) * 4,
+                (2 * task_cap + 2) * 4,
                 storage | wgpu::BufferUsages::COPY_SRC,
             ),
             args: make(
@@ -688,12 +726,12 @@ impl GpuRenderer {
             ),
             counts: make(
                 "task counts",
-                ranges * 4,
+                ranges * 8,
                 wgpu::BufferUsages::COPY_SRC | wgpu::BufferUsages::COPY_DST,
             ),
             counts_read: make(
                 "task counts read",
-                ranges * 4,
+                ranges * 8,
                 wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
             ),
             task_cap,
@@ -715,8 +753,6 @@ impl GpuRenderer {
         let img = self.image.as_ref().expect("made before");
         let work = self.work.as_ref().expect("made before");
         let tab = &self.tables[&(kernel, kind)].buf;
-        let scope = self.device.push_error_scope(wgpu::ErrorFilter::Validation);
-        let oom = self.device.push_error_scope(wgpu::ErrorFilter::OutOfMemory);
         let mut enc = self
             .device
             .create_command_encoder(&wgpu::CommandEncoderDescriptor {
@@ -761,7 +797,7 @@ impl GpuRenderer {
                 entries: &[entry(0, &work.args)],
             });
             enc.clear_buffer(&work.big, 0, Some(4));
-            enc.clear_buffer(&work.tasks, 0, Some(4));
+            enc.clear_buffer(&work.tasks, 0, Some(8));
             let groups = (count as u32).div_ceil(256).max(1);
             let gx = groups.min(65535);
             let gy = groups.div_ceil(gx);
@@ -789,9 +825,9 @@ impl GpuRenderer {
                     Dispatch::Indirect(at) => pass.dispatch_workgroups_indirect(&work.args, at),
                 }
             }
-            enc.copy_buffer_to_buffer(&work.tasks, 0, &work.counts, 4 * r as u64, 4);
+            enc.copy_buffer_to_buffer(&work.tasks, 0, &work.counts, 8 * r as u64, 8);
         }
-        let nr = 4 * ranges.len() as u64;
+        let nr = 8 * ranges.len() as u64;
         enc.copy_buffer_to_buffer(&work.counts, 0, &work.counts_read, 0, nr);
         enc.copy_buffer_to_buffer(&img.img, 0, &img.readback, 0, size);
         self.queue.submit([enc.finish()]);
@@ -803,15 +839,10 @@ impl GpuRenderer {
                 let _ = tx.send(r);
             });
         }
+        drop(tx);
         self.device
             .poll(wgpu::PollType::wait_indefinitely())
             .map_err(|e| gpu_err("waiting for the render", e))?;
-        if let Some(e) = pollster::block_on(oom.pop()) {
-            return Err(gpu_err("out of GPU memory", e));
-        }
-        if let Some(e) = pollster::block_on(scope.pop()) {
-            return Err(gpu_err("render", e));
-        }
         for _ in 0..2 {
             rx.recv()
                 .map_err(|e| gpu_err("reading the image back", e))?
@@ -822,7 +853,7 @@ impl GpuRenderer {
 }
 
 /// The first `size` bytes of a mapped buffer.
-fn read_back(_device: &wgpu::Device, buf: &wgpu::Buffer, size: u64) -> Result<wgpu::BufferView> {
+fn read_back(buf: &wgpu::Buffer, size: u64) -> Result<wgpu::BufferView> {
     buf.slice(0..size)
         .get_mapped_range()
         .map_err(|e| gpu_err("reading the image back", e))
@@ -917,29 +948,95 @@ fn channel_sums(
     plane0: f64,
 ) -> [f64; 2] {
     // Fixed blocks summed in order: the same scale (and image) for any number of threads.
-    let blocks: Vec<[f64; 2]> = (0..p.len())
-        .collect::<Vec<_>>()
-        .par_chunks(1 << 14)
-        .map(|bs| {
-            let mut s = [0.0, 0.0];
-            for &b in bs {
-                let mut w = p.mass[b].abs();
-                if job.volume {
-                    w /= p.rho[b];
-                }
-                if slice3d {
-                    w *= plane0 / p.h[b];
-                }
-                s[0] += match (job.quantity, a) {
-                    (true, Some(a)) => w * a[b].abs(),
-                    _ => w,
-                };
-                s[1] += w;
+    let blocks = in_threads(p.len(), 1 << 14, |range| {
+        let mut s = [0.0, 0.0];
+        for b in range {
+            let mut w = p.mass[b].abs();
+            if job.volume {
+                w /= p.rho[b];
             }
-            s
-        })
-        .collect();
+            if slice3d {
+                w *= plane0 / p.h[b];
+            }
+            s[0] += match (job.quantity, a) {
+                (true, Some(a)) => w * a[b].abs(),
+                _ => w,
+            };
+            s[1] += w;
+        }
+        s
+    });
     blocks
         .iter()
         .fold([0.0, 0.0], |x, y| [x[0] + y[0], x[1] + y[1]])
+}
+
+/// The number of OS threads the GPU's host-side work uses.
+fn host_threads() -> usize {
+    std::thread::available_parallelism().map_or(1, |n| n.get())
+}
+
+/// `f` over `n` items in blocks of `block`, results in block order, on scoped OS threads. Not
+/// rayon: the GPU lock is held here, and a rayon worker waiting for its own jobs may pick up
+/// another render that wants the same lock (a deadlock).
+pub(super) fn in_threads<T: Send>(
+    n: usize,
+    block: usize,
+    f: impl Fn(std::ops::Range<usize>) -> T + Sync,
+) -> Vec<T> {
+    let blocks = n.div_ceil(block);
+    let range = |b: usize| b * block..((b + 1) * block).min(n);
+    let threads = host_threads().min(blocks);
+    if threads <= 1 {
+        return (0..blocks).map(range).map(&f).collect();
+    }
+    let per = blocks.div_ceil(threads);
+    std::thread::scope(|s| {
+        let f = &f;
+        let handles: Vec<_> = (0..threads)
+            .map(|t| {
+                s.spawn(move || {
+                    (t * per..((t + 1) * per).min(blocks))
+                        .map(range)
+                        .map(f)
+                        .collect::<Vec<T>>()
+                })
+            })
+            .collect();
+        handles
+            .into_iter()
+            .flat_map(|h| h.join().expect("GPU host thread"))
+            .collect()
+    })
+}
+
+/// `f(first index, block)` over `out` in blocks of `block`, on scoped OS threads (see
+/// [`in_threads`]).
+pub(super) fn in_threads_mut<T: Send>(
+    out: &mut [T],
+    block: usize,
+    f: impl Fn(usize, &mut [T]) + Sync,
+) {
+    let blocks: Vec<(usize, &mut [T])> = out
+        .chunks_mut(block)
+        .enumerate()
+        .map(|(k, b)| (k * block, b))
+        .collect();
+    let threads = host_threads().min(blocks.len());
+    if threads <= 1 {
+        blocks.into_iter().for_each(|(first, b)| f(first, b));
+        return;
+    }
+    let per = blocks.len().div_ceil(threads);
+    let mut groups: Vec<Vec<(usize, &mut [T])>> = Vec::new();
+    let mut it = blocks.into_iter().peekable();
+    while it.peek().is_some() {
+        groups.push(it.by_ref().take(per).collect());
+    }
+    std::thread::scope(|s| {
+        let f = &f;
+        for g in groups {
+            s.spawn(move || g.into_iter().for_each(|(first, b)| f(first, b)));
+        }
+    });
 }

@@ -7,8 +7,8 @@
 //! parallel), and rewrites only the segments whose fingerprint, centre or scale changed: a new
 //! view of the same data uploads nothing, a new quantity uploads one segment.
 
+use super::{in_threads, in_threads_mut};
 use crate::particles::Particles;
-use rayon::prelude::*;
 
 /// The arrays a render needs beyond x, y, h and m.
 #[derive(Clone, Copy, Debug)]
@@ -94,6 +94,10 @@ impl Store {
             centre: [0.0; 3],
             ex: Exponents::default(),
         }
+    }
+
+    pub fn chunk_capacity(&self) -> usize {
+        self.chunk_cap
     }
 
     pub fn chunks(&self) -> &[Chunk] {
@@ -198,14 +202,18 @@ impl Store {
                 let offset = |seg: usize| (seg * ch.cap * 4) as u64;
                 if slot.is_position() {
                     let centre = f64::from_bits(meta);
-                    let (h, l): (Vec<f32>, Vec<f32>) = part
-                        .par_iter()
-                        .map(|&v| {
-                            let r = v - centre;
-                            let hi = r as f32;
-                            (hi, (r - hi as f64) as f32)
-                        })
-                        .unzip();
+                    let mut h = vec![0f32; part.len()];
+                    let mut l = vec![0f32; part.len()];
+                    in_threads_mut(&mut h, BLOCK, |first, out| {
+                        for (o, &v) in out.iter_mut().zip(&part[first..]) {
+                            *o = (v - centre) as f32;
+                        }
+                    });
+                    in_threads_mut(&mut l, BLOCK, |first, out| {
+                        for ((o, &v), &hi) in out.iter_mut().zip(&part[first..]).zip(&h[first..]) {
+                            *o = ((v - centre) - hi as f64) as f32;
+                        }
+                    });
                     queue.write_buffer(&ch.buf, offset(slot.segment()), bytemuck::cast_slice(&h));
                     queue.write_buffer(
                         &ch.buf,
@@ -215,7 +223,12 @@ impl Store {
                     bytes += 8 * part.len() as u64;
                 } else {
                     let scale = 2f64.powi(-(meta as i32));
-                    let v: Vec<f32> = part.par_iter().map(|&v| (v * scale) as f32).collect();
+                    let mut v = vec![0f32; part.len()];
+                    in_threads_mut(&mut v, BLOCK, |first, out| {
+                        for (o, &x) in out.iter_mut().zip(&part[first..]) {
+                            *o = (x * scale) as f32;
+                        }
+                    });
                     queue.write_buffer(&ch.buf, offset(slot.segment()), bytemuck::cast_slice(&v));
                     bytes += 4 * part.len() as u64;
                 }
@@ -254,9 +267,9 @@ const BLOCK: usize = 1 << 14;
 /// Fingerprint and range of one chunk of an array, in parallel over fixed blocks (so the result
 /// does not depend on the number of threads).
 fn scan(v: &[f64]) -> Stats {
-    let blocks: Vec<Stats> = v
-        .par_chunks(BLOCK)
-        .map(|b| {
+    let blocks: Vec<Stats> = in_threads(v.len(), BLOCK, |r| {
+        let b = &v[r];
+        {
             let mut lanes = [0x9e37_79b9_7f4a_7c15u64, 1, 2, 3];
             let (mut lo, mut hi, mut big) = (f64::INFINITY, f64::NEG_INFINITY, 0f64);
             for (k, &x) in b.iter().enumerate() {
@@ -274,8 +287,8 @@ fn scan(v: &[f64]) -> Stats {
                 max: hi,
                 max_abs: big,
             }
-        })
-        .collect();
+        }
+    });
     blocks.iter().fold(
         Stats {
             hash: mix(v.len() as u64),

@@ -281,3 +281,94 @@ fn auto_falls_back_and_gpu_without_adapter_is_an_error() {
         phasma_render::Resolved::Cpu { reason: None }
     );
 }
+
+#[test]
+fn signed_quantities_and_non_square_pixels_agree() {
+    let Some(mut g) = gpu() else { return };
+    let d = Data::plummer(20_000);
+    // A velocity-like field of both signs, and pixels three times taller than wide.
+    let vx: Vec<f64> = d.x.iter().zip(&d.y).map(|(x, y)| y - 0.5 * x).collect();
+    let view = View::new([-2.0, 2.0], [-3.0, 3.0], 240, 120);
+    let o = fast();
+    let p = d.p();
+    for w in [Weighting::ColumnIntegral, Weighting::DensityWeighted] {
+        let cpu = phasma_render::project(&p, &vx, w, &view, &o).unwrap();
+        let gpu = g.project(&p, &vx, w, &view, &o).unwrap();
+        // Relative to the largest |value|: a signed field crosses zero, where relative errors
+        // of single pixels mean nothing.
+        let peak = cpu.data.iter().fold(0f64, |m, v| m.max(v.abs()));
+        let worst = cpu
+            .data
+            .iter()
+            .zip(&gpu.data)
+            .map(|(c, g)| (g - c).abs() / peak)
+            .fold(0.0, f64::max);
+        eprintln!("signed {w:?}: {worst:.2e} of the peak");
+        assert!(worst < 1e-5, "{w:?}: {worst:e}");
+    }
+    let cpu = phasma_render::column_density(&p, &view, &o).unwrap();
+    let gpu = g.column_density(&p, &view, &o).unwrap();
+    check("non-square pixels", &cpu, &gpu, 1e-4, 1e-5);
+}
+
+#[test]
+fn single_particles_of_every_size_agree() {
+    let Some(mut g) = gpu() else { return };
+    // From a fraction of a pixel to footprints of millions of pixels (the per-thread, the
+    // per-workgroup and the tiled paths, and the analytic normalisation of huge ones).
+    let n = 512;
+    let view = View::square([0.0, 0.0], 0.5, n);
+    for hpx in [0.3, 2.0, 10.0, 60.0, 200.0, 600.0, 1500.0] {
+        let h = vec![hpx / n as f64];
+        let (x, y, z, m) = (vec![0.1], vec![-0.05], vec![0.02], vec![1.0]);
+        let p = Particles::new_3d(&x, &y, &z, &m, &h);
+        for mode in [Mode::Fast, Mode::Exact] {
+            let o = fast().with_mode(mode);
+            let cpu = phasma_render::column_density(&p, &view, &o).unwrap();
+            let gpu = g.column_density(&p, &view, &o).unwrap();
+            let peak = cpu.data.iter().fold(0f64, |a, &b| a.max(b));
+            let worst = cpu
+                .data
+                .iter()
+                .zip(&gpu.data)
+                .map(|(a, b)| (a - b).abs())
+                .fold(0.0, f64::max)
+                / peak;
+            let mass = (gpu.integral() - cpu.integral()).abs() / cpu.integral();
+            eprintln!("h = {hpx} px, {mode:?}: {worst:.2e} of the peak, mass {mass:.2e}");
+            let bound = if mode == Mode::Fast { 1e-5 } else { 1e-3 };
+            assert!(
+                worst < bound && mass < 1e-5,
+                "h = {hpx} px {mode:?}: {worst:e}, {mass:e}"
+            );
+        }
+    }
+}
+
+#[test]
+fn one_renderer_serves_2d_and_3d_data_in_turn() {
+    if gpu().is_none() {
+        return;
+    }
+    let mut g = GpuRenderer::new(&GpuConfig::default()).unwrap();
+    let d = Data::plummer(10_000);
+    let view = View::square([0.0, 0.0], 2.0, 128).with_euler(0.3, 0.2, 0.1);
+    let o = fast();
+    let three = d.p();
+    let two = Particles::new_2d(&d.x, &d.y, &d.m, &d.h);
+    for p in [&three, &two, &three, &two] {
+        let cpu = phasma_render::column_density(p, &view, &o).unwrap();
+        let gpu = g.column_density(p, &view, &o).unwrap();
+        check(&format!("{}D in turn", p.dim), &cpu, &gpu, 1e-4, 1e-5);
+    }
+    // A bad quantity is an error naming the particle, and the renderer goes on afterwards.
+    let mut bad = d.a.clone();
+    bad[17] = f64::NAN;
+    let e = g
+        .project(&three, &bad, Weighting::DensityWeighted, &view, &o)
+        .unwrap_err();
+    assert!(e.to_string().contains("particle 17"), "{e}");
+    let cpu = phasma_render::column_density(&three, &view, &o).unwrap();
+    let gpu = g.column_density(&three, &view, &o).unwrap();
+    check("after an error", &cpu, &gpu, 1e-4, 1e-5);
+}
