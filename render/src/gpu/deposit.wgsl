@@ -106,20 +106,21 @@ fn fast_g(q2: f32) -> f32 {
     return tab[2u * k] + t * tab[2u * k + 1u];
 }
 
-fn fine_g(q2: f32) -> f32 {
+// Linear interpolation in a table on the fine q² nodes starting at `offset` (clamped to them).
+fn on_fine_nodes(offset: u32, q2: f32) -> f32 {
     let x = clamp(q2 * P.tabs.z, 0.0, P.tabs.w);
     let k = u32(x);
     let t = x - f32(k);
-    let a = tab[P.offs.y + k];
-    return a + t * (tab[P.offs.y + k + 1u] - a);
+    let a = tab[offset + k];
+    return a + t * (tab[offset + k + 1u] - a);
+}
+
+fn fine_g(q2: f32) -> f32 {
+    return on_fine_nodes(P.offs.y, q2);
 }
 
 fn plane_integral(s: f32) -> f32 {
-    let x = clamp(s * P.tabs.z, 0.0, P.tabs.w);
-    let k = u32(x);
-    let t = x - f32(k);
-    let a = tab[P.offs.z + k];
-    return a + t * (tab[P.offs.z + k + 1u] - a);
+    return on_fine_nodes(P.offs.z, s);
 }
 
 fn make_splat(i: u32) -> Splat {
