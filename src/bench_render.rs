@@ -87,20 +87,33 @@ pub fn render_backends(quick: bool, runs: usize, threads: usize) -> Result<(), S
             let (single, t_single) = cpu_frames(RenderOptions::default().with_multilevel(None))?;
             let mut cells = vec![format!("{t_multi:.3}"), format!("{t_single:.3}")];
             if let Some(g) = gpu.as_mut() {
-                let frames = if g.adapter().software { 1 } else { runs };
                 let opts = RenderOptions::default();
                 let draw = |g: &mut GpuRenderer, p: &Particles, v: &View| {
                     timed(|| g.column_density(p, v, &opts).map_err(|e| e.to_string()))
                 };
-                let (first, _) = draw(g, &sets[1], &view)?;
+                let (first, t_first) = draw(g, &sets[1], &view)?;
                 let (mut fresh, mut same) = (Vec::new(), Vec::new());
-                for k in 0..frames {
-                    fresh.push(draw(g, &sets[k % 2], &view)?.1);
-                    same.push(draw(g, &sets[k % 2], if k % 2 == 0 { &turned } else { &view })?.1);
+                if g.adapter().software {
+                    // Minutes per frame: the first frame (new data) once, and the same data from
+                    // a new view where that is affordable.
+                    fresh.push(t_first);
+                    if n * size * size <= 1_000_000 * 1024 * 1024 {
+                        same.push(draw(g, &sets[1], &turned)?.1);
+                    }
+                } else {
+                    for k in 0..runs {
+                        fresh.push(draw(g, &sets[k % 2], &view)?.1);
+                        let v = if k % 2 == 0 { &turned } else { &view };
+                        same.push(draw(g, &sets[k % 2], v)?.1);
+                    }
                 }
-                let (tf, ts) = (median(fresh), median(same));
+                let tf = median(fresh);
                 cells.push(format!("{tf:.3}"));
-                cells.push(format!("{ts:.3}"));
+                cells.push(if same.is_empty() {
+                    "–".into()
+                } else {
+                    format!("{:.3}", median(same))
+                });
                 cells.push(format!("{:.2}", t_multi / tf));
                 cells.push(format!("{:.1e}", worst_difference(&single, &first)));
             } else {
