@@ -372,3 +372,27 @@ fn one_renderer_serves_2d_and_3d_data_in_turn() {
     let gpu = g.column_density(&three, &view, &o).unwrap();
     check("after an error", &cpu, &gpu, 1e-4, 1e-5);
 }
+
+#[test]
+fn images_beyond_the_devices_limit_are_an_error_that_says_so() {
+    let Some(mut g) = gpu() else { return };
+    let (x, y, z, m, h) = (vec![0.0], vec![0.0], vec![0.0], vec![1.0], vec![0.001]);
+    let p = Particles::new_3d(&x, &y, &z, &m, &h);
+    // 2 channels × 8 bytes × 2^28 pixels = 4 GiB: more than a storage binding holds on lavapipe
+    // (and on most devices); where it fits, the image must be right.
+    let view = View::new([-1.0, 1.0], [-1.0, 1.0], 1 << 14, 1 << 14);
+    let a = vec![1.0];
+    match g.project(&p, &a, Weighting::DensityWeighted, &view, &fast()) {
+        Err(RenderError::Gpu(why)) => assert!(why.contains("largest storage binding"), "{why}"),
+        // A density-weighted 1 is 1 wherever the particle reaches.
+        Ok(img) => {
+            let top = img.data.iter().copied().fold(0.0, f64::max);
+            assert!((top - 1.0).abs() < 1e-6, "{top}");
+        }
+        Err(other) => panic!("unexpected error {other}"),
+    }
+    // And the renderer goes on.
+    let small = View::square([0.0, 0.0], 0.01, 64);
+    let img = g.column_density(&p, &small, &fast()).unwrap();
+    assert!((img.integral() - 1.0).abs() < 1e-5);
+}
