@@ -739,6 +739,16 @@ fn summary_json(
             "snapshots": outputs.snapshots.len() + driven.snapshots.len(),
             "ev_rows": driven.ev_rows,
             "movies": movies.iter().map(|m| json!({"path": m.path.display().to_string(), "frames": m.frames, "format": m.format})).collect::<Vec<_>>(),
+            // Which renderer drew each map: the backend asked for and what it came to here.
+            "renders": config.renders.iter().map(|r| json!({
+                "name": r.name,
+                "backend": r.backend.to_string(),
+                "drawn_on": if r.kind == crate::output::render_spec::RenderKind::Profile {
+                    "CPU (line plot)".to_string()
+                } else {
+                    phasma_render::resolve(r.backend).map_or_else(|e| e.to_string(), |d| d.to_string())
+                },
+            })).collect::<Vec<_>>(),
         },
         "output_overhead": {
             "solver_handoff_seconds": driven.handoff.as_secs_f64(),

@@ -81,6 +81,13 @@ fn a_short_run_writes_the_expected_frames_snapshots_and_rows() {
         serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
     assert_eq!(json["particles"], summary.json["particles"]);
     assert_eq!(json["outputs"]["frames"], 6);
+    // Each render says which renderer drew it (a 1D tube: profiles, line plots on the CPU).
+    let renders = json["outputs"]["renders"].as_array().unwrap();
+    assert!(!renders.is_empty());
+    for r in renders {
+        assert_eq!(r["backend"], "auto", "{r}");
+        assert!(r["drawn_on"].as_str().unwrap().starts_with("CPU"), "{r}");
+    }
     assert!(dir.join("sod.toml").exists());
     // No temporary files are left behind.
     let leftovers: Vec<_> = std::fs::read_dir(&dir)
