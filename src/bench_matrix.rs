@@ -332,9 +332,12 @@ fn render_rows(quick: bool) -> Result<Vec<Row>, String> {
     let largest = *sizes.last().expect("sizes");
     // The GPU where there is one; on a software adapter (lavapipe, a CPU Vulkan: tens of times
     // slower than the CPU renderer) only the smallest cases of the full matrix.
+    #[cfg(feature = "gpu")]
     let gpu = phasma_render::gpu::shared(true)
         .ok()
         .map(|g| g.adapter().software);
+    #[cfg(not(feature = "gpu"))]
+    let gpu: Option<bool> = None;
     let mut rows = Vec::new();
     for &n in counts {
         let (x, y, z, h, mass) = phasma_render::plummer::plummer(n);

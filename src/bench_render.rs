@@ -9,6 +9,7 @@
 //! GPU's image is checked against the single-level CPU image (largest relative difference over
 //! pixels above 1e-3 of the peak).
 
+#[cfg(feature = "gpu")]
 use phasma_render::gpu::GpuRenderer;
 use phasma_render::{Grid, Particles, RenderOptions, View};
 use std::time::Instant;
@@ -24,6 +25,7 @@ fn timed<T>(f: impl FnOnce() -> Result<T, String>) -> Result<(T, f64), String> {
     Ok((r, t0.elapsed().as_secs_f64()))
 }
 
+#[cfg(feature = "gpu")]
 fn worst_difference(cpu: &Grid, gpu: &Grid) -> f64 {
     let peak = cpu.data.iter().fold(0f64, |m, v| m.max(v.abs()));
     cpu.data
@@ -45,11 +47,15 @@ pub fn render_backends(quick: bool, runs: usize, threads: usize) -> Result<(), S
         .num_threads(threads)
         .build()
         .map_err(|e| e.to_string())?;
+    #[cfg(feature = "gpu")]
     let mut gpu = phasma_render::gpu::shared(true).ok();
-    let adapter = gpu.as_ref().map(|g| g.adapter().clone());
+    #[cfg(feature = "gpu")]
+    let adapter = gpu.as_ref().map(|g| g.adapter().to_string());
+    #[cfg(not(feature = "gpu"))]
+    let adapter: Option<String> = None;
     match &adapter {
         Some(a) => println!("GPU adapter: {a}"),
-        None => println!("no GPU adapter: CPU columns only"),
+        None => println!("no GPU adapter (or built without the gpu feature): CPU columns only"),
     }
     println!("CPU: {threads} threads; medians of {runs} frames after a warm-up frame\n");
     println!(
@@ -67,7 +73,6 @@ pub fn render_backends(quick: bool, runs: usize, threads: usize) -> Result<(), S
         ];
         for &size in sizes {
             let view = View::new([-3.0, 3.0], [-3.0, 3.0], size, size);
-            let turned = view.clone().with_euler(0.0, 0.0, 1e-9);
             let cpu_frames = |opts: RenderOptions| -> Result<(Grid, f64), String> {
                 let mut times = Vec::new();
                 let mut img = None;
@@ -86,41 +91,77 @@ pub fn render_backends(quick: bool, runs: usize, threads: usize) -> Result<(), S
             let (_, t_multi) = cpu_frames(RenderOptions::default())?;
             let (single, t_single) = cpu_frames(RenderOptions::default().with_multilevel(None))?;
             let mut cells = vec![format!("{t_multi:.3}"), format!("{t_single:.3}")];
+            #[cfg(feature = "gpu")]
             if let Some(g) = gpu.as_mut() {
-                let opts = RenderOptions::default();
-                let draw = |g: &mut GpuRenderer, p: &Particles, v: &View| {
-                    timed(|| g.column_density(p, v, &opts).map_err(|e| e.to_string()))
+                let turned = view.clone().with_euler(0.0, 0.0, 1e-9);
+                let frame = Frame {
+                    sets: &sets,
+                    view: &view,
+                    turned: &turned,
+                    large: n * size * size > 1_000_000 * 1024 * 1024,
                 };
-                let (first, t_first) = draw(g, &sets[1], &view)?;
-                let (mut fresh, mut same) = (Vec::new(), Vec::new());
-                if g.adapter().software {
-                    // Minutes per frame: the first frame (new data) once, and the same data from
-                    // a new view where that is affordable.
-                    fresh.push(t_first);
-                    if n * size * size <= 1_000_000 * 1024 * 1024 {
-                        same.push(draw(g, &sets[1], &turned)?.1);
-                    }
-                } else {
-                    for k in 0..runs {
-                        fresh.push(draw(g, &sets[k % 2], &view)?.1);
-                        let v = if k % 2 == 0 { &turned } else { &view };
-                        same.push(draw(g, &sets[k % 2], v)?.1);
-                    }
-                }
-                let tf = median(fresh);
-                cells.push(format!("{tf:.3}"));
-                cells.push(if same.is_empty() {
-                    "–".into()
-                } else {
-                    format!("{:.3}", median(same))
-                });
-                cells.push(format!("{:.2}", t_multi / tf));
-                cells.push(format!("{:.1e}", worst_difference(&single, &first)));
-            } else {
-                cells.extend(["", "", "", ""].map(String::from));
+                cells.extend(gpu_columns(g, &frame, runs, t_multi, &single)?);
             }
+            #[cfg(not(feature = "gpu"))]
+            let _ = &single;
+            cells.resize(6, String::new());
             println!("| {n} | {size}² | {} |", cells.join(" | "));
         }
     }
     Ok(())
+}
+
+/// One case's data and views for the GPU columns.
+#[cfg(feature = "gpu")]
+struct Frame<'a> {
+    /// The same particles twice, with different bits (so that each frame uploads).
+    sets: &'a [Particles<'a>; 2],
+    view: &'a View,
+    /// The view turned by a hair (a new view of the same data).
+    turned: &'a View,
+    /// Too costly on a software adapter for a same-data frame as well.
+    large: bool,
+}
+
+/// The GPU's four columns: new data, same data, the CPU's speed over it, the difference from
+/// the single-level CPU image.
+#[cfg(feature = "gpu")]
+fn gpu_columns(
+    g: &mut GpuRenderer,
+    f: &Frame,
+    runs: usize,
+    t_multi: f64,
+    single: &Grid,
+) -> Result<Vec<String>, String> {
+    let opts = RenderOptions::default();
+    let draw = |g: &mut GpuRenderer, p: &Particles, v: &View| {
+        timed(|| g.column_density(p, v, &opts).map_err(|e| e.to_string()))
+    };
+    let (first, t_first) = draw(g, &f.sets[1], f.view)?;
+    let (mut fresh, mut same) = (Vec::new(), Vec::new());
+    if g.adapter().software {
+        // Minutes per frame: the first frame (new data) once, and the same data from a new view
+        // where that is affordable.
+        fresh.push(t_first);
+        if !f.large {
+            same.push(draw(g, &f.sets[1], f.turned)?.1);
+        }
+    } else {
+        for k in 0..runs {
+            fresh.push(draw(g, &f.sets[k % 2], f.view)?.1);
+            let v = if k % 2 == 0 { f.turned } else { f.view };
+            same.push(draw(g, &f.sets[k % 2], v)?.1);
+        }
+    }
+    let tf = median(fresh);
+    Ok(vec![
+        format!("{tf:.3}"),
+        if same.is_empty() {
+            "–".into()
+        } else {
+            format!("{:.3}", median(same))
+        },
+        format!("{:.2}", t_multi / tf),
+        format!("{:.1e}", worst_difference(single, &first)),
+    ])
 }

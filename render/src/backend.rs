@@ -107,6 +107,7 @@ fn auto_reason(e: &RenderError) -> String {
 
 /// What a render asks the GPU for: the channels of `gpu`'s deposit.
 #[derive(Clone, Copy, Debug)]
+#[cfg_attr(not(feature = "gpu"), allow(dead_code))] // read by the GPU backend only
 pub(crate) struct Job {
     /// A cross section (3D data: the plane integral of the slice through each particle).
     pub slice: bool,
