@@ -3,6 +3,7 @@
 //! Sums run sequentially in particle order so that they are identical for any thread count.
 
 use crate::dim::Vector;
+use crate::dust::one_fluid;
 use crate::hydro::switch;
 use crate::integrate::Simulation;
 use glam::DVec3;
@@ -12,6 +13,8 @@ pub struct Diagnostics {
     pub time: f64,
     pub step: u64,
     pub mass: f64,
+    /// Dust mass Σ m ε (one-fluid dust; 0 without dust).
+    pub dust_mass: f64,
     pub kinetic: f64,
     pub thermal: f64,
     pub total_energy: f64,
@@ -47,8 +50,11 @@ impl Diagnostics {
             let v = p.v[i];
             d.mass += m;
             d.kinetic += 0.5 * m * v.length_squared();
+            // Only the gas holds thermal energy: a fraction 1 − ε of a one-fluid particle.
+            let eps = one_fluid::total_fraction(p, i);
+            d.dust_mass += m * eps;
             if let Some(u) = &p.u {
-                d.thermal += m * u[i];
+                d.thermal += m * (1.0 - eps) * u[i];
             }
             d.momentum += v.to_dvec3() * m;
             d.momentum_scale += m * v.length();
@@ -59,13 +65,12 @@ impl Diagnostics {
     }
 
     /// Column names for [`Diagnostics::row`].
-    pub const HEADER: &'static str =
-        "time step dt mass ekin etherm etot px py pz lx ly lz alpha_max h_iter neighbours";
+    pub const HEADER: &'static str = "time step dt mass ekin etherm etot px py pz lx ly lz alpha_max h_iter neighbours dust_mass";
 
     /// One whitespace-separated row of the time series.
     pub fn row(&self) -> String {
         format!(
-            "{:.10e} {} {:.6e} {:.12e} {:.12e} {:.12e} {:.12e} {:.6e} {:.6e} {:.6e} {:.6e} {:.6e} {:.6e} {:.4} {:.3} {:.2}",
+            "{:.10e} {} {:.6e} {:.12e} {:.12e} {:.12e} {:.12e} {:.6e} {:.6e} {:.6e} {:.6e} {:.6e} {:.6e} {:.4} {:.3} {:.2} {:.12e}",
             self.time,
             self.step,
             self.dt,
@@ -81,7 +86,8 @@ impl Diagnostics {
             self.angular_momentum.z,
             self.max_alpha,
             self.mean_h_iterations,
-            self.mean_neighbours
+            self.mean_neighbours,
+            self.dust_mass
         )
     }
 }

@@ -10,6 +10,7 @@ pub mod bench_render;
 pub mod boundary;
 pub mod diagnostics;
 pub mod dim;
+pub mod dust;
 pub mod eos;
 pub mod exact;
 pub mod hydro;

@@ -636,6 +636,46 @@ impl<'a> Visitor<'a> {
         self.emit(key, text, &format!("{doc} [{range} each]"));
     }
 
+    /// A list of 1 to `max_len` reals, each in `range` (one per dust species, say).
+    pub fn real_list(
+        &mut self,
+        key: &str,
+        value: &mut Vec<f64>,
+        range: Range,
+        max_len: usize,
+        doc: &str,
+    ) {
+        if let Some(found) = self.lookup(key) {
+            let xs: Option<Vec<f64>> = found
+                .value
+                .as_array()
+                .and_then(|a| a.iter().map(number).collect());
+            match xs {
+                Some(xs) if xs.is_empty() || xs.len() > max_len => self.error(
+                    &found,
+                    key,
+                    format!("expected 1 to {max_len} numbers, got {}", xs.len()),
+                ),
+                Some(xs) if xs.iter().all(|&x| range.contains(x)) => *value = xs,
+                Some(_) => self.error(
+                    &found,
+                    key,
+                    format!("out of range: every element must be {range}"),
+                ),
+                None => self.error(&found, key, "expected a list of numbers".into()),
+            }
+        }
+        let text = format!(
+            "[{}]",
+            value
+                .iter()
+                .map(|&x| real_text(x))
+                .collect::<Vec<_>>()
+                .join(", ")
+        );
+        self.emit(key, text, &format!("{doc} [{range} each, 1 to {max_len}]"));
+    }
+
     /// A fixed-length list of reals, or the string `none_word` for `None`.
     pub fn optional_reals<const N: usize>(
         &mut self,

@@ -15,6 +15,35 @@ pub enum ParticleKind {
     /// Gas that takes part in density and forces as a neighbour but never moves (PHANTOM's
     /// `iboundary`): walls at the ends of a shock tube.
     Boundary = 3,
+    /// Two-fluid dust (PHANTOM's `idust`): pressureless, coupled to the gas by drag only.
+    Dust = 7,
+    /// Dust that never moves (PHANTOM's `idustbound`): the dust's share of a wall.
+    DustBoundary = 8,
+}
+
+impl ParticleKind {
+    /// Never moved.
+    #[inline(always)]
+    pub fn is_fixed(self) -> bool {
+        matches!(self, ParticleKind::Boundary | ParticleKind::DustBoundary)
+    }
+
+    /// A dust particle (two-fluid), fixed or not.
+    #[inline(always)]
+    pub fn is_dust(self) -> bool {
+        matches!(self, ParticleKind::Dust | ParticleKind::DustBoundary)
+    }
+
+    /// The kind stored under PHANTOM's type number, if it is one of ours.
+    pub fn from_code(code: u8) -> Option<Self> {
+        match code {
+            1 => Some(ParticleKind::Gas),
+            3 => Some(ParticleKind::Boundary),
+            7 => Some(ParticleKind::Dust),
+            8 => Some(ParticleKind::DustBoundary),
+            _ => None,
+        }
+    }
 }
 
 /// All particle state. Mandatory arrays first; `Option`s exist only when a scene needs them.
@@ -59,6 +88,13 @@ pub struct Particles<V: Vector> {
     pub dt_next: Option<Vec<f64>>,
     /// Particle kind: only when a scene mixes kinds (absent means all gas).
     pub kind: Option<Vec<ParticleKind>>,
+    /// One-fluid dust: s_k = √(ε_k ρ) of every grain species, particle-major (species k of
+    /// particle i at i · dust_species + k).
+    pub dust_s: Option<Vec<f64>>,
+    /// ds_k/dt, laid out like `dust_s`.
+    pub dust_ds: Option<Vec<f64>>,
+    /// Grain species in `dust_s` (0 without one-fluid dust).
+    pub dust_species: usize,
     /// Index of the particle at set-up, kept through the tree reordering.
     pub id: Vec<u32>,
 }
@@ -71,6 +107,22 @@ pub struct PermuteScratch<V: Vector> {
     reals: Vec<f64>,
     ids: Vec<u32>,
     kinds: Vec<ParticleKind>,
+}
+
+/// Like [`gather`] for `stride` values per particle.
+fn gather_strided(arr: &mut Vec<f64>, order: &[u32], stride: usize, scratch: &mut Vec<f64>) {
+    if stride == 1 {
+        return gather(arr, order, scratch);
+    }
+    scratch.resize(arr.len(), 0.0);
+    scratch
+        .par_chunks_mut(stride)
+        .zip(order.par_iter())
+        .for_each(|(out, &i)| {
+            let i = i as usize;
+            out.copy_from_slice(&arr[i * stride..(i + 1) * stride]);
+        });
+    std::mem::swap(arr, scratch);
 }
 
 /// `new[i] = old[order[i]]`, gathered in parallel into `scratch`, which then swaps places with `arr`.
@@ -109,6 +161,9 @@ impl<V: Vector> Particles<V> {
             divv_rate: None,
             dt_next: None,
             kind: None,
+            dust_s: None,
+            dust_ds: None,
+            dust_species: 0,
             id: (0..n as u32).collect(),
         }
     }
@@ -125,14 +180,26 @@ impl<V: Vector> Particles<V> {
     #[inline(always)]
     pub fn is_fixed(&self, i: usize) -> bool {
         match &self.kind {
-            Some(k) => k[i] == ParticleKind::Boundary,
+            Some(k) => k[i].is_fixed(),
             None => false,
         }
     }
 
-    /// True for particles whose state is evolved (not boundaries).
+    /// True for evolved gas (neither a boundary nor dust).
     pub fn is_gas(&self, i: usize) -> bool {
-        !self.is_fixed(i)
+        match &self.kind {
+            Some(k) => k[i] == ParticleKind::Gas,
+            None => true,
+        }
+    }
+
+    /// True for two-fluid dust particles (fixed or not).
+    #[inline(always)]
+    pub fn is_dust(&self, i: usize) -> bool {
+        match &self.kind {
+            Some(k) => k[i].is_dust(),
+            None => false,
+        }
     }
 
     /// Reorders every array, present or optional, so that `new[i] = old[order[i]]`.
@@ -168,6 +235,9 @@ impl<V: Vector> Particles<V> {
         .flatten()
         {
             gather(arr, order, &mut s.reals);
+        }
+        for arr in [&mut self.dust_s, &mut self.dust_ds].into_iter().flatten() {
+            gather_strided(arr, order, self.dust_species, &mut s.reals);
         }
         if let Some(k) = self.kind.as_mut() {
             gather(k, order, &mut s.kinds);
@@ -208,6 +278,9 @@ impl<V: Vector> Particles<V> {
         .into_iter()
         .flatten()
         {
+            count(arr.len(), 8);
+        }
+        for arr in [&self.dust_s, &self.dust_ds].into_iter().flatten() {
             count(arr.len(), 8);
         }
         if let Some(k) = &self.kind {

@@ -207,7 +207,7 @@ pub fn run(req: &RunRequest, stop: &AtomicBool) -> Result<RunSummary, String> {
     };
     pool.install(|| {
         let mut sim = config.scene.build()?;
-        with_simulation!(&mut sim, s => s.timestep = config.timestep);
+        with_simulation!(&mut sim, s => s.set_timestep(config.timestep))?;
         if let Some((path, header)) = &restart_header {
             if header.dimension != dim {
                 return Err(format!(
@@ -705,6 +705,17 @@ fn summary_json(
         .map(|(k, v)| (k, json!(v)))
         .collect();
     let scene: &dyn Scene = config.scene.as_ref();
+    // Dust: the dust mass kept, and the method's validity check over the run.
+    let dust = with_simulation!(sim, s => s.dust_advice().map(|(last, worst)| json!({
+        "method": last.method.name(),
+        "dust_mass_relative_error": rel(end.dust_mass, start.dust_mass),
+        "validity": {
+            "criterion": last.criterion(),
+            "fraction_outside_at_end": last.fraction(),
+            "largest_fraction_outside": worst.fraction(),
+            "advice": worst.message(),
+        },
+    })));
     json!({
         "scene": scene.name(),
         "name": config.name,
@@ -733,6 +744,7 @@ fn summary_json(
             "angular_momentum_change": (end.angular_momentum - start.angular_momentum).length(),
         },
         "against_analytic": errors,
+        "dust": dust,
         "outputs": {
             "directory": outputs.dir.display().to_string(),
             "frames": outputs.frames,

@@ -135,6 +135,14 @@ pub fn from_phantom(dump: &Dump, types: &[i64]) -> Result<FrameData, String> {
             fields.push((q, v));
         }
     }
+    // One-fluid dust dumps carry the dust fraction.
+    if let Some(eps) = optional("dustfrac") {
+        let dust: Vec<f64> = eps.iter().zip(&rho).map(|(e, r)| e * r).collect();
+        let gas: Vec<f64> = eps.iter().zip(&rho).map(|(e, r)| (1.0 - e) * r).collect();
+        fields.push((Quantity::DustFraction, eps));
+        fields.push((Quantity::DustDensity, dust));
+        fields.push((Quantity::GasDensity, gas));
+    }
     fields.push((Quantity::SmoothingLength, h.clone()));
     let hfact = dump.real("hfact").unwrap_or(1.2);
     let (udist, umass, _) = dump.units();
@@ -158,6 +166,8 @@ pub fn from_phantom(dump: &Dump, types: &[i64]) -> Result<FrameData, String> {
         reach: kernel_for_hfact(hfact).radius(),
         units: (udist != 1.0 || umass != 1.0).then(|| Units::from_cgs(udist, umass)),
         fields,
+        // A dump's dust particles are drawn by choosing their type (itype 7).
+        dust: None,
     })
 }
 

@@ -8,7 +8,7 @@ use crate::integrate::TimestepOptions;
 use crate::options::{self, Options, OptionsError, Range, Source, Visitor};
 use crate::output::render_spec::RenderSpec;
 use crate::scenes::{
-    Scene, kelvin_helmholtz::KelvinHelmholtz, sedov::Sedov, sod::Sod, visit_physics,
+    Scene, dusty, kelvin_helmholtz::KelvinHelmholtz, sedov::Sedov, sod::Sod, visit_physics,
 };
 use std::path::Path;
 
@@ -98,6 +98,9 @@ pub fn built_in(name: &str) -> Option<Box<dyn Scene>> {
         "sod" => Some(Box::new(Sod::default())),
         "sedov" => Some(Box::new(Sedov::default())),
         "kelvin-helmholtz" | "kh" => Some(Box::new(KelvinHelmholtz::default())),
+        "dustybox" => Some(Box::new(dusty::DustyBoxScene::default())),
+        "dustywave" => Some(Box::new(dusty::DustyWaveScene::default())),
+        "dustyshock" => Some(Box::new(dusty::DustyShockScene::default())),
         _ => None,
     }
 }
@@ -236,6 +239,13 @@ impl Options for SceneFile {
             |v| scene.visit_setup(v),
         );
         visit_physics(scene.physics(), v);
+        if let Some(dust) = scene.dust() {
+            v.section(
+                "dust",
+                "Dust: the method, the drag law and its parameters per grain species",
+                |v| dust.visit(v),
+            );
+        }
         let t_end = scene.physics().t_end;
         let ts = &mut self.timestep;
         v.section(

@@ -94,19 +94,19 @@ pub struct WaveState {
     pub u: f64,
 }
 
-const N: usize = 5;
-type Matrix = [[Complex; N]; N];
+type Matrix = Vec<Vec<Complex>>;
 
 fn zero() -> Complex {
     Complex::new(0.0, 0.0)
 }
 
 fn mat_mul(a: &Matrix, b: &Matrix) -> Matrix {
-    let mut c = [[zero(); N]; N];
-    for i in 0..N {
-        for j in 0..N {
+    let n = a.len();
+    let mut c = vec![vec![zero(); n]; n];
+    for i in 0..n {
+        for j in 0..n {
             let mut s = zero();
-            for k in 0..N {
+            for k in 0..n {
                 s = s + a[i][k] * b[k][j];
             }
             c[i][j] = s;
@@ -115,8 +115,19 @@ fn mat_mul(a: &Matrix, b: &Matrix) -> Matrix {
     c
 }
 
+fn scaled(m: &Matrix, x: f64) -> Matrix {
+    m.iter()
+        .map(|row| {
+            row.iter()
+                .map(|c| Complex::new(c.re * x, c.im * x))
+                .collect()
+        })
+        .collect()
+}
+
 /// exp(M) by scaling and squaring with a Taylor series (M's norm brought below 1/2 first).
 fn mat_exp(m: &Matrix) -> Matrix {
+    let n = m.len();
     let norm = m
         .iter()
         .map(|row| row.iter().map(|c| c.abs()).sum::<f64>())
@@ -126,20 +137,20 @@ fn mat_exp(m: &Matrix) -> Matrix {
     } else {
         0
     };
-    let scale = 0.5f64.powi(squarings as i32);
-    let a: Matrix = m.map(|row| row.map(|c| Complex::new(c.re * scale, c.im * scale)));
-    let mut result = [[zero(); N]; N];
-    let mut term = [[zero(); N]; N];
-    for i in 0..N {
-        result[i][i] = Complex::new(1.0, 0.0);
-        term[i][i] = Complex::new(1.0, 0.0);
-    }
-    for n in 1..30 {
-        term = mat_mul(&term, &a);
-        let inv = 1.0 / n as f64;
-        term = term.map(|row| row.map(|c| Complex::new(c.re * inv, c.im * inv)));
-        for i in 0..N {
-            for j in 0..N {
+    let a = scaled(m, 0.5f64.powi(squarings as i32));
+    let identity: Matrix = (0..n)
+        .map(|i| {
+            (0..n)
+                .map(|j| Complex::new(if i == j { 1.0 } else { 0.0 }, 0.0))
+                .collect()
+        })
+        .collect();
+    let mut result = identity.clone();
+    let mut term = identity;
+    for k in 1..30 {
+        term = scaled(&mat_mul(&term, &a), 1.0 / k as f64);
+        for i in 0..n {
+            for j in 0..n {
                 result[i][j] = result[i][j] + term[i][j];
             }
         }
@@ -148,6 +159,126 @@ fn mat_exp(m: &Matrix) -> Matrix {
         result = mat_mul(&result, &result);
     }
     result
+}
+
+/// A linear wave in gas with several grain species, each coupled to the gas by its own
+/// constant drag coefficient K_k (Laibe & Price 2014c): ∂v_k/∂t = −(K_k/ρ_k)(v_k − v_g) and
+/// ρ_g ∂v_g/∂t = −∂P/∂x + Σ_k K_k (v_k − v_g). Seeded as [`DustyWave`]: every density
+/// ρ₀(1 + A sin kx), every velocity A c sin kx.
+#[derive(Clone, Debug)]
+pub struct MultigrainWave {
+    pub rho_gas: f64,
+    /// (ρ_k, K_k) of each species.
+    pub dust: Vec<(f64, f64)>,
+    pub gas: WaveGas,
+    pub wavenumber: f64,
+    pub amplitude: f64,
+}
+
+/// The gas and every species at one point.
+#[derive(Clone, Debug, PartialEq)]
+pub struct MultigrainState {
+    pub rho_gas: f64,
+    pub v_gas: f64,
+    pub u: f64,
+    /// ρ_k of each species.
+    pub rho_dust: Vec<f64>,
+    /// v_k of each species.
+    pub v_dust: Vec<f64>,
+}
+
+impl MultigrainWave {
+    fn one(&self) -> DustyWave {
+        DustyWave {
+            rho_gas: self.rho_gas,
+            rho_dust: self.dust.first().map_or(0.0, |d| d.0),
+            k_drag: self.dust.first().map_or(0.0, |d| d.1),
+            gas: self.gas,
+            wavenumber: self.wavenumber,
+            amplitude: self.amplitude,
+        }
+    }
+
+    /// The linear operator for the complex amplitudes of e^{ikx}, in the order
+    /// (ρ̂_g, ρ̂_1 … ρ̂_N, v̂_g, v̂_1 … v̂_N, û).
+    fn operator(&self) -> Matrix {
+        let nd = self.dust.len();
+        let size = 2 * nd + 3;
+        let (rg_i, vg_i, u_i) = (0, nd + 1, 2 * nd + 2);
+        let k = self.wavenumber;
+        let ik = |s: f64| Complex::new(0.0, -k * s); // −ik s
+        let re = |s: f64| Complex::new(s, 0.0);
+        let rg = self.rho_gas;
+        let mut a = vec![vec![zero(); size]; size];
+        a[rg_i][vg_i] = ik(rg);
+        match self.gas {
+            WaveGas::Isothermal { cs } => a[vg_i][rg_i] = ik(cs * cs / rg),
+            WaveGas::Adiabatic { gamma, p0 } => {
+                // δP = (γ − 1)(u₀ δρ + ρ₀ δu); du/dt = −(P₀/ρ₀) ∂v/∂x.
+                let u0 = self.one().u0();
+                a[vg_i][rg_i] = ik((gamma - 1.0) * u0 / rg);
+                a[vg_i][u_i] = ik(gamma - 1.0);
+                a[u_i][vg_i] = ik(p0 / rg);
+            }
+        }
+        for (s, &(rd, kd)) in self.dust.iter().enumerate() {
+            let (r_i, v_i) = (1 + s, vg_i + 1 + s);
+            a[r_i][v_i] = ik(rd);
+            a[vg_i][vg_i] = a[vg_i][vg_i] + re(-kd / rg);
+            a[vg_i][v_i] = re(kd / rg);
+            a[v_i][vg_i] = re(kd / rd);
+            a[v_i][v_i] = re(-kd / rd);
+        }
+        a
+    }
+
+    /// The complex amplitudes at time t of the sin kx seed (A sin kx = Re(−i A e^{ikx})).
+    fn amplitudes(&self, t: f64) -> Vec<Complex> {
+        let nd = self.dust.len();
+        let a = self.amplitude;
+        let one = self.one();
+        let c = one.sound_speed();
+        let du = match self.gas {
+            // Adiabatic: δu/u₀ = (γ − 1) δρ/ρ₀.
+            WaveGas::Adiabatic { gamma, .. } => (gamma - 1.0) * a * one.u0(),
+            WaveGas::Isothermal { .. } => 0.0,
+        };
+        let s = |x: f64| Complex::new(0.0, -x);
+        let mut x0 = vec![s(a * self.rho_gas)];
+        x0.extend(self.dust.iter().map(|d| s(a * d.0)));
+        x0.extend((0..=nd).map(|_| s(a * c)));
+        x0.push(s(du));
+        let e = mat_exp(&scaled(&self.operator(), t));
+        (0..x0.len())
+            .map(|i| (0..x0.len()).fold(zero(), |acc, j| acc + e[i][j] * x0[j]))
+            .collect()
+    }
+
+    /// The gas's sound speed.
+    pub fn sound_speed(&self) -> f64 {
+        self.one().sound_speed()
+    }
+
+    /// The state at many points at one time (the exponential computed once).
+    pub fn states(&self, xs: &[f64], t: f64) -> Vec<MultigrainState> {
+        let nd = self.dust.len();
+        let amp = self.amplitudes(t);
+        let u0 = self.one().u0();
+        xs.iter()
+            .map(|&x| {
+                let (s, c) = (self.wavenumber * x).sin_cos();
+                let e = Complex::new(c, s);
+                let f = |i: usize| (amp[i] * e).re;
+                MultigrainState {
+                    rho_gas: self.rho_gas + f(0),
+                    v_gas: f(nd + 1),
+                    u: u0 + f(2 * nd + 2),
+                    rho_dust: (0..nd).map(|s| self.dust[s].0 + f(1 + s)).collect(),
+                    v_dust: (0..nd).map(|s| f(nd + 2 + s)).collect(),
+                }
+            })
+            .collect()
+    }
 }
 
 impl DustyWave {
@@ -172,66 +303,15 @@ impl DustyWave {
         }
     }
 
-    /// The linear operator for the complex amplitudes (ρ̂_g, ρ̂_d, v̂_g, v̂_d, û) of e^{ikx}.
-    fn operator(&self) -> Matrix {
-        let k = self.wavenumber;
-        let ik = |s: f64| Complex::new(0.0, -k * s); // −ik s
-        let re = |s: f64| Complex::new(s, 0.0);
-        let (rg, rd, kd) = (self.rho_gas, self.rho_dust, self.k_drag);
-        let mut a = [[zero(); N]; N];
-        a[0][2] = ik(rg);
-        a[1][3] = ik(rd);
-        match self.gas {
-            WaveGas::Isothermal { cs } => a[2][0] = ik(cs * cs / rg),
-            WaveGas::Adiabatic { gamma, p0 } => {
-                // δP = (γ − 1)(u₀ δρ + ρ₀ δu); du/dt = −(P₀/ρ₀) ∂v/∂x.
-                let u0 = self.u0();
-                a[2][0] = ik((gamma - 1.0) * u0 / rg);
-                a[2][4] = ik(gamma - 1.0);
-                a[4][2] = ik(p0 / rg);
-            }
+    /// The same wave as a one-species [`MultigrainWave`].
+    pub fn multigrain(&self) -> MultigrainWave {
+        MultigrainWave {
+            rho_gas: self.rho_gas,
+            dust: vec![(self.rho_dust, self.k_drag)],
+            gas: self.gas,
+            wavenumber: self.wavenumber,
+            amplitude: self.amplitude,
         }
-        a[2][2] = re(-kd / rg);
-        a[2][3] = re(kd / rg);
-        a[3][2] = re(kd / rd);
-        a[3][3] = re(-kd / rd);
-        a
-    }
-
-    /// The complex amplitudes at t = 0 of the sin kx seed (sin kx = Im e^{ikx}).
-    fn seed(&self) -> [Complex; N] {
-        let a = self.amplitude;
-        let c = self.sound_speed();
-        let du = match self.gas {
-            // Adiabatic: δu/u₀ = (γ − 1) δρ/ρ₀.
-            WaveGas::Adiabatic { gamma, .. } => (gamma - 1.0) * a * self.u0(),
-            WaveGas::Isothermal { .. } => 0.0,
-        };
-        // A sin kx = Re(−i A e^{ikx}).
-        let s = |x: f64| Complex::new(0.0, -x);
-        [
-            s(a * self.rho_gas),
-            s(a * self.rho_dust),
-            s(a * c),
-            s(a * c),
-            s(du),
-        ]
-    }
-
-    /// The complex amplitudes at time t.
-    fn amplitudes(&self, t: f64) -> [Complex; N] {
-        let m = self
-            .operator()
-            .map(|row| row.map(|c| Complex::new(c.re * t, c.im * t)));
-        let e = mat_exp(&m);
-        let x0 = self.seed();
-        let mut x = [zero(); N];
-        for i in 0..N {
-            for j in 0..N {
-                x[i] = x[i] + e[i][j] * x0[j];
-            }
-        }
-        x
     }
 
     /// Gas and dust state at (x, t).
@@ -241,19 +321,15 @@ impl DustyWave {
 
     /// The state at many points at one time (the exponential computed once).
     pub fn states(&self, xs: &[f64], t: f64) -> Vec<WaveState> {
-        let amp = self.amplitudes(t);
-        xs.iter()
-            .map(|&x| {
-                let (s, c) = (self.wavenumber * x).sin_cos();
-                let e = Complex::new(c, s);
-                let f = |i: usize| (amp[i] * e).re;
-                WaveState {
-                    rho_gas: self.rho_gas + f(0),
-                    rho_dust: self.rho_dust + f(1),
-                    v_gas: f(2),
-                    v_dust: f(3),
-                    u: self.u0() + f(4),
-                }
+        self.multigrain()
+            .states(xs, t)
+            .into_iter()
+            .map(|s| WaveState {
+                rho_gas: s.rho_gas,
+                rho_dust: s.rho_dust[0],
+                v_gas: s.v_gas,
+                v_dust: s.v_dust[0],
+                u: s.u,
             })
             .collect()
     }
@@ -467,5 +543,54 @@ mod tests {
         assert_eq!((l.rho_gas, l.rho_dust, l.v), (1.0, 1.0, 0.0));
         let r = d.state(10.0, 1.0);
         assert_eq!((r.rho_gas, r.rho_dust, r.v), (0.125, 0.125, 0.0));
+    }
+
+    #[test]
+    fn a_species_split_in_two_halves_is_the_same_wave() {
+        // Two species of ρ/2 and K/2 each move exactly as one of ρ and K.
+        let one = MultigrainWave {
+            rho_gas: 1.0,
+            dust: vec![(0.8, 30.0)],
+            gas: WaveGas::Isothermal { cs: 1.0 },
+            wavenumber: 2.0 * std::f64::consts::PI,
+            amplitude: 1e-3,
+        };
+        let two = MultigrainWave {
+            dust: vec![(0.4, 15.0), (0.4, 15.0)],
+            ..one.clone()
+        };
+        let xs = [0.1, 0.37, 0.8];
+        for t in [0.3, 1.7] {
+            for (a, b) in one.states(&xs, t).iter().zip(two.states(&xs, t)) {
+                assert!((a.v_gas - b.v_gas).abs() < 1e-15);
+                assert!((a.v_dust[0] - b.v_dust[1]).abs() < 1e-15);
+                assert!((a.rho_dust[0] - 2.0 * b.rho_dust[1] + 0.8).abs() < 1e-14);
+            }
+        }
+    }
+
+    #[test]
+    fn strongly_coupled_species_move_with_the_gas_at_the_mixture_sound_speed() {
+        // Two species, both with t_s ≪ the period: the mixture is one gas of sound speed
+        // c̃ = c √(ρ_g/ρ). The seed splits into a right- and a left-going wave at ±c̃, so after
+        // λ/c̃ every field is back to the seed and after half of that reversed.
+        let w = MultigrainWave {
+            rho_gas: 1.0,
+            dust: vec![(0.5, 1e6), (1.5, 1e6)],
+            gas: WaveGas::Isothermal { cs: 1.0 },
+            wavenumber: 2.0 * std::f64::consts::PI,
+            amplitude: 1e-3,
+        };
+        let c_mix = (1.0f64 / 3.0).sqrt();
+        let period = 1.0 / c_mix;
+        let s = &w.states(&[0.25], period)[0];
+        // At t = period every field is back where it started (to the drag's damping, tiny).
+        assert!((s.rho_gas - 1.001).abs() < 1e-6, "{s:?}");
+        for k in 0..2 {
+            assert!((s.v_dust[k] - s.v_gas).abs() < 1e-6);
+        }
+        // Half a period later it is reversed.
+        let s = &w.states(&[0.25], 0.5 * period)[0];
+        assert!((s.rho_gas - 0.999).abs() < 1e-6, "{s:?}");
     }
 }

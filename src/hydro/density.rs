@@ -11,7 +11,7 @@ use crate::boundary::Domain;
 use crate::dim::{Vector, pow_dim};
 use crate::hydro::Active;
 use crate::parallel::{DisjointSlice, PerThread, with_wide_vectors};
-use crate::particles::Particles;
+use crate::particles::{ParticleKind, Particles};
 use crate::tree::{Candidates, Tree};
 use phasma_render::KernelShape;
 use rayon::prelude::*;
@@ -251,15 +251,29 @@ fn fill_near<V: Vector, K: KernelShape, const RATE: bool>(
     fields: Fields<V>,
     m: &[f64],
     h_rate: f64,
+    phases: Option<&[ParticleKind]>,
 ) -> RateSums {
     // Branch-free compaction: about a third of the candidates fall outside, unpredictably.
     let r2_search = radius * radius;
     slots.clear();
     slots.resize(r2.len(), 0);
     let mut count = 0;
-    for (k, &r2k) in r2.iter().enumerate() {
-        slots[count] = k as u32;
-        count += usize::from(r2k < r2_search);
+    match phases {
+        None => {
+            for (k, &r2k) in r2.iter().enumerate() {
+                slots[count] = k as u32;
+                count += usize::from(r2k < r2_search);
+            }
+        }
+        // Two-fluid dust: gas and dust each sum their own kind only.
+        Some(kinds) => {
+            let dust_i = kinds[i].is_dust();
+            for (k, &r2k) in r2.iter().enumerate() {
+                slots[count] = k as u32;
+                let j = cand.index[k] as usize;
+                count += usize::from(r2k < r2_search && kinds[j].is_dust() == dust_i);
+            }
+        }
     }
     let slots = &slots[..count];
     near.slot.clear();
@@ -332,6 +346,7 @@ fn rate_sums<V: Vector, K: KernelShape>(
 /// |∇×v|.
 /// With `RATE` (the switch's `DivvRate::FromAcceleration`) it also writes d(∇·v)/dt =
 /// ∇·a − tr[(∇v)²] (Cullen & Dehnen 2010, eq. 10) from the accelerations of the last step.
+#[allow(clippy::too_many_arguments)]
 pub fn compute<V: Vector, K: KernelShape, const RATE: bool>(
     p: &mut Particles<V>,
     tree: &Tree<V>,
@@ -340,6 +355,7 @@ pub fn compute<V: Vector, K: KernelShape, const RATE: bool>(
     tolerance: f64,
     scratch: &PerThread<DensityScratch<V>>,
     active: Option<&Active>,
+    two_fluid: bool,
 ) -> DensityStats {
     let Particles {
         x,
@@ -352,8 +368,10 @@ pub fn compute<V: Vector, K: KernelShape, const RATE: bool>(
         curlv,
         a,
         divv_rate,
+        kind,
         ..
     } = p;
+    let phases = if two_fluid { kind.as_deref() } else { None };
     let (x, v, m) = (&x[..], &v[..], &m[..]);
     let fields = Fields { v, a: &a[..] };
     let rate_out = divv_rate.as_deref_mut().map(DisjointSlice::new);
@@ -415,6 +433,7 @@ pub fn compute<V: Vector, K: KernelShape, const RATE: bool>(
                                     fields,
                                     m,
                                     h_start,
+                                    phases,
                                 );
                                 let hmax_ok = radius / K::RADIUS;
                                 let solution =

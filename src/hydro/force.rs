@@ -11,6 +11,7 @@
 
 use crate::boundary::Domain;
 use crate::dim::{Vector, pow_dim};
+use crate::dust::one_fluid::{DustSums, OneFluidPass};
 use crate::hydro::{Active, ShockCapturing};
 use crate::integrate::timestep::{TimestepOptions, particle_dt};
 use crate::parallel::{DisjointSlice, PerThread, with_wide_vectors};
@@ -95,9 +96,9 @@ pub struct Limiter<'a> {
 /// Computes a, du/dt (when u is evolved) and the Courant signal speed of every free particle (or
 /// of the `active` ones). Needs ρ, Ω, P, c_s from the density pass and the tree's hmax refitted
 /// to the current h. `pair_courant` (individual timesteps) makes the Courant signal speed take
-/// the pair's faster sound speed.
+/// the pair's faster sound speed. `DUST` adds one-fluid dust's terms (`dust` must then be given).
 #[allow(clippy::too_many_arguments)]
-pub fn compute<V: Vector, K: KernelShape>(
+pub fn compute<V: Vector, K: KernelShape, const DUST: bool>(
     p: &mut Particles<V>,
     tree: &Tree<V>,
     domain: &Domain<V>,
@@ -107,7 +108,10 @@ pub fn compute<V: Vector, K: KernelShape>(
     active: Option<&Active>,
     limiter: Option<&Limiter>,
     pair_courant: bool,
+    dust: Option<&OneFluidPass>,
+    two_fluid: bool,
 ) -> ForceStats {
+    assert_eq!(DUST, dust.is_some(), "DUST and the dust pass go together");
     let norm = K::NORM[V::DIM - 1];
     let r2k = K::RADIUS * K::RADIUS;
     let alpha_fixed = shock.alpha_max;
@@ -137,10 +141,19 @@ pub fn compute<V: Vector, K: KernelShape>(
             .collect_into_vec(&mut work.records);
     }
     let fixed_kinds = p.kind.as_deref();
+    // Two-fluid dust: the hydro pairs are gas–gas and dust–dust only (drag is a pass of its own).
+    let phases = if two_fluid { p.kind.as_deref() } else { None };
     let evolves_u = p.u.is_some();
     let Particles {
-        x, a, h, vsig, du, ..
+        x,
+        a,
+        h,
+        vsig,
+        du,
+        divv,
+        ..
     } = p;
+    let divv = &divv[..];
     let (x, h) = (&x[..], &h[..]);
     let rec = &work.records[..];
     let a_out = DisjointSlice::new(a);
@@ -181,9 +194,7 @@ pub fn compute<V: Vector, K: KernelShape>(
                         );
                         for i in (start..end).filter(|&i| Active::has(active, i)) {
                             let me = &rec[i];
-                            if fixed_kinds
-                                .is_some_and(|k| k[i] == crate::particles::ParticleKind::Boundary)
-                            {
+                            if fixed_kinds.is_some_and(|k| k[i].is_fixed()) {
                                 // SAFETY (all writes here): this leaf owns start..end.
                                 unsafe {
                                     a_out.write(i, V::ZERO);
@@ -191,6 +202,11 @@ pub fn compute<V: Vector, K: KernelShape>(
                                         du.write(i, 0.0);
                                     }
                                     vsig_out.write(i, me.cs);
+                                    if let Some(d) = dust {
+                                        for k in 0..d.work.species {
+                                            d.ds.write(i * d.work.species + k, 0.0);
+                                        }
+                                    }
                                 }
                                 continue;
                             }
@@ -200,15 +216,32 @@ pub fn compute<V: Vector, K: KernelShape>(
                             let mut acc = V::ZERO;
                             let mut dudt = 0.0;
                             let mut vsig_max = ci;
+                            let mut dust_sums = DustSums::new();
                             s.cand.distances_squared(xi, &mut s.r2);
                             // Compact the interacting candidates first (branch-free), so that the pair
                             // loop below has no unpredictable branch.
                             s.pairs.clear();
                             s.pairs.resize(s.r2.len(), 0);
                             let mut count = 0;
-                            for (k, (&r2, &r2j)) in s.r2.iter().zip(&s.reach2).enumerate() {
-                                s.pairs[count] = k as u32;
-                                count += usize::from((r2 < r2i || r2 < r2j) && r2 > 0.0);
+                            match phases {
+                                None => {
+                                    for (k, (&r2, &r2j)) in s.r2.iter().zip(&s.reach2).enumerate() {
+                                        s.pairs[count] = k as u32;
+                                        count += usize::from((r2 < r2i || r2 < r2j) && r2 > 0.0);
+                                    }
+                                }
+                                Some(kinds) => {
+                                    let dust_i = kinds[i].is_dust();
+                                    for (k, (&r2, &r2j)) in s.r2.iter().zip(&s.reach2).enumerate() {
+                                        s.pairs[count] = k as u32;
+                                        let j = s.cand.index[k] as usize;
+                                        count += usize::from(
+                                            (r2 < r2i || r2 < r2j)
+                                                && r2 > 0.0
+                                                && kinds[j].is_dust() == dust_i,
+                                        );
+                                    }
+                                }
                             }
                             stats.pairs += count as u64;
                             for &k in &s.pairs[..count] {
@@ -241,6 +274,12 @@ pub fn compute<V: Vector, K: KernelShape>(
                                 let gb =
                                     (nb.pro2 - 0.5 * vsig_b * approach * nb.inv_rho_omega) * fb;
                                 acc -= dx * (nb.m * (ga + gb) * rinv);
+                                if DUST {
+                                    let d = dust.expect("checked above");
+                                    let w = nb.m / nb.rho * (me.p - nb.p) * 0.5 * (fa + fb) * rinv;
+                                    let j = s.cand.index[k] as usize;
+                                    dust_sums.add(d.work, i, j, w, me.u - nb.u);
+                                }
                                 if evolves_u {
                                     dudt += nb.m * ga * proj;
                                     if alpha_u > 0.0 {
@@ -254,6 +293,20 @@ pub fn compute<V: Vector, K: KernelShape>(
                                             * (fa * me.inv_rho_omega + fb * nb.inv_rho_omega);
                                     }
                                 }
+                            }
+                            // Two-fluid dust feels no pressure and no viscosity: only the drag (and
+                            // its Courant condition from approaching dust neighbours, kept above).
+                            if phases.is_some_and(|k| k[i].is_dust()) {
+                                acc = V::ZERO;
+                                dudt = 0.0;
+                            }
+                            if DUST {
+                                let d = dust.expect("checked above");
+                                // SAFETY: this leaf owns i.
+                                let heat = unsafe { dust_sums.finish(d, i, me.rho, divv[i]) };
+                                // Only the gas holds thermal energy: the hydro terms heat a
+                                // fraction 1 − ε of the particle's mass.
+                                dudt = dudt * d.work.gas_inv[i] + heat;
                             }
                             unsafe {
                                 a_out.write(i, acc);

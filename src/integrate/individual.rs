@@ -25,7 +25,6 @@ use crate::hydro::Active;
 use crate::hydro::force::Limiter;
 use crate::integrate::timestep::particle_dt;
 use crate::parallel::DisjointSlice;
-use crate::particles::ParticleKind;
 use phasma_render::with_kernel;
 use rayon::prelude::*;
 use std::sync::atomic::{AtomicU64, Ordering};
@@ -253,7 +252,7 @@ impl<V: Vector> Simulation<V> {
             let b = &mut bs;
             let p = &mut self.particles;
             let fixed = p.kind.as_deref();
-            let is_fixed = |i: usize| fixed.is_some_and(|k| k[i] == ParticleKind::Boundary);
+            let is_fixed = |i: usize| fixed.is_some_and(|k| k[i].is_fixed());
             let vh = &self.v_half;
             p.x.par_iter_mut().enumerate().for_each(|(i, x)| {
                 if !is_fixed(i) {
@@ -353,9 +352,9 @@ impl<V: Vector> Simulation<V> {
         let (hfact, tol) = (self.hydro.hfact, self.hydro.h_tolerance);
         let (tree, dom, scratch) = (&self.tree, &self.domain, &self.density_scratch);
         let dens = with_kernel!(self.hydro.kernel, K => if from_acceleration {
-            crate::hydro::density::compute::<V, K, true>(p, tree, dom, hfact, tol, scratch, Some(&active))
+            crate::hydro::density::compute::<V, K, true>(p, tree, dom, hfact, tol, scratch, Some(&active), false)
         } else {
-            crate::hydro::density::compute::<V, K, false>(p, tree, dom, hfact, tol, scratch, Some(&active))
+            crate::hydro::density::compute::<V, K, false>(p, tree, dom, hfact, tol, scratch, Some(&active), false)
         });
         {
             let p = &self.particles;
@@ -402,7 +401,7 @@ impl<V: Vector> Simulation<V> {
         let dt_next = DisjointSlice::new(p.dt_next.as_mut().expect("allocated"));
         let (a, h, vsig) = (&p.a, &p.h, &p.vsig);
         let fixed = p.kind.as_deref();
-        let is_fixed = |i: usize| fixed.is_some_and(|k| k[i] == ParticleKind::Boundary);
+        let is_fixed = |i: usize| fixed.is_some_and(|k| k[i].is_fixed());
         let bin_out = DisjointSlice::new(&mut b.bin);
         let start_out = DisjointSlice::new(&mut b.start);
         let end_out = DisjointSlice::new(&mut b.end);
@@ -471,7 +470,7 @@ impl<V: Vector> Simulation<V> {
         let p = &mut self.particles;
         let a = &p.a;
         let fixed = p.kind.as_deref();
-        let is_fixed = |i: usize| fixed.is_some_and(|k| k[i] == ParticleKind::Boundary);
+        let is_fixed = |i: usize| fixed.is_some_and(|k| k[i].is_fixed());
         let x_out = DisjointSlice::new(&mut p.x);
         let v_out = DisjointSlice::new(&mut p.v);
         let u_out = p.u.as_deref_mut().map(DisjointSlice::new);

@@ -14,11 +14,15 @@ pub mod timestep;
 use crate::boundary::Domain;
 use crate::diagnostics::Diagnostics;
 use crate::dim::Vector;
+use crate::dust::advice::{Advice, AdviceLog};
+use crate::dust::one_fluid::{self, OneFluidWork};
+use crate::dust::two_fluid::{self, TwoFluidWork};
+use crate::dust::{DustMethod, DustOptions};
 use crate::eos::Eos;
 use crate::hydro::density::{self, DensityScratch, DensityStats};
 use crate::hydro::force::{self, ForceScratch, ForceStats, ForceWork};
 use crate::hydro::{DivvRate, HydroOptions, switch};
-use crate::parallel::PerThread;
+use crate::parallel::{DisjointSlice, PerThread};
 use crate::particles::{ParticleKind, Particles, PermuteScratch};
 use crate::tree::Tree;
 use phasma_render::with_kernel;
@@ -109,7 +113,23 @@ pub struct Simulation<V: Vector> {
     kick_chunks: Vec<(f64, f64, usize)>,
     /// The per-particle step state of individual timesteps (empty with a global step).
     block_state: individual::BlockState,
+    /// Dust, when the scene has it (see [`Simulation::enable_dust`]).
+    dust: Option<Box<DustRun<V>>>,
     initialised: bool,
+}
+
+/// The dust state of a run: options, the force pass's records, the half-step s, the advice.
+struct DustRun<V: Vector> {
+    options: DustOptions,
+    /// The set-up's dust fractions, until the first density pass turns them into s.
+    initial_fractions: Option<Vec<Vec<f64>>>,
+    /// One-fluid: the force pass's records.
+    work: OneFluidWork,
+    /// Two-fluid: the drag's rates and buffers.
+    drag: TwoFluidWork<V>,
+    s_half: Vec<f64>,
+    log: AdviceLog,
+    last: Advice,
 }
 
 impl<V: Vector> Simulation<V> {
@@ -206,8 +226,154 @@ impl<V: Vector> Simulation<V> {
             u_half: Vec::new(),
             kick_chunks: Vec::new(),
             block_state: individual::BlockState::default(),
+            dust: None,
             initialised: false,
         })
+    }
+
+    /// Turns dust on, before the first step. One-fluid dust takes the dust fraction ε_k of
+    /// every species on every particle (`fractions[k][i]`, in the particles' set-up order);
+    /// s = √(ε ρ) is formed at the first density pass, so that the run starts with exactly
+    /// these fractions. Two-fluid dust takes no fractions: the scene made dust particles
+    /// (`ParticleKind::Dust`).
+    pub fn enable_dust(
+        &mut self,
+        options: DustOptions,
+        fractions: Option<Vec<Vec<f64>>>,
+    ) -> Result<(), String> {
+        options.validate()?;
+        if self.initialised {
+            return Err("dust must be enabled before the first step".into());
+        }
+        if options.method == DustMethod::TwoFluid {
+            return self.enable_two_fluid(options);
+        }
+        let fractions =
+            fractions.ok_or("one-fluid dust needs the dust fraction of each species")?;
+        let n = self.particles.len();
+        let ns = options.species();
+        if fractions.len() != ns || fractions.iter().any(|f| f.len() != n) {
+            return Err(format!(
+                "one-fluid dust with {ns} species (the length of the drag law's list) needs the \
+                 dust fraction of each species on every particle; the scene gave {} species",
+                fractions.len()
+            ));
+        }
+        for i in 0..n {
+            let total: f64 = fractions.iter().map(|f| f[i]).sum();
+            let bad = |x: f64| x.is_nan() || x < 0.0;
+            if fractions.iter().any(|f| bad(f[i])) || total.is_nan() || total >= 1.0 {
+                return Err(format!(
+                    "particle {i} has dust fractions {:?}: each must be ≥ 0 and their sum < 1",
+                    fractions.iter().map(|f| f[i]).collect::<Vec<_>>()
+                ));
+            }
+        }
+        let p = &mut self.particles;
+        p.dust_species = ns;
+        p.dust_s = Some(vec![0.0; n * ns]);
+        p.dust_ds = Some(vec![0.0; n * ns]);
+        self.dust = Some(Box::new(DustRun {
+            initial_fractions: Some(fractions),
+            drag: TwoFluidWork::default(),
+            last: Advice {
+                method: options.method,
+                ..Advice::default()
+            },
+            options,
+            work: OneFluidWork::default(),
+            s_half: Vec::new(),
+            log: AdviceLog::default(),
+        }));
+        Ok(())
+    }
+
+    fn enable_two_fluid(&mut self, options: DustOptions) -> Result<(), String> {
+        let p = &mut self.particles;
+        let kinds = p.kind.as_deref().unwrap_or(&[]);
+        let dust = kinds.iter().filter(|k| **k == ParticleKind::Dust).count();
+        let gas = kinds.iter().filter(|k| **k == ParticleKind::Gas).count();
+        if dust == 0 || gas == 0 {
+            return Err(format!(
+                "two-fluid dust needs gas and dust particles; the scene made {gas} gas and {dust} \
+                 dust particles"
+            ));
+        }
+        // Dust holds no thermal energy.
+        if let Some(u) = p.u.as_mut() {
+            for (u, k) in u.iter_mut().zip(kinds) {
+                if k.is_dust() {
+                    *u = 0.0;
+                }
+            }
+        }
+        self.dust = Some(Box::new(DustRun {
+            last: Advice {
+                method: options.method,
+                ..Advice::default()
+            },
+            options,
+            initial_fractions: None,
+            work: OneFluidWork::default(),
+            drag: TwoFluidWork::default(),
+            s_half: Vec::new(),
+            log: AdviceLog::default(),
+        }));
+        Ok(())
+    }
+
+    /// True for a run with two-fluid dust.
+    fn two_fluid(&self) -> bool {
+        self.dust
+            .as_ref()
+            .is_some_and(|d| d.options.method == DustMethod::TwoFluid)
+    }
+
+    /// Two-fluid dust: the drag for `dt`, with the rates of the last evaluation.
+    fn drag_kick(&mut self, dt: f64) {
+        let Some(d) = self
+            .dust
+            .as_mut()
+            .filter(|d| d.options.method == DustMethod::TwoFluid)
+        else {
+            return;
+        };
+        let t0 = Instant::now();
+        let gamma = self.eos.gamma();
+        with_kernel!(self.hydro.kernel, K => two_fluid::kick::<V, K>(
+            &mut self.particles,
+            &self.tree,
+            &self.domain,
+            &d.options,
+            gamma,
+            dt,
+            &mut d.drag,
+        ));
+        self.timings.force += t0.elapsed();
+    }
+
+    /// The dust options, when the run has dust.
+    pub fn dust_options(&self) -> Option<&DustOptions> {
+        self.dust.as_ref().map(|d| &d.options)
+    }
+
+    /// The dust method's validity check at the last evaluation and the worst over the run.
+    pub fn dust_advice(&self) -> Option<(Advice, Advice)> {
+        self.dust.as_ref().map(|d| (d.last, d.log.worst))
+    }
+
+    /// Sets the timestep options, refusing combinations this run's physics cannot take.
+    pub fn set_timestep(&mut self, options: TimestepOptions) -> Result<(), String> {
+        options.validate()?;
+        if self.dust.is_some() && options.timestepping == Timestepping::Individual {
+            return Err(
+                "time.timestepping = \"individual\" does not evolve dust yet: use \"global\" \
+                 for a scene with a [dust] section"
+                    .into(),
+            );
+        }
+        self.timestep = options;
+        Ok(())
     }
 
     pub fn set_leaf_size(&mut self, leaf_size: usize) {
@@ -243,7 +409,7 @@ impl<V: Vector> Simulation<V> {
                 let (mut max_dv2, mut sum_v2, mut count) = (0.0f64, 0.0, 0usize);
                 for (k, v) in chunk.iter_mut().enumerate() {
                     let i = c * CHUNK + k;
-                    if kinds.is_some_and(|k| k[i] == ParticleKind::Boundary) {
+                    if kinds.is_some_and(|k| k[i].is_fixed()) {
                         continue;
                     }
                     let new = vh[i] + a[i] * half;
@@ -267,6 +433,9 @@ impl<V: Vector> Simulation<V> {
                 .enumerate()
                 .for_each(|(i, u)| *u = uh[i] + du[i] * half);
         }
+        if let (Some(d), Some(s), Some(ds)) = (&self.dust, p.dust_s.as_mut(), p.dust_ds.as_ref()) {
+            kick_dust(s, &d.s_half, ds, half);
+        }
         let v_mean2 = sum_v2 / count.max(1) as f64;
         if v_mean2 > 0.0 {
             (max_dv2 / v_mean2).sqrt()
@@ -286,6 +455,7 @@ impl<V: Vector> Simulation<V> {
         } else {
             self.density_pass::<K, false>()
         });
+        self.start_dust();
         // The EOS runs once here: the switch needs c_s and the forces P and c_s.
         self.apply_eos();
         self.update_switch(self.dt_switch, None);
@@ -327,6 +497,7 @@ impl<V: Vector> Simulation<V> {
 
     /// The density pass with the kernel `K`; `RATE` adds the switch's d(∇·v)/dt from ∇·a.
     fn density_pass<K: phasma_render::KernelShape, const RATE: bool>(&mut self) -> DensityStats {
+        let two_fluid = self.two_fluid();
         density::compute::<V, K, RATE>(
             &mut self.particles,
             &self.tree,
@@ -335,6 +506,7 @@ impl<V: Vector> Simulation<V> {
             self.hydro.h_tolerance,
             &self.density_scratch,
             None,
+            two_fluid,
         )
     }
 
@@ -344,8 +516,68 @@ impl<V: Vector> Simulation<V> {
         let t0 = Instant::now();
         let forces = self.forces(None, None);
         self.dt_next = timestep::global_dt(&self.particles, &self.timestep);
+        if let Some(d) = &self.dust {
+            self.dt_next = match d.options.method {
+                DustMethod::OneFluid => self.dt_next.min(d.work.dt),
+                DustMethod::TwoFluid if d.options.drag_courant > 0.0 => {
+                    self.dt_next.min(d.options.drag_courant * d.drag.t_s_min)
+                }
+                DustMethod::TwoFluid => self.dt_next,
+            };
+        }
         self.timings.force += t0.elapsed();
         forces
+    }
+
+    /// At the first density pass: s = √(ε ρ) from the set-up's dust fractions.
+    fn start_dust(&mut self) {
+        let Some(eps) = self.dust.as_mut().and_then(|d| d.initial_fractions.take()) else {
+            return;
+        };
+        let p = &mut self.particles;
+        let ns = p.dust_species;
+        let (rho, id) = (&p.rho, &p.id);
+        if let Some(s) = p.dust_s.as_mut() {
+            s.par_chunks_mut(ns).enumerate().for_each(|(i, s)| {
+                for (k, s) in s.iter_mut().enumerate() {
+                    *s = (eps[k][id[i] as usize] * rho[i]).sqrt();
+                }
+            });
+        }
+    }
+
+    /// The dust records the force pass reads, and the method's validity check (logged as a
+    /// warning when particles fall outside it).
+    fn prepare_dust(&mut self) {
+        let Some(d) = self.dust.as_mut() else {
+            return;
+        };
+        let gamma = self.eos.gamma();
+        let (outside, counted) = match d.options.method {
+            DustMethod::OneFluid => {
+                one_fluid::prepare(&self.particles, &d.options, gamma, &mut d.work);
+                (d.work.outside, d.work.counted)
+            }
+            DustMethod::TwoFluid => {
+                with_kernel!(self.hydro.kernel, K => two_fluid::rates::<V, K>(
+                    &mut self.particles,
+                    &self.tree,
+                    &self.domain,
+                    &d.options,
+                    gamma,
+                    &mut d.drag,
+                ));
+                (d.drag.outside, d.drag.counted)
+            }
+        };
+        d.last = Advice {
+            method: d.options.method,
+            outside,
+            counted,
+        };
+        if let Some(warning) = d.log.record(d.last) {
+            tracing::warn!("t = {:.6}: {warning}", self.time);
+        }
     }
 
     /// The force pass over every particle or the `active` ones, with the limiter's bounds when
@@ -358,17 +590,42 @@ impl<V: Vector> Simulation<V> {
         self.force_scratch.ensure();
         // Also for the evaluations before the first block, whose signal speeds set its bins.
         let pair_courant = self.timestep.timestepping == Timestepping::Individual;
-        with_kernel!(self.hydro.kernel, K => force::compute::<V, K>(
-            &mut self.particles,
-            &self.tree,
-            &self.domain,
-            &self.hydro.shock,
-            &mut self.force_work,
-            &self.force_scratch,
-            active,
-            limiter,
-            pair_courant,
-        ))
+        self.prepare_dust();
+        let two_fluid = self.two_fluid();
+        let p = &mut self.particles;
+        // ds/dt is written through the pass, so it is lent out of the particles meanwhile.
+        let mut ds = p.dust_ds.take();
+        let dust = match (&self.dust, ds.as_mut()) {
+            (Some(d), Some(ds)) => Some(one_fluid::OneFluidPass {
+                work: &d.work,
+                ds: DisjointSlice::new(ds),
+            }),
+            _ => None,
+        };
+        macro_rules! pass {
+            ($dust:literal) => {
+                with_kernel!(self.hydro.kernel, K => force::compute::<V, K, $dust>(
+                    p,
+                    &self.tree,
+                    &self.domain,
+                    &self.hydro.shock,
+                    &mut self.force_work,
+                    &self.force_scratch,
+                    active,
+                    limiter,
+                    pair_courant,
+                    dust.as_ref(),
+                    two_fluid,
+                ))
+            };
+        }
+        let stats = if dust.is_some() {
+            pass!(true)
+        } else {
+            pass!(false)
+        };
+        self.particles.dust_ds = ds;
+        stats
     }
 
     fn apply_eos(&mut self) {
@@ -376,11 +633,26 @@ impl<V: Vector> Simulation<V> {
         let p = &mut self.particles;
         let u = p.u.as_deref();
         let rho = &p.rho;
+        // With one-fluid dust the pressure is the gas's, at ρ_g = (1 − ε) ρ.
+        let (dust_s, ns) = (p.dust_s.as_deref(), p.dust_species);
+        let kinds = p.kind.as_deref();
         p.p.par_iter_mut()
             .zip(p.cs.par_iter_mut())
             .enumerate()
             .for_each(|(i, (pi, ci))| {
-                let (pr, c) = eos.pressure_sound_speed(rho[i], u.map_or(0.0, |u| u[i]));
+                // Two-fluid dust is pressureless.
+                if kinds.is_some_and(|k| k[i].is_dust()) {
+                    (*pi, *ci) = (0.0, 0.0);
+                    return;
+                }
+                let rho_gas = match dust_s {
+                    Some(s) => {
+                        let eps = one_fluid::fraction_of(&s[i * ns..(i + 1) * ns], rho[i]);
+                        (1.0 - eps) * rho[i]
+                    }
+                    None => rho[i],
+                };
+                let (pr, c) = eos.pressure_sound_speed(rho_gas, u.map_or(0.0, |u| u[i]));
                 *pi = pr;
                 *ci = c;
             });
@@ -411,13 +683,15 @@ impl<V: Vector> Simulation<V> {
     /// One kick–drift–kick step of length `dt` (at most the stable dt; see [`Simulation::step`]).
     pub fn step_with(&mut self, dt: f64) -> StepReport {
         self.initialise();
-        let t0 = Instant::now();
         let half = 0.5 * dt;
+        // Two-fluid drag: half a step on each side of the hydro (Strang splitting).
+        self.drag_kick(half);
+        let t0 = Instant::now();
         let domain = self.domain;
         {
             let p = &mut self.particles;
             let kinds = p.kind.as_deref();
-            let fixed = |i: usize| kinds.is_some_and(|k| k[i] == ParticleKind::Boundary);
+            let fixed = |i: usize| kinds.is_some_and(|k| k[i].is_fixed());
             // Kick and drift the free particles.
             let a = &p.a;
             p.v.par_iter_mut()
@@ -433,6 +707,11 @@ impl<V: Vector> Simulation<V> {
                 u.par_iter_mut()
                     .zip(du.par_iter())
                     .for_each(|(u, du)| *u += du * half);
+            }
+            if let (Some(s), Some(ds)) = (p.dust_s.as_mut(), p.dust_ds.as_ref()) {
+                s.par_iter_mut()
+                    .zip(ds.par_iter())
+                    .for_each(|(s, &d)| *s = (*s + d * half).max(0.0));
             }
             // Predict h from ∇·v: d ln h/dt = (∇·v)/d.
             let d = V::DIM as f64;
@@ -460,6 +739,13 @@ impl<V: Vector> Simulation<V> {
                     .zip(du.par_iter())
                     .for_each(|(u, du)| *u += du * half);
             }
+            if let (Some(d), Some(s), Some(ds)) =
+                (self.dust.as_mut(), p.dust_s.as_mut(), p.dust_ds.as_ref())
+            {
+                d.s_half.clear();
+                d.s_half.extend_from_slice(s);
+                kick_dust(s, &d.s_half, ds, half);
+            }
         }
         self.timings.integrate += t1.elapsed();
         self.dt_switch = Some(dt);
@@ -484,6 +770,7 @@ impl<V: Vector> Simulation<V> {
             report.dt = self.dt_next;
         }
         report.velocity_iterations = iterations;
+        self.drag_kick(half);
         self.time += dt;
         self.steps += 1;
         report.substeps = 1;
@@ -552,6 +839,17 @@ impl<V: Vector> Simulation<V> {
         };
         let p = &self.particles;
         need("thermal energy u", particles.u.is_some(), p.u.is_some())?;
+        need(
+            "one-fluid dust",
+            particles.dust_s.is_some() && particles.dust_ds.is_some(),
+            p.dust_s.is_some(),
+        )?;
+        if particles.dust_species != p.dust_species {
+            return Err(format!(
+                "the stored state has {} dust species but the scene's options {}",
+                particles.dust_species, p.dust_species
+            ));
+        }
         need("du/dt", particles.du.is_some(), p.du.is_some())?;
         need(
             "α (the switch)",
@@ -583,6 +881,9 @@ impl<V: Vector> Simulation<V> {
             ));
         }
         self.particles = particles;
+        if let Some(d) = self.dust.as_mut() {
+            d.initial_fractions = None;
+        }
         self.time = state.time;
         self.steps = state.steps;
         self.dt_next = state.dt_next;
@@ -597,4 +898,12 @@ impl<V: Vector> Simulation<V> {
     pub fn diagnostics(&self) -> Diagnostics {
         Diagnostics::measure(self)
     }
+}
+
+/// s ← s_from + dt ds/dt, kept ≥ 0 (s = √(ε ρ) has no meaning below zero; a step that would take
+/// it there has emptied the particle of that species).
+fn kick_dust(s: &mut [f64], from: &[f64], ds: &[f64], dt: f64) {
+    s.par_iter_mut()
+        .zip(from.par_iter().zip(ds.par_iter()))
+        .for_each(|(s, (&s0, &d))| *s = (s0 + d * dt).max(0.0));
 }

@@ -42,6 +42,9 @@ pub struct FrameData {
     pub units: Option<Units>,
     /// The other quantities the renders asked for.
     pub fields: Vec<(Quantity, Vec<f64>)>,
+    /// Two-fluid dust: the dust particles' own frame (ρ is the dust density), which renders of
+    /// the dust density draw.
+    pub dust: Option<Box<FrameData>>,
 }
 
 /// Physical units of a data set: how axes are labelled and how column densities are converted.
@@ -93,6 +96,9 @@ fn value<V: Vector>(p: &SphParticles<V>, alpha_max: f64, q: Quantity, i: usize) 
         Quantity::Alpha => p.alpha.as_ref().map_or(alpha_max, |a| a[i]),
         Quantity::DivV => p.divv[i],
         Quantity::SoundSpeed => p.cs[i],
+        Quantity::DustFraction => crate::dust::one_fluid::total_fraction(p, i),
+        Quantity::DustDensity => crate::dust::one_fluid::total_fraction(p, i) * p.rho[i],
+        Quantity::GasDensity => (1.0 - crate::dust::one_fluid::total_fraction(p, i)) * p.rho[i],
     }
 }
 
@@ -122,10 +128,35 @@ impl FrameData {
     ) -> FrameData {
         let gas: Vec<usize> = match &p.kind {
             Some(k) => (0..p.len())
-                .filter(|&i| k[i] != ParticleKind::Boundary)
+                .filter(|&i| k[i] == ParticleKind::Gas)
                 .collect(),
             None => (0..p.len()).collect(),
         };
+        let dust: Vec<usize> = match &p.kind {
+            Some(k) => (0..p.len())
+                .filter(|&i| k[i] == ParticleKind::Dust)
+                .collect(),
+            None => Vec::new(),
+        };
+        let mut frame = Self::from_selection(p, &gas, domain, kernel, alpha_max, at, quantities);
+        if !dust.is_empty() {
+            frame.dust = Some(Box::new(Self::from_selection(
+                p, &dust, domain, kernel, alpha_max, at, quantities,
+            )));
+        }
+        frame
+    }
+
+    /// The frame of the particles `gas` (indices into `p`).
+    fn from_selection<V: Vector>(
+        p: &SphParticles<V>,
+        gas: &[usize],
+        domain: &Domain<V>,
+        kernel: Kernel,
+        alpha_max: f64,
+        at: (f64, u64),
+        quantities: &[Quantity],
+    ) -> FrameData {
         let axis = |k: usize| -> Vec<f64> {
             if k < V::DIM {
                 gas.iter().map(|&i| p.x[i][k]).collect()
@@ -166,6 +197,7 @@ impl FrameData {
             reach: kernel.radius(),
             units: None,
             fields,
+            dust: None,
         }
     }
 
@@ -387,6 +419,18 @@ pub fn draw(
 ) -> Result<RenderedFrame, String> {
     let path = dir.join(format!("{}_{index:05}.png", spec.name));
     let fail = |e: phasma_render::RenderError| format!("render '{}': {e}", spec.name);
+    // Two-fluid dust: the dust density is the dust particles' own.
+    let dust_spec;
+    let (spec, data) = match (&data.dust, spec.quantity) {
+        (Some(dust), Quantity::DustDensity) => {
+            dust_spec = RenderSpec {
+                quantity: Quantity::Density,
+                ..spec.clone()
+            };
+            (&dust_spec, &**dust)
+        }
+        _ => (spec, data),
+    };
     let opts = RenderOptions::default()
         .with_kernel(data.kernel)
         .with_backend(spec.backend);

@@ -43,6 +43,12 @@ pub enum Quantity {
     Alpha,
     DivV,
     SoundSpeed,
+    /// One-fluid dust: the total dust fraction ε.
+    DustFraction,
+    /// One-fluid dust: ε ρ.
+    DustDensity,
+    /// (1 − ε) ρ (ρ without dust).
+    GasDensity,
 }
 
 pub const QUANTITIES: &[(&str, Quantity)] = &[
@@ -57,6 +63,9 @@ pub const QUANTITIES: &[(&str, Quantity)] = &[
     ("alpha", Quantity::Alpha),
     ("divv", Quantity::DivV),
     ("cs", Quantity::SoundSpeed),
+    ("dust_fraction", Quantity::DustFraction),
+    ("dust_density", Quantity::DustDensity),
+    ("gas_density", Quantity::GasDensity),
 ];
 
 impl Quantity {
@@ -78,6 +87,9 @@ impl Quantity {
             Quantity::Alpha => "α",
             Quantity::DivV => "∇·v",
             Quantity::SoundSpeed => "c_s",
+            Quantity::DustFraction => "dust fraction ε",
+            Quantity::DustDensity => "dust density ρ_d",
+            Quantity::GasDensity => "gas density ρ_g",
         }
     }
 }

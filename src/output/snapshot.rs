@@ -291,6 +291,26 @@ fn write_file<V: Vector>(path: &Path, data: &SnapshotData<V>) -> Result<(), Stri
                 .map_err(e(name))?;
         }
     }
+    // One-fluid dust: s = √(ε ρ) and ds/dt (for restarts) and ε itself (for readers), one
+    // column per grain species.
+    if let Some(s) = &p.dust_s {
+        let ns = p.dust_species;
+        let eps: Vec<f64> = (0..n * ns).map(|k| s[k] * s[k] / p.rho[k / ns]).collect();
+        let rate = p.dust_ds.as_deref();
+        for (name, values) in [
+            ("DustFraction", Some(&eps[..])),
+            ("DustVariable", Some(&s[..])),
+            ("DustVariableRate", rate),
+        ] {
+            if let Some(values) = values {
+                gas.new_dataset::<f64>()
+                    .shape([n, ns])
+                    .create(name)
+                    .and_then(|d| d.write_raw(values))
+                    .map_err(e(name))?;
+            }
+        }
+    }
     let ids: Vec<u64> = p.id.iter().map(|&i| i as u64).collect();
     gas.new_dataset::<u64>()
         .shape(n)
@@ -452,13 +472,14 @@ pub fn read_particles<V: Vector>(path: &Path) -> Result<Particles<V>, String> {
         }
         let kinds: Result<Vec<ParticleKind>, String> = raw
             .iter()
-            .map(|&k| match k {
-                1 => Ok(ParticleKind::Gas),
-                3 => Ok(ParticleKind::Boundary),
-                other => Err(format!(
-                    "{}: PartType0/ParticleKind holds {other}, expected 1 (gas) or 3 (boundary)",
-                    path.display()
-                )),
+            .map(|&k| {
+                ParticleKind::from_code(k).ok_or_else(|| {
+                    format!(
+                        "{}: PartType0/ParticleKind holds {k}, expected 1 (gas), 3 (boundary), \
+                         7 (dust) or 8 (dust boundary)",
+                        path.display()
+                    )
+                })
             })
             .collect();
         Some(kinds?)
@@ -486,6 +507,33 @@ pub fn read_particles<V: Vector>(path: &Path) -> Result<Particles<V>, String> {
     p.divv_rate = optional("VelocityDivergenceRate")?;
     p.dt_next = optional("TimestepNext")?;
     p.kind = kind;
+    if gas.link_exists("DustVariable") {
+        let species = |name: &str| -> Result<(usize, Vec<f64>), String> {
+            let d = gas.dataset(name).map_err(e(&format!("PartType0/{name}")))?;
+            let shape = d.shape();
+            if shape.len() != 2 || shape[0] != n || shape[1] == 0 {
+                return Err(format!(
+                    "{}: PartType0/{name} has shape {shape:?}, expected [{n}, species]",
+                    path.display()
+                ));
+            }
+            let values: Vec<f64> = d.read_raw().map_err(e(&format!("PartType0/{name}")))?;
+            Ok((shape[1], values))
+        };
+        let (ns, s) = species("DustVariable")?;
+        p.dust_species = ns;
+        p.dust_s = Some(s);
+        if gas.link_exists("DustVariableRate") {
+            let (nr, ds) = species("DustVariableRate")?;
+            if nr != ns {
+                return Err(format!(
+                    "{}: PartType0/DustVariableRate has {nr} species, DustVariable {ns}",
+                    path.display()
+                ));
+            }
+            p.dust_ds = Some(ds);
+        }
+    }
     p.id = ids
         .iter()
         .map(|&i| {

@@ -1,6 +1,7 @@
 //! Built-in scenes: initial conditions, their parameters and (where one exists) the analytic
 //! solution they are compared with. One file per scene.
 
+pub mod dusty;
 pub mod kelvin_helmholtz;
 pub mod sedov;
 pub mod sod;
@@ -31,6 +32,10 @@ pub trait Scene: Send + Sync {
     /// The `[setup]` options: initial conditions and resolution.
     fn visit_setup(&mut self, v: &mut Visitor);
     fn physics(&mut self) -> Physics<'_>;
+    /// The `[dust]` options, for scenes with dust.
+    fn dust(&mut self) -> Option<&mut crate::dust::DustOptions> {
+        None
+    }
     fn t_end(&self) -> f64;
     fn build(&self) -> Result<AnySimulation, String>;
     /// The renders a scene file of this scene starts with.
@@ -232,5 +237,17 @@ pub const BUILT_IN: &[(&str, &str)] = &[
     (
         "kelvin-helmholtz",
         "Kelvin–Helmholtz instability, 2D periodic, Robertson et al. (2010) smoothed interfaces",
+    ),
+    (
+        "dustybox",
+        "dusty box: uniform gas + dust with a velocity difference decaying as exp(−t/t_s), 1/2/3D",
+    ),
+    (
+        "dustywave",
+        "dusty wave: linear sound wave in a gas–dust mixture (Laibe & Price 2011), 1/2/3D",
+    ),
+    (
+        "dustyshock",
+        "dusty shock tube: isothermal, ρ_d = ρ_g, strong drag (Laibe & Price 2012b), 1D",
     ),
 ];

@@ -1,0 +1,363 @@
+//! Two-fluid dust (Laibe & Price 2012a,b): dust as its own particles, with its own mass,
+//! velocity and smoothing length, coupled to the gas by drag alone.
+//!
+//! The drag between gas particle a and dust particle j (Laibe & Price 2012a eq. 43) is
+//!
+//! dv_a/dt = −ν Σ_j m_j Q_aj (v_aj · r̂_aj) r̂_aj,   dv_j/dt = +ν Σ_a m_a Q_aj (v_aj · r̂_aj) r̂_aj,
+//! Q_aj = K_aj D_aj(r, max(h_a, h_j)) / (ρ_a ρ_j),
+//!
+//! with ν the dimension and D the "double-hump" drag kernel q² W(q), normalised to one, which
+//! Laibe & Price found the most accurate. K_aj = ρ_a ρ_j / (t_s (ρ_a + ρ_j)) for the pair's
+//! stopping time from the drag law.
+//!
+//! **The update is analytic, so any t_s is stable.** Each pair's impulse over dt is the explicit
+//! one times φ(x) = (1 − e^{−x})/x with x = dt (R_a + R_j), where R_a = Σ_j m_j Q_aj is the rate at
+//! which a's velocity relaxes to its drag partners'. For a uniform mixture R_gas + R_dust is
+//! exactly 1/t_s, so the relative velocity decays as e^{−dt/t_s} for any dt (the dusty box is exact
+//! to round-off); elsewhere no particle's impulse exceeds a full relaxation, however long the
+//! step. Impulses come in equal and opposite pairs (momentum is conserved to round-off), and the
+//! kinetic energy they remove, Σ_pairs J·(v̄_a − v̄_j) with v̄ the mean of the velocities before
+//! and after, is given to each gas particle from its own pairs, so energy is conserved to
+//! round-off too.
+//!
+//! The integrator applies the drag for half a step before and after the hydro's kick–drift–kick
+//! (Strang splitting: second order).
+
+use crate::boundary::Domain;
+use crate::dim::{Vector, pow_dim};
+use crate::dust::DustOptions;
+use crate::dust::drag::DragState;
+use crate::parallel::{DisjointSlice, PerThread};
+use crate::particles::Particles;
+use crate::tree::{Candidates, Tree};
+use phasma_render::KernelShape;
+use rayon::prelude::*;
+
+/// Per-thread buffers of the drag passes.
+#[derive(Default)]
+pub struct DragScratch<V: Vector> {
+    stack: Vec<u32>,
+    cand: Candidates<V>,
+    r2: Vec<f64>,
+}
+
+/// Arrays the drag passes reuse from step to step.
+#[derive(Default)]
+pub struct TwoFluidWork<V: Vector> {
+    /// R per particle.
+    rate: Vec<f64>,
+    /// Velocities before the drag.
+    v_old: Vec<V>,
+    pub scratch: PerThread<DragScratch<V>>,
+    /// The shortest stopping time of any gas–dust pair at the last evaluation.
+    pub t_s_min: f64,
+    /// Free gas particles whose h exceeds c_s t_s of their dust (the stopping length is not
+    /// resolved), and free gas particles with dust partners, at the last rate pass.
+    pub outside: usize,
+    pub counted: usize,
+}
+
+/// 1 / ∫ q² f(q) dV in `dim` dimensions (q in units of h): the drag kernel's normalisation.
+pub fn drag_norm<K: KernelShape>(dim: usize) -> f64 {
+    // Simpson's rule; f is a piecewise polynomial of low degree, so this is exact to ~1e-14.
+    let n = 4096;
+    let r = K::RADIUS;
+    let dq = r / n as f64;
+    let surface = match dim {
+        1 => 2.0,
+        2 => 2.0 * std::f64::consts::PI,
+        _ => 4.0 * std::f64::consts::PI,
+    };
+    let g = |q: f64| q * q * K::f(q) * q.powi(dim as i32 - 1);
+    let mut sum = g(0.0) + g(r);
+    for i in 1..n {
+        let w = if i % 2 == 1 { 4.0 } else { 2.0 };
+        sum += w * g(i as f64 * dq);
+    }
+    1.0 / (surface * sum * dq / 3.0)
+}
+
+/// What a pair needs to know of its drag: Q_aj, and the pair's stopping time.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn pair_q<V: Vector, K: KernelShape>(
+    opts: &DustOptions,
+    gamma: f64,
+    norm: f64,
+    r: f64,
+    h: f64,
+    rho_gas: f64,
+    rho_dust: f64,
+    cs: f64,
+    dv2: f64,
+) -> (f64, f64) {
+    let q = r / h;
+    let d = norm * q * q * K::f(q) / pow_dim::<V>(h);
+    let ts = opts.stopping_time(
+        0,
+        &DragState {
+            rho_gas,
+            rho_dust,
+            rho_total: rho_gas + rho_dust,
+            cs,
+            gamma,
+            dv2,
+        },
+    );
+    let k = rho_gas * rho_dust / (ts * (rho_gas + rho_dust));
+    (k * d / (rho_gas * rho_dust), ts)
+}
+
+/// φ(x) = (1 − e^{−x})/x, 1 at x = 0.
+#[inline(always)]
+fn relaxation(x: f64) -> f64 {
+    if x > 1e-8 {
+        -(-x).exp_m1() / x
+    } else {
+        1.0 - 0.5 * x
+    }
+}
+
+/// Which pass a leaf walk is doing.
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum Pass {
+    Rate,
+    Kick,
+    Heat,
+}
+
+/// The relaxation rates R of every particle, the shortest pair stopping time and the validity
+/// counts, at an evaluation (after the density pass and the EOS). Both half-step drag updates
+/// around it use these rates: the particles do not move between them.
+pub fn rates<V: Vector, K: KernelShape>(
+    p: &mut Particles<V>,
+    tree: &Tree<V>,
+    domain: &Domain<V>,
+    opts: &DustOptions,
+    gamma: f64,
+    work: &mut TwoFluidWork<V>,
+) {
+    walk::<V, K>(p, tree, domain, opts, gamma, 0.0, work, &[Pass::Rate]);
+}
+
+/// Applies the drag for `dt` with the rates of the last evaluation: the velocities of gas and
+/// dust, and the heat into the gas's u.
+#[allow(clippy::too_many_arguments)]
+pub fn kick<V: Vector, K: KernelShape>(
+    p: &mut Particles<V>,
+    tree: &Tree<V>,
+    domain: &Domain<V>,
+    opts: &DustOptions,
+    gamma: f64,
+    dt: f64,
+    work: &mut TwoFluidWork<V>,
+) {
+    walk::<V, K>(
+        p,
+        tree,
+        domain,
+        opts,
+        gamma,
+        dt,
+        work,
+        &[Pass::Kick, Pass::Heat],
+    );
+}
+
+#[allow(clippy::too_many_arguments)]
+fn walk<V: Vector, K: KernelShape>(
+    p: &mut Particles<V>,
+    tree: &Tree<V>,
+    domain: &Domain<V>,
+    opts: &DustOptions,
+    gamma: f64,
+    dt: f64,
+    work: &mut TwoFluidWork<V>,
+    passes: &[Pass],
+) {
+    let n = p.len();
+    work.scratch.ensure();
+    work.rate.resize(n, 0.0);
+    work.v_old.clear();
+    work.v_old.extend_from_slice(&p.v);
+    let norm = drag_norm::<K>(V::DIM);
+    let nu = V::DIM as f64;
+    let kinds = p
+        .kind
+        .as_deref()
+        .expect("two-fluid dust has particle kinds");
+    // Rates; or the kick from the old velocities, then the heat from old and new.
+    for &pass in passes {
+        if pass == Pass::Heat && p.u.is_none() {
+            break;
+        }
+        let rate_out = DisjointSlice::new(&mut work.rate);
+        let v_out = DisjointSlice::new(&mut p.v);
+        let u_out = p.u.as_deref_mut().map(DisjointSlice::new);
+        let (x, h, m, rho, cs) = (&p.x[..], &p.h[..], &p.m[..], &p.rho[..], &p.cs[..]);
+        let v_old = &work.v_old[..];
+        let (t_min, outside, counted) = tree
+            .leaves
+            .par_iter()
+            .map(|&leaf| {
+                work.scratch.with(|s| {
+                    let node = &tree.nodes[leaf as usize];
+                    let (start, end) = (node.start as usize, node.end as usize);
+                    let mut t_min = f64::INFINITY;
+                    let (mut outside, mut counted) = (0usize, 0usize);
+                    tree.gather_scatter(
+                        x,
+                        h,
+                        domain,
+                        node.centre,
+                        node.half,
+                        K::RADIUS * node.hmax,
+                        K::RADIUS,
+                        &mut s.stack,
+                        &mut s.cand,
+                    );
+                    for i in start..end {
+                        if kinds[i].is_fixed() {
+                            continue;
+                        }
+                        let dust_i = kinds[i].is_dust();
+                        s.cand.distances_squared(x[i], &mut s.r2);
+                        let mut sum_rate = 0.0;
+                        let mut dv = V::ZERO;
+                        let mut heat = 0.0;
+                        let mut partners = false;
+                        let mut unresolved = false;
+                        // SAFETY (all DisjointSlice reads of others' rates): the rate pass is
+                        // finished before the kick reads them; writes are to this leaf's own.
+                        let rate_i = if pass == Pass::Rate {
+                            0.0
+                        } else {
+                            unsafe { rate_out.get(i) }
+                        };
+                        for (k, &r2) in s.r2.iter().enumerate() {
+                            let j = s.cand.index[k] as usize;
+                            if kinds[j].is_dust() == dust_i || kinds[j].is_fixed() {
+                                continue;
+                            }
+                            let hmax = h[i].max(h[j]);
+                            let reach = K::RADIUS * hmax;
+                            if !(r2 < reach * reach && r2 > 0.0) {
+                                continue;
+                            }
+                            // Every pair quantity is formed gas-first, so both sides compute
+                            // the same numbers bit for bit.
+                            let (g, d) = if dust_i { (j, i) } else { (i, j) };
+                            let r = r2.sqrt();
+                            let dx_gd = if dust_i {
+                                s.cand.position(k) - x[i]
+                            } else {
+                                x[i] - s.cand.position(k)
+                            };
+                            let rhat = dx_gd * (1.0 / r);
+                            let dv_gd = v_old[g] - v_old[d];
+                            let (q, ts) = pair_q::<V, K>(
+                                opts,
+                                gamma,
+                                norm,
+                                r,
+                                hmax,
+                                rho[g],
+                                rho[d],
+                                cs[g],
+                                dv_gd.length_squared(),
+                            );
+                            let m_other = m[j];
+                            match pass {
+                                Pass::Rate => {
+                                    sum_rate += m_other * q;
+                                    t_min = t_min.min(ts);
+                                    partners = true;
+                                    unresolved |= !dust_i && h[i] > cs[i] * ts;
+                                }
+                                Pass::Kick | Pass::Heat => {
+                                    let rate_j = unsafe { rate_out.get(j) };
+                                    let (rg, rd) = if dust_i {
+                                        (rate_j, rate_i)
+                                    } else {
+                                        (rate_i, rate_j)
+                                    };
+                                    let x_rel = dt * (rg + rd);
+                                    // Impulse per unit mass of the gas particle's partner, along r̂.
+                                    let jr = -dt * nu * q * relaxation(x_rel) * dv_gd.dot(rhat);
+                                    // Gas: J/m_g = m_d jr r̂; dust: −J/m_d = −m_g jr r̂.
+                                    let sign = if dust_i { -1.0 } else { 1.0 };
+                                    if pass == Pass::Kick {
+                                        dv += rhat * (sign * m_other * jr);
+                                    } else {
+                                        // −J·(v̄_g − v̄_d)/m_g, J = m_g m_d jr r̂.
+                                        let vbar_g = (v_old[g] + unsafe { v_out.get(g) }) * 0.5;
+                                        let vbar_d = (v_old[d] + unsafe { v_out.get(d) }) * 0.5;
+                                        heat -= m_other * jr * rhat.dot(vbar_g - vbar_d);
+                                    }
+                                }
+                            }
+                        }
+                        // SAFETY: this leaf owns i.
+                        unsafe {
+                            match pass {
+                                Pass::Rate => {
+                                    rate_out.write(i, sum_rate);
+                                    if !dust_i && partners {
+                                        counted += 1;
+                                        outside += usize::from(unresolved);
+                                    }
+                                }
+                                Pass::Kick => v_out.write(i, v_old[i] + dv),
+                                Pass::Heat => {
+                                    if let (false, Some(u)) = (dust_i, &u_out) {
+                                        u.write(i, u.get(i) + heat);
+                                    }
+                                }
+                            }
+                        }
+                    }
+                    (t_min, outside, counted)
+                })
+            })
+            .reduce(
+                || (f64::INFINITY, 0, 0),
+                |a, b| (a.0.min(b.0), a.1 + b.1, a.2 + b.2),
+            );
+        if pass == Pass::Rate {
+            work.outside = outside;
+            work.counted = counted;
+            work.t_s_min = t_min;
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use phasma_render::{CubicM4, QuinticM6, WendlandC4};
+
+    /// ∫ D dV = 1 checked by an independent sum over a fine lattice in 2D.
+    #[test]
+    fn the_drag_kernel_is_normalised() {
+        for dim in 1..=3 {
+            for (c, k) in [
+                (drag_norm::<CubicM4>(dim), "cubic"),
+                (drag_norm::<QuinticM6>(dim), "quintic"),
+                (drag_norm::<WendlandC4>(dim), "wendland"),
+            ] {
+                assert!(c > 0.0 && c.is_finite(), "{k} {dim}D");
+            }
+        }
+        let c = drag_norm::<CubicM4>(2);
+        let dx = 1e-3;
+        let mut sum = 0.0;
+        let n = (2.0 / dx) as i64 + 1;
+        for i in -n..=n {
+            for j in -n..=n {
+                let q = ((i as f64 * dx).powi(2) + (j as f64 * dx).powi(2)).sqrt();
+                sum += c * q * q * CubicM4::f(q) * dx * dx;
+            }
+        }
+        assert!((sum - 1.0).abs() < 1e-5, "∫ D dA = {sum}");
+    }
+}
