@@ -241,7 +241,8 @@ macro_rules! dusty_physics {
 }
 
 /// A periodic slab [0, 1) × [0, w)^(d−1) on a cubic lattice of spacing 1/nx, w = cross · dx,
-/// shifted along x by `shift` spacings (two-fluid dust sits between the gas particles).
+/// shifted by `shift` spacings along every axis (two-fluid dust sits at the centres of the gas's
+/// cells, so that the two lattices together keep the cubic symmetry and the drag is isotropic).
 fn slab<V: Vector>(nx: usize, cross: usize, shift: f64) -> (Vec<V>, Domain<V>) {
     let dx = 1.0 / nx as f64;
     let counts: Vec<usize> = (0..V::DIM)
@@ -253,8 +254,7 @@ fn slab<V: Vector>(nx: usize, cross: usize, shift: f64) -> (Vec<V>, Domain<V>) {
         let mut p = V::ZERO;
         let mut rest = flat;
         for (k, &c) in counts.iter().enumerate() {
-            let offset = if k == 0 { 0.5 + shift } else { 0.5 };
-            p[k] = ((rest % c) as f64 + offset) * dx;
+            p[k] = ((rest % c) as f64 + 0.5 + shift) * dx;
             rest /= c;
         }
         x.push(p);
@@ -621,60 +621,84 @@ impl DustyWaveScene {
         (p, domain)
     }
 
-    /// L1 errors against the exact solution at the simulation's time.
+    /// L1 errors against the exact solution at the simulation's time. Densities are compared
+    /// as perturbations about each phase's mean over its particles: a lattice's own SPH density
+    /// is off by ~1e-5 of ρ in 2D and 3D (~1e-9 in 1D), which is not the wave's and would swamp
+    /// a perturbation of amplitude 1e-4.
     pub fn errors_of<V: Vector>(&self, sim: &Simulation<V>) -> WaveErrors {
         let p = &sim.particles;
         let exact = self.exact();
         let opts = sim.dust_options().expect("a dusty scene has dust");
         let gamma = sim.eos.gamma();
-        let free: Vec<usize> = (0..p.len()).filter(|&i| !p.is_fixed(i)).collect();
-        let xs: Vec<f64> = free.iter().map(|&i| p.x[i][0]).collect();
-        let want = exact.states(&xs, sim.time);
         let ns = exact.dust.len();
-        let (mut rho_gas, mut v_gas) = (0.0, 0.0);
-        let (mut rho_dust, mut v_dust) = (vec![0.0; ns], vec![0.0; ns]);
+        let two_fluid = opts.method == DustMethod::TwoFluid;
+        // Per sample: (phase: 0 gas, 1 + k dust species k; particle; density; velocity).
+        let mut samples: Vec<(usize, usize, f64, f64)> = Vec::new();
         let mut vd = vec![V::ZERO; ns];
         let mut eps = vec![0.0; ns];
-        let (mut n_gas, mut n_dust) = (0usize, 0usize);
-        for (&i, s) in free.iter().zip(&want) {
-            if opts.method == DustMethod::TwoFluid {
-                if p.is_dust(i) {
-                    rho_dust[0] += (p.rho[i] - s.rho_dust[0]).abs();
-                    v_dust[0] += (p.v[i][0] - s.v_dust[0]).abs();
-                    n_dust += 1;
-                } else {
-                    rho_gas += (p.rho[i] - s.rho_gas).abs();
-                    v_gas += (p.v[i][0] - s.v_gas).abs();
-                    n_gas += 1;
-                }
+        for i in (0..p.len()).filter(|&i| !p.is_fixed(i)) {
+            if two_fluid {
+                let phase = usize::from(p.is_dust(i));
+                samples.push((phase, i, p.rho[i], p.v[i][0]));
                 continue;
             }
-            n_gas += 1;
-            n_dust += 1;
             one_fluid::fractions(p, i, &mut eps);
             let eps_total = one_fluid::total_fraction(p, i);
             let vg = one_fluid::phase_velocities(p, opts, gamma, i, &mut vd);
-            rho_gas += ((1.0 - eps_total) * p.rho[i] - s.rho_gas).abs();
-            v_gas += (vg[0] - s.v_gas).abs();
+            samples.push((0, i, (1.0 - eps_total) * p.rho[i], vg[0]));
             for k in 0..ns {
-                rho_dust[k] += (eps[k] * p.rho[i] - s.rho_dust[k]).abs();
-                v_dust[k] += (vd[k][0] - s.v_dust[k]).abs();
+                samples.push((1 + k, i, eps[k] * p.rho[i], vd[k][0]));
             }
         }
-        let (ng, nd) = (n_gas.max(1) as f64, n_dust.max(1) as f64);
+        let phases = ns + 1;
+        let rho0: Vec<f64> = std::iter::once(exact.rho_gas)
+            .chain(exact.dust.iter().map(|d| d.0))
+            .collect();
+        let (mut count, mut mean) = (vec![0usize; phases], vec![0.0; phases]);
+        for &(ph, _, rho, _) in &samples {
+            count[ph] += 1;
+            mean[ph] += rho;
+        }
+        let offset: Vec<f64> = (0..phases)
+            .map(|ph| mean[ph] / count[ph].max(1) as f64 - rho0[ph])
+            .collect();
+        let xs: Vec<f64> = samples.iter().map(|s| p.x[s.1][0]).collect();
+        let want = exact.states(&xs, sim.time);
+        let (mut e_rho, mut e_v) = (vec![0.0; phases], vec![0.0; phases]);
+        for (&(ph, _, rho, v), s) in samples.iter().zip(&want) {
+            let (rho_x, v_x) = if ph == 0 {
+                (s.rho_gas, s.v_gas)
+            } else {
+                (s.rho_dust[ph - 1], s.v_dust[ph - 1])
+            };
+            e_rho[ph] += (rho - offset[ph] - rho_x).abs();
+            e_v[ph] += (v - v_x).abs();
+        }
         let a = self.amplitude;
         let c = exact.sound_speed();
+        let l1 =
+            |sums: &[f64], ph: usize, scale: f64| sums[ph] / (count[ph].max(1) as f64 * a * scale);
         // The worst species.
-        let worst = |sums: &[f64], scale: &dyn Fn(usize) -> f64| {
-            (0..ns)
-                .map(|k| sums[k] / (nd * a * scale(k)))
+        let worst = |sums: &[f64], density: bool| {
+            (1..phases)
+                .map(|ph| {
+                    l1(
+                        sums,
+                        ph,
+                        if density {
+                            rho0[ph].max(f64::MIN_POSITIVE)
+                        } else {
+                            c
+                        },
+                    )
+                })
                 .fold(0.0, f64::max)
         };
         WaveErrors {
-            rho_gas: rho_gas / (ng * a * exact.rho_gas),
-            rho_dust: worst(&rho_dust, &|k| exact.dust[k].0.max(f64::MIN_POSITIVE)),
-            v_gas: v_gas / (ng * a * c),
-            v_dust: worst(&v_dust, &|_| c),
+            rho_gas: l1(&e_rho, 0, rho0[0]),
+            rho_dust: worst(&e_rho, true),
+            v_gas: l1(&e_v, 0, c),
+            v_dust: worst(&e_v, false),
         }
     }
 }
