@@ -101,8 +101,8 @@ const MODES: [&str; 2] = ["global", "individual"];
 
 fn solver_cases(quick: bool) -> Vec<SolverCase> {
     // (scene, resolutions, the key that sets the resolution, fixed settings)
-    let scenes: [(&str, [usize; 3], &str, &[&str]); 4] = if quick {
-        [
+    let mut scenes: Vec<(&str, [usize; 3], &str, &[&str])> = if quick {
+        vec![
             (
                 "sod-1d",
                 [32, 48, 64],
@@ -124,7 +124,7 @@ fn solver_cases(quick: bool) -> Vec<SolverCase> {
             ),
         ]
     } else {
-        [
+        vec![
             ("sod-1d", [128, 256, 512], "setup.nx_left", &[]),
             (
                 "sod-3d",
@@ -141,10 +141,44 @@ fn solver_cases(quick: bool) -> Vec<SolverCase> {
             ),
         ]
     };
+    // The dusty wave in each method's own range (t_s = 5e-4 for one fluid, 0.5 for two fluid),
+    // to t = 0.5; dust runs take the global step only.
+    let dust_res = if quick { [64, 96, 128] } else { [64, 128, 256] };
+    scenes.push((
+        "dustywave-one-fluid",
+        dust_res,
+        "setup.nx",
+        if quick {
+            &["dust.k_drag=[1000]", "time.t_end=0.05"]
+        } else {
+            &["dust.k_drag=[1000]", "time.t_end=0.5"]
+        },
+    ));
+    scenes.push((
+        "dustywave-two-fluid",
+        dust_res,
+        "setup.nx",
+        if quick {
+            &[
+                "dust.method=\"two-fluid\"",
+                "dust.k_drag=[1]",
+                "time.t_end=0.05",
+            ]
+        } else {
+            &[
+                "dust.method=\"two-fluid\"",
+                "dust.k_drag=[1]",
+                "time.t_end=0.5",
+            ]
+        },
+    ));
     let mut out = Vec::new();
     for (scene, resolutions, key, fixed) in scenes {
         for kernel in KERNELS {
             for timestepping in MODES {
+                if scene.starts_with("dusty") && timestepping != "global" {
+                    continue;
+                }
                 for resolution in resolutions {
                     let mut sets: Vec<String> = fixed.iter().map(|s| s.to_string()).collect();
                     sets.push(format!("{key}={resolution}"));
@@ -179,6 +213,7 @@ fn base_scene(scene: &str) -> &str {
     match scene {
         "sod-1d" | "sod-3d" => "sod",
         "sedov-3d" => "sedov",
+        "dustywave-one-fluid" | "dustywave-two-fluid" => "dustywave",
         other => other,
     }
 }
@@ -257,6 +292,13 @@ fn solver_rows(quick: bool, threads: usize, dir: &Path) -> Result<Vec<Row>, Stri
             "sedov-3d" => (
                 "shock_radius_relative_error",
                 num(&a["shock_radius_relative_error"]).abs(),
+            ),
+            "dustywave-one-fluid" | "dustywave-two-fluid" => (
+                "largest_L1_over_amplitude",
+                ["rho_gas", "rho_dust", "v_gas", "v_dust"]
+                    .iter()
+                    .map(|q| num(&a[format!("L1_{q}_over_amplitude")]))
+                    .fold(0.0, f64::max),
             ),
             _ => ("growth_rate_error", f64::NAN),
         };

@@ -5,6 +5,7 @@
 //! [`diagnostics`] and the [`pipeline`] read the state: renders, snapshots, time series. See ARCHITECTURE.md.
 
 pub mod bench;
+pub mod bench_dust;
 pub mod bench_matrix;
 pub mod bench_render;
 pub mod boundary;

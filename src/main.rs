@@ -141,6 +141,18 @@ enum BenchCommand {
         #[arg(long, value_name = "FILE.md")]
         benchmarks: Option<PathBuf>,
     },
+    /// Dust: the dusty wave's error against stopping time for both methods at two
+    /// resolutions, with each method's criterion marked (chart and CSV).
+    Dust {
+        /// Two stopping times, short runs (checks the command; not for figures).
+        #[arg(long)]
+        quick: bool,
+        /// Where dustywave_error.png and .csv go.
+        #[arg(short, long, default_value = "bench/dust")]
+        out: PathBuf,
+        #[arg(long, default_value_t = 2)]
+        threads: usize,
+    },
     /// Time per frame of the renderer's backends (CPU, GPU) on the same data, side by side.
     Render {
         /// Small data and images (checks the command works; not for figures).
@@ -344,6 +356,11 @@ fn main() -> ExitCode {
                 runs,
                 threads,
             } => phasma::bench_render::render_backends(quick, runs, threads),
+            BenchCommand::Dust {
+                quick,
+                out,
+                threads,
+            } => phasma::bench_dust::run(quick, threads, &out),
         }
         .map(|()| ExitCode::SUCCESS),
     };

@@ -168,6 +168,7 @@ pub fn from_phantom(dump: &Dump, types: &[i64]) -> Result<FrameData, String> {
         fields,
         // A dump's dust particles are drawn by choosing their type (itype 7).
         dust: None,
+        is_dust: false,
     })
 }
 

@@ -564,7 +564,7 @@ mod tests {
             for (a, b) in one.states(&xs, t).iter().zip(two.states(&xs, t)) {
                 assert!((a.v_gas - b.v_gas).abs() < 1e-15);
                 assert!((a.v_dust[0] - b.v_dust[1]).abs() < 1e-15);
-                assert!((a.rho_dust[0] - 2.0 * b.rho_dust[1] + 0.8).abs() < 1e-14);
+                assert!((a.rho_dust[0] - 2.0 * b.rho_dust[1]).abs() < 1e-14);
             }
         }
     }

@@ -340,15 +340,38 @@ impl<V: Vector> Simulation<V> {
         };
         let t0 = Instant::now();
         let gamma = self.eos.gamma();
-        with_kernel!(self.hydro.kernel, K => two_fluid::kick::<V, K>(
-            &mut self.particles,
-            &self.tree,
-            &self.domain,
-            &d.options,
-            gamma,
-            dt,
-            &mut d.drag,
-        ));
+        // The rates from the state as it is now (a restart can rebuild exactly that), then
+        // the kick and the heat.
+        with_kernel!(self.hydro.kernel, K => {
+            two_fluid::rates::<V, K>(
+                &mut self.particles,
+                &self.tree,
+                &self.domain,
+                &d.options,
+                gamma,
+                &mut d.drag,
+            );
+            two_fluid::kick::<V, K>(
+                &mut self.particles,
+                &self.tree,
+                &self.domain,
+                &d.options,
+                gamma,
+                dt,
+                &mut d.drag,
+            )
+        });
+        d.last = Advice {
+            method: d.options.method,
+            outside: d.drag.outside,
+            counted: d.drag.counted,
+        };
+        if let Some(warning) = d.log.record(d.last) {
+            tracing::warn!("t = {:.6}: {warning}", self.time);
+        }
+        if d.options.drag_courant > 0.0 {
+            self.dt_next = self.dt_next.min(d.options.drag_courant * d.drag.t_s_min);
+        }
         self.timings.force += t0.elapsed();
     }
 
@@ -389,7 +412,9 @@ impl<V: Vector> Simulation<V> {
     /// half-step arrays afterwards).
     fn rebuild_tree(&mut self) {
         let t0 = Instant::now();
-        let order = self.tree.build(&self.particles.x);
+        let order = self
+            .tree
+            .build_canonical(&self.particles.x, Some(&self.particles.id));
         self.particles.permute(order, &mut self.permute_scratch);
         self.timings.tree += t0.elapsed();
     }
@@ -558,6 +583,9 @@ impl<V: Vector> Simulation<V> {
                 one_fluid::prepare(&self.particles, &d.options, gamma, &mut d.work);
                 (d.work.outside, d.work.counted)
             }
+            // Each drag update computes its own rates and checks the criterion; the first
+            // evaluation does it here, for the first step and the first advice.
+            DustMethod::TwoFluid if self.initialised => return,
             DustMethod::TwoFluid => {
                 with_kernel!(self.hydro.kernel, K => two_fluid::rates::<V, K>(
                     &mut self.particles,
@@ -883,6 +911,12 @@ impl<V: Vector> Simulation<V> {
         self.particles = particles;
         if let Some(d) = self.dust.as_mut() {
             d.initial_fractions = None;
+        }
+        if self.two_fluid() {
+            // The step begins with a drag update on the tree of the stored positions: the same
+            // tree as the interrupted run's (the build depends only on positions and ids).
+            self.rebuild_tree();
+            self.tree.refit_hmax(&self.particles.h);
         }
         self.time = state.time;
         self.steps = state.steps;

@@ -45,6 +45,8 @@ pub struct FrameData {
     /// Two-fluid dust: the dust particles' own frame (ρ is the dust density), which renders of
     /// the dust density draw.
     pub dust: Option<Box<FrameData>>,
+    /// This is such a frame of dust particles.
+    pub is_dust: bool,
 }
 
 /// Physical units of a data set: how axes are labelled and how column densities are converted.
@@ -140,9 +142,9 @@ impl FrameData {
         };
         let mut frame = Self::from_selection(p, &gas, domain, kernel, alpha_max, at, quantities);
         if !dust.is_empty() {
-            frame.dust = Some(Box::new(Self::from_selection(
-                p, &dust, domain, kernel, alpha_max, at, quantities,
-            )));
+            let mut d = Self::from_selection(p, &dust, domain, kernel, alpha_max, at, quantities);
+            d.is_dust = true;
+            frame.dust = Some(Box::new(d));
         }
         frame
     }
@@ -198,6 +200,7 @@ impl FrameData {
             units: None,
             fields,
             dust: None,
+            is_dust: false,
         }
     }
 
@@ -278,7 +281,7 @@ impl FrameData {
     }
 
     pub fn quantity(&self, q: Quantity) -> Option<&[f64]> {
-        if q == Quantity::Density {
+        if q == Quantity::Density || (q == Quantity::DustDensity && self.is_dust) {
             return Some(&self.rho);
         }
         self.fields
@@ -420,16 +423,9 @@ pub fn draw(
     let path = dir.join(format!("{}_{index:05}.png", spec.name));
     let fail = |e: phasma_render::RenderError| format!("render '{}': {e}", spec.name);
     // Two-fluid dust: the dust density is the dust particles' own.
-    let dust_spec;
-    let (spec, data) = match (&data.dust, spec.quantity) {
-        (Some(dust), Quantity::DustDensity) => {
-            dust_spec = RenderSpec {
-                quantity: Quantity::Density,
-                ..spec.clone()
-            };
-            (&dust_spec, &**dust)
-        }
-        _ => (spec, data),
+    let data = match (&data.dust, spec.quantity) {
+        (Some(dust), Quantity::DustDensity) => &**dust,
+        _ => data,
     };
     let opts = RenderOptions::default()
         .with_kernel(data.kernel)

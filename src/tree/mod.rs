@@ -85,9 +85,34 @@ impl<V: Vector> Tree<V> {
     /// (`new[i] = old[order[i]]`). The caller permutes its arrays with it; node ranges refer to the
     /// permuted order. Node boxes are computed from the positions as permuted.
     pub fn build(&mut self, x: &[V]) -> &[u32] {
+        self.build_canonical(x, None)
+    }
+
+    /// [`Tree::build`], starting the partition from the particles sorted by `ids` when they
+    /// are a permutation of 0..n: the tree (and the order it puts the particles in) then depends
+    /// only on the positions and the ids, not on the order the particles came in, so a run
+    /// restarted from a snapshot rebuilds exactly the tree the original run had.
+    pub fn build_canonical(&mut self, x: &[V], ids: Option<&[u32]>) -> &[u32] {
         let n = x.len();
         self.order.clear();
-        self.order.extend(0..n as u32);
+        let canonical = ids.is_some_and(|ids| {
+            // order[id] = i; a duplicate or out-of-range id leaves the current order.
+            self.order.resize(n, u32::MAX);
+            if ids.len() != n {
+                return false;
+            }
+            for (i, &id) in ids.iter().enumerate() {
+                if (id as usize) >= n || self.order[id as usize] != u32::MAX {
+                    return false;
+                }
+                self.order[id as usize] = i as u32;
+            }
+            true
+        });
+        if !canonical {
+            self.order.clear();
+            self.order.extend(0..n as u32);
+        }
         let total = subtree_nodes(n.max(1), self.leaf_size);
         self.nodes.clear();
         self.nodes.resize(total, Node::default());

@@ -63,17 +63,20 @@ fn the_quick_matrix_writes_finite_results_and_charts() {
             other => panic!("kind {other}"),
         }
     }
-    // 4 scenes × 3 resolutions × 3 kernels × 2 modes, less the 6 Kelvin–Helmholtz references;
+    // 4 scenes × 3 resolutions × 3 kernels × 2 modes, less the 6 Kelvin–Helmholtz references, and
+    // the dusty wave for each dust method × 3 resolutions × 3 kernels (global step only);
     // 2 particle counts × (2 sizes × 2 modes − the exact reference) on the CPU, and where there
     // is a GPU adapter (lavapipe in CI) 2 × 2 × 2 on it.
     let required = std::env::var("PHASMA_REQUIRE_GPU").is_ok_and(|v| v == "1");
     assert!(gpu == 8 || (gpu == 0 && !required), "{gpu} GPU rows");
-    assert_eq!((solver, render - gpu), (66, 6));
+    assert_eq!((solver, render - gpu), (84, 6));
     for chart in [
         "pareto_sod-1d.png",
         "pareto_sod-3d.png",
         "pareto_sedov-3d.png",
         "pareto_kelvin-helmholtz.png",
+        "pareto_dustywave-one-fluid.png",
+        "pareto_dustywave-two-fluid.png",
         "pareto_renderer.png",
         "cost_per_update.png",
     ] {

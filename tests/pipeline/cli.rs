@@ -221,3 +221,94 @@ fn render_on_the_gpu_names_its_adapter() {
     assert!(err.contains("GPU renderer:"), "{err}");
     assert!(out.join("column_00000.png").exists());
 }
+
+#[test]
+fn a_dust_method_outside_its_range_warns_once_naming_the_criterion_and_the_cure() {
+    let dir = fresh_dir("cli-dust-advice");
+    let o = phasma(&[
+        "run",
+        "dustywave",
+        "-o",
+        dir.to_str().unwrap(),
+        "--set",
+        "dust.method=\"two-fluid\"",
+        "--set",
+        "time.t_end=0.05",
+        "--set",
+        "output.render_every=0",
+        "--set",
+        "output.movie=false",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let text = stderr(&o);
+    let lines: Vec<&str> = text
+        .lines()
+        .filter(|l| l.contains("two-fluid dust needs the stopping length resolved, h < c_s t_s"))
+        .collect();
+    // Every particle is outside from the start (K = 1000: c_s t_s = 5e-4, h = 7.8e-3): one
+    // warning, not one per step.
+    assert_eq!(lines.len(), 1, "{text}");
+    assert!(lines[0].contains("100.0% of the particles") && lines[0].contains("one-fluid"));
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
+    let dust = &summary["dust"];
+    assert_eq!(dust["method"], "two-fluid");
+    assert_eq!(dust["validity"]["largest_fraction_outside"], 1.0);
+    assert!(
+        dust["validity"]["advice"]
+            .as_str()
+            .unwrap()
+            .contains("h < c_s t_s")
+    );
+    // The default one-fluid wave is inside its range: no warning, no advice.
+    let o = phasma(&[
+        "run",
+        "dustywave",
+        "-o",
+        dir.to_str().unwrap(),
+        "--set",
+        "time.t_end=0.05",
+        "--set",
+        "output.render_every=0",
+        "--set",
+        "output.movie=false",
+    ]);
+    assert!(o.status.success());
+    assert!(!stderr(&o).contains("WARN"), "{}", stderr(&o));
+}
+
+#[test]
+fn bad_dust_options_are_errors_naming_the_key() {
+    let cases: [(&[&str], &str); 4] = [
+        (
+            &["--set", "setup.dust_to_gas=[1.0, 0.5]"],
+            "setup.dust_to_gas has 2 entries but the drag law's list (dust.k_drag) has 1",
+        ),
+        (
+            &[
+                "--set",
+                "dust.method=\"two-fluid\"",
+                "--set",
+                "dust.k_drag=[1, 2]",
+                "--set",
+                "setup.dust_to_gas=[0.5, 0.5]",
+            ],
+            "dust.method = \"two-fluid\" takes one grain species, got 2",
+        ),
+        (
+            &["--set", "dust.k_drag=[-1]"],
+            "dust.k_drag = [-1]: out of range",
+        ),
+        (
+            &["--set", "time.timestepping=\"individual\""],
+            "does not evolve dust yet",
+        ),
+    ];
+    for (sets, message) in cases {
+        let mut args = vec!["run", "dustywave", "--set", "time.t_end=0.01"];
+        args.extend_from_slice(sets);
+        let o = phasma(&args);
+        assert!(!o.status.success(), "{sets:?}");
+        assert!(stderr(&o).contains(message), "{sets:?}: {}", stderr(&o));
+    }
+}

@@ -40,6 +40,8 @@ fn assert_same<V: Vector>(a: &Particles<V>, b: &Particles<V>, what: &str) {
         ("alpha", &a.alpha, &b.alpha),
         ("divv_prev", &a.divv_prev, &b.divv_prev),
         ("divv_rate", &a.divv_rate, &b.divv_rate),
+        ("dust_s", &a.dust_s, &b.dust_s),
+        ("dust_ds", &a.dust_ds, &b.dust_ds),
     ] {
         assert_eq!(
             x.as_deref().map(bits),
@@ -193,6 +195,39 @@ fn a_restart_reaches_the_same_state_as_an_uninterrupted_run_sedov_2d() {
             "output.movie=false",
         ],
         2,
+    );
+}
+
+#[test]
+fn a_restart_with_dust_reaches_the_same_state_as_an_uninterrupted_run() {
+    // One-fluid, two species, adiabatic: s = √(ε ρ) and ds/dt come back from the snapshot.
+    restart_matches(
+        "restart-dustywave",
+        "dustywave",
+        &[
+            "setup.nx=64",
+            "setup.dust_to_gas=[0.4, 0.6]",
+            "dust.k_drag=[1000, 300]",
+            "time.t_end=0.06",
+            "output.dump_every=0.02",
+            "output.render_every=0.02",
+            "output.movie=false",
+        ],
+        1,
+    );
+    // Two-fluid with walls of both kinds, isothermal.
+    restart_matches(
+        "restart-dustyshock",
+        "dustyshock",
+        &[
+            "setup.nx_left=64",
+            "dust.method=\"two-fluid\"",
+            "time.t_end=0.03",
+            "output.dump_every=0.01",
+            "output.render_every=0.01",
+            "output.movie=false",
+        ],
+        1,
     );
 }
 
