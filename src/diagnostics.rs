@@ -17,6 +17,8 @@ pub struct Diagnostics {
     pub dust_mass: f64,
     pub kinetic: f64,
     pub thermal: f64,
+    /// Potential energy in the external point mass's field (0 without one).
+    pub potential: f64,
     pub total_energy: f64,
     /// Linear momentum Σ m v (embedded in 3D).
     pub momentum: DVec3,
@@ -45,9 +47,13 @@ impl Diagnostics {
             mean_neighbours: sim.last.density.mean_neighbours(),
             ..Default::default()
         };
+        let external = sim.external();
         for i in 0..p.len() {
             let m = p.m[i];
             let v = p.v[i];
+            if let (Some(ext), false) = (external, p.is_fixed(i)) {
+                d.potential += m * ext.gravity(p.x[i].to_dvec3()).1;
+            }
             d.mass += m;
             d.kinetic += 0.5 * m * v.length_squared();
             // Only the gas holds thermal energy: a fraction 1 − ε of a one-fluid particle.
@@ -60,17 +66,17 @@ impl Diagnostics {
             d.momentum_scale += m * v.length();
             d.angular_momentum += p.x[i].cross3(v) * m;
         }
-        d.total_energy = d.kinetic + d.thermal;
+        d.total_energy = d.kinetic + d.thermal + d.potential;
         d
     }
 
     /// Column names for [`Diagnostics::row`].
-    pub const HEADER: &'static str = "time step dt mass ekin etherm etot px py pz lx ly lz alpha_max h_iter neighbours dust_mass";
+    pub const HEADER: &'static str = "time step dt mass ekin etherm etot px py pz lx ly lz alpha_max h_iter neighbours dust_mass epot";
 
     /// One whitespace-separated row of the time series.
     pub fn row(&self) -> String {
         format!(
-            "{:.10e} {} {:.6e} {:.12e} {:.12e} {:.12e} {:.12e} {:.6e} {:.6e} {:.6e} {:.6e} {:.6e} {:.6e} {:.4} {:.3} {:.2} {:.12e}",
+            "{:.10e} {} {:.6e} {:.12e} {:.12e} {:.12e} {:.12e} {:.6e} {:.6e} {:.6e} {:.6e} {:.6e} {:.6e} {:.4} {:.3} {:.2} {:.12e} {:.12e}",
             self.time,
             self.step,
             self.dt,
@@ -87,7 +93,8 @@ impl Diagnostics {
             self.max_alpha,
             self.mean_h_iterations,
             self.mean_neighbours,
-            self.dust_mass
+            self.dust_mass,
+            self.potential
         )
     }
 }

@@ -7,6 +7,9 @@ pub enum Eos {
     Adiabatic { gamma: f64 },
     /// P = c_s² ρ with a fixed sound speed; no thermal energy is stored or evolved.
     Isothermal { cs: f64 },
+    /// P = c_s(R)² ρ with c_s = c_s0 (R/R_0)^(−q), R the cylindrical radius about the origin:
+    /// the temperature profile of a disc fixed by its star (no thermal energy evolved).
+    LocallyIsothermal { cs0: f64, r0: f64, q: f64 },
 }
 
 impl Eos {
@@ -19,19 +22,24 @@ impl Eos {
     pub fn gamma(&self) -> f64 {
         match *self {
             Eos::Adiabatic { gamma } => gamma,
-            Eos::Isothermal { .. } => 1.0,
+            Eos::Isothermal { .. } | Eos::LocallyIsothermal { .. } => 1.0,
         }
     }
 
-    /// (P, c_s) from ρ and u (u is ignored when isothermal).
+    /// (P, c_s) from ρ and u (u is ignored when isothermal) at position `x`.
     #[inline(always)]
-    pub fn pressure_sound_speed(&self, rho: f64, u: f64) -> (f64, f64) {
+    pub fn pressure_sound_speed(&self, rho: f64, u: f64, x: glam::DVec3) -> (f64, f64) {
         match *self {
             Eos::Adiabatic { gamma } => {
                 let p = (gamma - 1.0) * rho * u.max(0.0);
                 (p, (gamma * p / rho).sqrt())
             }
             Eos::Isothermal { cs } => (cs * cs * rho, cs),
+            Eos::LocallyIsothermal { cs0, r0, q } => {
+                let r = (x.x * x.x + x.y * x.y).sqrt();
+                let cs = cs0 * (r / r0).powf(-q);
+                (cs * cs * rho, cs)
+            }
         }
     }
 
@@ -39,7 +47,7 @@ impl Eos {
     pub fn u_from_pressure(&self, rho: f64, p: f64) -> f64 {
         match *self {
             Eos::Adiabatic { gamma } => p / ((gamma - 1.0) * rho),
-            Eos::Isothermal { .. } => 0.0,
+            Eos::Isothermal { .. } | Eos::LocallyIsothermal { .. } => 0.0,
         }
     }
 
@@ -51,6 +59,18 @@ impl Eos {
             }
             Eos::Isothermal { cs } if !(cs > 0.0 && cs.is_finite()) => {
                 Err(format!("eos.cs must be > 0, got {cs}"))
+            }
+            Eos::LocallyIsothermal { cs0, r0, q }
+                if !(cs0 > 0.0
+                    && cs0.is_finite()
+                    && r0 > 0.0
+                    && r0.is_finite()
+                    && q.is_finite()) =>
+            {
+                Err(format!(
+                    "a locally isothermal EOS needs c_s0 > 0, R_0 > 0 and a finite q, got \
+                     c_s0 = {cs0}, R_0 = {r0}, q = {q}"
+                ))
             }
             _ => Ok(()),
         }

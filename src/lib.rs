@@ -14,6 +14,7 @@ pub mod dim;
 pub mod dust;
 pub mod eos;
 pub mod exact;
+pub mod external;
 pub mod hydro;
 pub mod input;
 pub mod integrate;

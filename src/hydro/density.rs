@@ -436,6 +436,22 @@ pub fn compute<V: Vector, K: KernelShape, const RATE: bool>(
                                     phases,
                                 );
                                 let hmax_ok = radius / K::RADIUS;
+                                // Alone within the search radius (a test particle, or one thrown
+                                // far out): no h solves ρ_sum = ρ(h), and widening only makes h
+                                // grow without end, so it keeps its h and the density it implies.
+                                if s.near.r.len() <= 1 {
+                                    unsafe {
+                                        rho_out.write(i, mi * (hfact / hi).powi(V::DIM as i32));
+                                        omega_out.write(i, 1.0);
+                                        divv_out.write(i, 0.0);
+                                        curlv_out.write(i, 0.0);
+                                        if let (true, Some(out)) = (RATE, &rate_out) {
+                                            out.write(i, 0.0);
+                                        }
+                                    }
+                                    stats.particles += 1;
+                                    continue;
+                                }
                                 let solution =
                                     solve_h::<V, K>(&s.near, mi, hfact, hi, hmax_ok, tolerance);
                                 stats.iterations += solution.iterations as u64;

@@ -19,6 +19,7 @@ use crate::dust::one_fluid::{self, OneFluidWork};
 use crate::dust::two_fluid::{self, TwoFluidWork};
 use crate::dust::{DustMethod, DustOptions};
 use crate::eos::Eos;
+use crate::external::{self, ExternalForces};
 use crate::hydro::density::{self, DensityScratch, DensityStats};
 use crate::hydro::force::{self, ForceScratch, ForceStats, ForceWork};
 use crate::hydro::{DivvRate, HydroOptions, switch};
@@ -115,6 +116,9 @@ pub struct Simulation<V: Vector> {
     block_state: individual::BlockState,
     /// Dust, when the scene has it (see [`Simulation::enable_dust`]).
     dust: Option<Box<DustRun<V>>>,
+    /// A central point mass (and its spin), when the scene has one (see
+    /// [`Simulation::set_external`]).
+    external: Option<ExternalForces>,
     initialised: bool,
 }
 
@@ -227,6 +231,7 @@ impl<V: Vector> Simulation<V> {
             kick_chunks: Vec::new(),
             block_state: individual::BlockState::default(),
             dust: None,
+            external: None,
             initialised: false,
         })
     }
@@ -385,15 +390,43 @@ impl<V: Vector> Simulation<V> {
         self.dust.as_ref().map(|d| (d.last, d.log.worst))
     }
 
+    /// Adds external forces (a central point mass, optionally spinning), before the first step.
+    pub fn set_external(&mut self, external: ExternalForces) -> Result<(), String> {
+        external.validate(V::DIM)?;
+        if self.initialised {
+            return Err("external forces must be set before the first step".into());
+        }
+        if self.timestep.timestepping == Timestepping::Individual {
+            return Err(Self::individual_refused("external forces"));
+        }
+        self.external = Some(external);
+        Ok(())
+    }
+
+    /// The external forces, if any.
+    pub fn external(&self) -> Option<&ExternalForces> {
+        self.external.as_ref()
+    }
+
+    fn individual_refused(what: &str) -> String {
+        format!(
+            "time.timestepping = \"individual\" does not evolve {what} yet: use \"global\" for \
+             this scene"
+        )
+    }
+
     /// Sets the timestep options, refusing combinations this run's physics cannot take.
     pub fn set_timestep(&mut self, options: TimestepOptions) -> Result<(), String> {
         options.validate()?;
-        if self.dust.is_some() && options.timestepping == Timestepping::Individual {
-            return Err(
-                "time.timestepping = \"individual\" does not evolve dust yet: use \"global\" \
-                 for a scene with a [dust] section"
-                    .into(),
-            );
+        if options.timestepping == Timestepping::Individual {
+            if self.dust.is_some() {
+                return Err(Self::individual_refused(
+                    "dust (a scene with a [dust] section)",
+                ));
+            }
+            if self.external.is_some() {
+                return Err(Self::individual_refused("external forces"));
+            }
         }
         self.timestep = options;
         Ok(())
@@ -427,7 +460,9 @@ impl<V: Vector> Simulation<V> {
         const CHUNK: usize = 4096;
         let p = &mut self.particles;
         let kinds = p.kind.as_deref();
-        let (a, vh) = (&p.a, &self.v_half);
+        let (a, vh, x) = (&p.a, &self.v_half, &p.x);
+        // Lense–Thirring: the spin term taken implicitly (see `external`).
+        let spin = self.external.filter(|e| e.spin.is_some());
         p.v.par_chunks_mut(CHUNK)
             .enumerate()
             .map(|(c, chunk)| {
@@ -437,7 +472,12 @@ impl<V: Vector> Simulation<V> {
                     if kinds.is_some_and(|k| k[i].is_fixed()) {
                         continue;
                     }
-                    let new = vh[i] + a[i] * half;
+                    let mut new = vh[i] + a[i] * half;
+                    if let Some(ext) = &spin {
+                        let w = ext.precession(x[i].to_dvec3()) * half;
+                        new =
+                            external::from_dvec3(ExternalForces::implicit_kick(new.to_dvec3(), w));
+                    }
                     max_dv2 = max_dv2.max((new - *v).length_squared());
                     sum_v2 += new.length_squared();
                     count += 1;
@@ -461,6 +501,7 @@ impl<V: Vector> Simulation<V> {
         if let (Some(d), Some(s), Some(ds)) = (&self.dust, p.dust_s.as_mut(), p.dust_ds.as_ref()) {
             kick_dust(s, &d.s_half, ds, half);
         }
+        self.add_precession();
         let v_mean2 = sum_v2 / count.max(1) as f64;
         if v_mean2 > 0.0 {
             (max_dv2 / v_mean2).sqrt()
@@ -541,6 +582,9 @@ impl<V: Vector> Simulation<V> {
         let t0 = Instant::now();
         let forces = self.forces(None, None);
         self.dt_next = timestep::global_dt(&self.particles, &self.timestep);
+        if let Some(ext) = self.external {
+            self.dt_next = self.dt_next.min(self.add_external_gravity(&ext));
+        }
         if let Some(d) = &self.dust {
             self.dt_next = match d.options.method {
                 DustMethod::OneFluid => self.dt_next.min(d.work.dt),
@@ -552,6 +596,43 @@ impl<V: Vector> Simulation<V> {
         }
         self.timings.force += t0.elapsed();
         forces
+    }
+
+    /// Adds the point mass's pull to every free particle's acceleration; returns the shortest
+    /// external-force timestep.
+    fn add_external_gravity(&mut self, ext: &ExternalForces) -> f64 {
+        let p = &mut self.particles;
+        let kinds = p.kind.as_deref();
+        let x = &p.x;
+        p.a.par_iter_mut()
+            .enumerate()
+            .map(|(i, a)| {
+                if kinds.is_some_and(|k| k[i].is_fixed()) {
+                    return f64::INFINITY;
+                }
+                let xi = x[i].to_dvec3();
+                let (g, _) = ext.gravity(xi);
+                *a += external::from_dvec3::<V>(g);
+                ext.timestep(xi, g)
+            })
+            .reduce(|| f64::INFINITY, f64::min)
+    }
+
+    /// With a spinning mass, adds v × Ω_p at the current velocities to the accelerations (for
+    /// the next opening kick).
+    fn add_precession(&mut self) {
+        let Some(ext) = self.external.filter(|e| e.spin.is_some()) else {
+            return;
+        };
+        let p = &mut self.particles;
+        let kinds = p.kind.as_deref();
+        let (x, v) = (&p.x, &p.v);
+        p.a.par_iter_mut().enumerate().for_each(|(i, a)| {
+            if !kinds.is_some_and(|k| k[i].is_fixed()) {
+                let om = ext.precession(x[i].to_dvec3());
+                *a += external::from_dvec3::<V>(v[i].to_dvec3().cross(om));
+            }
+        });
     }
 
     /// At the first density pass: s = √(ε ρ) from the set-up's dust fractions.
@@ -660,7 +741,7 @@ impl<V: Vector> Simulation<V> {
         let eos = self.eos;
         let p = &mut self.particles;
         let u = p.u.as_deref();
-        let rho = &p.rho;
+        let (rho, x) = (&p.rho, &p.x);
         // With one-fluid dust the pressure is the gas's, at ρ_g = (1 − ε) ρ.
         let (dust_s, ns) = (p.dust_s.as_deref(), p.dust_species);
         let kinds = p.kind.as_deref();
@@ -680,7 +761,8 @@ impl<V: Vector> Simulation<V> {
                     }
                     None => rho[i],
                 };
-                let (pr, c) = eos.pressure_sound_speed(rho_gas, u.map_or(0.0, |u| u[i]));
+                let (pr, c) =
+                    eos.pressure_sound_speed(rho_gas, u.map_or(0.0, |u| u[i]), x[i].to_dvec3());
                 *pi = pr;
                 *ci = c;
             });
@@ -694,6 +776,7 @@ impl<V: Vector> Simulation<V> {
         self.wrap_positions();
         self.rebuild_tree();
         self.last = self.evaluate();
+        self.add_precession();
         self.initialised = true;
         self.history.push(self.diagnostics());
     }

@@ -96,6 +96,31 @@ fn two_fluid_dustybox_decays_exactly_for_stopping_times_above_and_below_the_step
 }
 
 #[test]
+fn two_fluid_epstein_drag_takes_its_stopping_time_from_the_gas() {
+    // Grains of ρ_grain s = 1e-3 in gas of ρ = 2 (both phases), c_s = 1: t_s = ρ_grain s /
+    // (ρ v_th) = 3.9e-4, below the step. A slow drift (0.01 c_s) keeps Kwok's correction at 1e-5.
+    let mut b = DustyBoxScene {
+        v_dust: 0.01,
+        ..DustyBoxScene::default()
+    };
+    b.gas.dust.method = DustMethod::TwoFluid;
+    b.gas.dust.drag = DragLaw::Epstein;
+    b.gas.dust.grain_size = vec![1e-3 / b.gas.dust.grain_density];
+    let v_th = (8.0 / (std::f64::consts::PI * 5.0 / 3.0)).sqrt();
+    let t_s = 1e-3 / (2.0 * v_th);
+    assert!((b.exact().stopping_time() / t_s - 1.0).abs() < 1e-12);
+    let exact = b.exact();
+    let mut sim = b.build_dim::<V1>().unwrap();
+    let mut worst = 0.0f64;
+    while sim.time < 5.0 * t_s {
+        sim.step(1.0);
+        let m = b.measure(&sim);
+        worst = worst.max(((m.v_dust - m.v_gas) / exact.delta_v(sim.time) - 1.0).abs());
+    }
+    assert!(worst < 1e-3, "{worst:e}");
+}
+
+#[test]
 fn the_implicit_drag_is_used_where_the_stopping_time_is_below_the_step() {
     let mut b = DustyBoxScene::default();
     b.gas.dust.method = DustMethod::TwoFluid;

@@ -7,6 +7,7 @@ mod dust;
 mod dusty_wave;
 mod kelvin_helmholtz;
 mod kernels;
+mod orbits;
 mod sedov;
 mod sod;
 mod threads;
