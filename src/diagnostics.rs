@@ -58,7 +58,8 @@ impl Diagnostics {
             d.kinetic += 0.5 * m * v.length_squared();
             // Only the gas holds thermal energy: a fraction 1 − ε of a one-fluid particle.
             let eps = one_fluid::total_fraction(p, i);
-            d.dust_mass += m * eps;
+            // One-fluid: the particle's dust share; two-fluid: a dust particle is all dust.
+            d.dust_mass += if p.is_dust(i) { m } else { m * eps };
             if let Some(u) = &p.u {
                 d.thermal += m * (1.0 - eps) * u[i];
             }

@@ -11,11 +11,14 @@
 //! stopping time from the drag law.
 //!
 //! **The update is analytic, so any t_s is stable.** Each pair's impulse over dt is the explicit
-//! one times φ(x) = (1 − e^{−x})/x with x = dt (R_a + R_j), where R_a = Σ_j m_j Q_aj is the rate at
-//! which a's velocity relaxes to its drag partners'. For a uniform mixture R_gas + R_dust is
-//! exactly 1/t_s, so the relative velocity decays as e^{−dt/t_s} for any dt (the dusty box is exact
-//! to round-off); elsewhere no particle's impulse exceeds a full relaxation, however long the
-//! step. Impulses come in equal and opposite pairs (momentum is conserved to round-off), and the
+//! one times φ(x) = (1 − e^{−x})/x with x = dt (R_a + R_j), where R_a is the fastest rate at which
+//! a's velocity relaxes to its drag partners': the largest eigenvalue of ν Σ_j m_j Q_aj r̂ r̂ᵀ.
+//! Among isotropic partners (a uniform mixture) that is Σ_j m_j Q_aj, and R_gas + R_dust is
+//! exactly 1/t_s, so the relative velocity decays as e^{−dt/t_s} for any dt (the dusty box is
+//! exact to round-off on a lattice); for a lone pair it is the pair's own rate ν Q (m_a + m_j),
+//! which its impulse then relaxes exactly. No particle's impulse exceeds a full relaxation along
+//! any direction, however long the step. (With the plain sum instead of the eigenvalue, a lone
+//! pair in 3D overshoots by ν: its relative velocity would flip and grow.) Impulses come in equal and opposite pairs (momentum is conserved to round-off), and the
 //! kinetic energy they remove, Σ_pairs J·(v̄_a − v̄_j) with v̄ the mean of the velocities before
 //! and after, is given to each gas particle from its own pairs, so energy is conserved to
 //! round-off too.
@@ -108,6 +111,32 @@ fn pair_q<V: Vector, K: KernelShape>(
     (k * d / (rho_gas * rho_dust), ts)
 }
 
+/// The largest eigenvalue of the symmetric 3×3 matrix (xx, yy, zz, xy, xz, yz), by the
+/// trigonometric closed form (Smith 1961).
+fn largest_eigenvalue(a: &[f64; 6]) -> f64 {
+    let [xx, yy, zz, xy, xz, yz] = *a;
+    let off = xy * xy + xz * xz + yz * yz;
+    if off == 0.0 {
+        return xx.max(yy).max(zz);
+    }
+    let q = (xx + yy + zz) / 3.0;
+    let p2 = (xx - q).powi(2) + (yy - q).powi(2) + (zz - q).powi(2) + 2.0 * off;
+    let p = (p2 / 6.0).sqrt();
+    // B = (A − qI)/p; r = det(B)/2.
+    let (bxx, byy, bzz, bxy, bxz, byz) = (
+        (xx - q) / p,
+        (yy - q) / p,
+        (zz - q) / p,
+        xy / p,
+        xz / p,
+        yz / p,
+    );
+    let det = bxx * (byy * bzz - byz * byz) - bxy * (bxy * bzz - byz * bxz)
+        + bxz * (bxy * byz - byy * bxz);
+    let phi = (0.5 * det).clamp(-1.0, 1.0).acos() / 3.0;
+    q + 2.0 * p * phi.cos()
+}
+
 /// φ(x) = (1 − e^{−x})/x, 1 at x = 0.
 #[inline(always)]
 fn relaxation(x: f64) -> f64 {
@@ -127,8 +156,8 @@ enum Pass {
 }
 
 /// The relaxation rates R of every particle, the shortest pair stopping time and the validity
-/// counts, at an evaluation (after the density pass and the EOS). Both half-step drag updates
-/// around it use these rates: the particles do not move between them.
+/// counts, from the particles as they are (positions, densities and sound speeds of the last
+/// evaluation, the current velocities). Each drag update computes them first.
 pub fn rates<V: Vector, K: KernelShape>(
     p: &mut Particles<V>,
     tree: &Tree<V>,
@@ -222,7 +251,8 @@ fn walk<V: Vector, K: KernelShape>(
                         }
                         let dust_i = kinds[i].is_dust();
                         s.cand.distances_squared(x[i], &mut s.r2);
-                        let mut sum_rate = 0.0;
+                        // Σ m Q r̂ r̂ᵀ: xx, yy, zz, xy, xz, yz.
+                        let mut tensor = [0.0f64; 6];
                         let mut dv = V::ZERO;
                         let mut heat = 0.0;
                         let mut partners = false;
@@ -245,7 +275,8 @@ fn walk<V: Vector, K: KernelShape>(
                                 continue;
                             }
                             // Every pair quantity is formed gas-first, so both sides compute
-                            // the same numbers bit for bit.
+                            // the same numbers (bit for bit away from periodic images, whose
+                            // offsets each side forms from its own position).
                             let (g, d) = if dust_i { (j, i) } else { (i, j) };
                             let r = r2.sqrt();
                             let dx_gd = if dust_i {
@@ -269,7 +300,15 @@ fn walk<V: Vector, K: KernelShape>(
                             let m_other = m[j];
                             match pass {
                                 Pass::Rate => {
-                                    sum_rate += m_other * q;
+                                    let w = m_other * q;
+                                    let c = |k: usize| if k < V::DIM { rhat[k] } else { 0.0 };
+                                    let (ex, ey, ez) = (c(0), c(1), c(2));
+                                    tensor[0] += w * ex * ex;
+                                    tensor[1] += w * ey * ey;
+                                    tensor[2] += w * ez * ez;
+                                    tensor[3] += w * ex * ey;
+                                    tensor[4] += w * ex * ez;
+                                    tensor[5] += w * ey * ez;
                                     t_min = t_min.min(ts);
                                     partners = true;
                                     unresolved |= !dust_i && h[i] > cs[i] * ts;
@@ -301,7 +340,7 @@ fn walk<V: Vector, K: KernelShape>(
                         unsafe {
                             match pass {
                                 Pass::Rate => {
-                                    rate_out.write(i, sum_rate);
+                                    rate_out.write(i, nu * largest_eigenvalue(&tensor));
                                     if !dust_i && partners {
                                         counted += 1;
                                         outside += usize::from(unresolved);
@@ -335,6 +374,82 @@ fn walk<V: Vector, K: KernelShape>(
 mod tests {
     use super::*;
     use phasma_render::{CubicM4, QuinticM6, WendlandC4};
+
+    #[test]
+    fn the_largest_eigenvalue_is_found() {
+        // diag(1, 2, 3) rotated: eigenvalues kept.
+        let (c, s) = (0.6f64, 0.8f64);
+        // R = rotation about z by θ (cos 0.6, sin 0.8): A = R diag(1, 2, 3) Rᵀ.
+        let xx = c * c * 1.0 + s * s * 2.0;
+        let yy = s * s * 1.0 + c * c * 2.0;
+        let xy = c * s * (1.0 - 2.0);
+        let l = largest_eigenvalue(&[xx, yy, 3.0, xy, 0.0, 0.0]);
+        assert!((l - 3.0).abs() < 1e-12, "{l}");
+        let l = largest_eigenvalue(&[xx, yy, 0.5, xy, 0.0, 0.0]);
+        assert!((l - 2.0).abs() < 1e-12, "{l}");
+        // A rank-one r̂ r̂ᵀ: 1.
+        let e = glam::DVec3::new(1.0, 2.0, -2.0) / 3.0;
+        let l = largest_eigenvalue(&[
+            e.x * e.x,
+            e.y * e.y,
+            e.z * e.z,
+            e.x * e.y,
+            e.x * e.z,
+            e.y * e.z,
+        ]);
+        assert!((l - 1.0).abs() < 1e-12, "{l}");
+    }
+
+    /// A lone gas–dust pair in 3D, kicked for a hundred stopping times: the relative velocity
+    /// along the pair relaxes towards zero without overshooting, momentum is kept, and the heat
+    /// is the kinetic energy lost.
+    #[test]
+    fn a_lone_pair_relaxes_without_overshoot_for_any_step() {
+        use crate::particles::ParticleKind;
+        use glam::DVec3;
+        let x = vec![DVec3::ZERO, DVec3::new(0.3, 0.4, 0.0)];
+        let mut p = Particles::new(x, vec![1.0, 0.5], vec![1.0, 1.0]);
+        p.kind = Some(vec![ParticleKind::Gas, ParticleKind::Dust]);
+        p.v = vec![DVec3::ZERO, DVec3::new(0.6, 0.8, 0.0)];
+        p.rho = vec![1.0, 1.0];
+        p.cs = vec![1.0, 0.0];
+        p.u = Some(vec![1.0, 0.0]);
+        let mut tree = Tree::new(8);
+        let order = tree.build(&p.x).to_vec();
+        let mut scratch = crate::particles::PermuteScratch::default();
+        p.permute(&order, &mut scratch);
+        tree.refit_hmax(&p.h);
+        let opts = DustOptions {
+            method: crate::dust::DustMethod::TwoFluid,
+            drag: crate::dust::DragLaw::ConstantTs,
+            stopping_time: vec![1e-3],
+            ..DustOptions::default()
+        };
+        let mut work = TwoFluidWork::default();
+        let energy = |p: &Particles<DVec3>| {
+            (0..2)
+                .map(|i| 0.5 * p.m[i] * p.v[i].length_squared() + p.m[i] * p.u.as_ref().unwrap()[i])
+                .sum::<f64>()
+        };
+        let (e0, p0) = (energy(&p), p.v[0] * p.m[0] + p.v[1] * p.m[1]);
+        let domain = Domain::open();
+        let g = (0..2).find(|&i| !p.is_dust(i)).unwrap();
+        let d = 1 - g;
+        for _ in 0..3 {
+            let before = (p.v[g] - p.v[d]).dot(p.x[g] - p.x[d]);
+            rates::<DVec3, CubicM4>(&mut p, &tree, &domain, &opts, 1.0, &mut work);
+            kick::<DVec3, CubicM4>(&mut p, &tree, &domain, &opts, 1.0, 0.1, &mut work);
+            let after = (p.v[g] - p.v[d]).dot(p.x[g] - p.x[d]);
+            // Towards zero, never past it.
+            assert!(
+                after * before >= 0.0 && after.abs() < 0.01 * before.abs(),
+                "{before} → {after}"
+            );
+        }
+        let p1 = p.v[0] * p.m[0] + p.v[1] * p.m[1];
+        assert!((p1 - p0).length() < 1e-15);
+        assert!((energy(&p) - e0).abs() < 1e-14, "{} {}", energy(&p), e0);
+    }
 
     /// ∫ D dV = 1 checked by an independent sum over a fine lattice in 2D.
     #[test]

@@ -175,6 +175,9 @@ pub struct MultigrainWave {
     pub amplitude: f64,
 }
 
+/// The amplitudes of a [`MultigrainWave`] at the last time asked for.
+pub type WaveCache = std::sync::Mutex<Option<(f64, Vec<Complex>)>>;
+
 /// The gas and every species at one point.
 #[derive(Clone, Debug, PartialEq)]
 pub struct MultigrainState {
@@ -261,23 +264,33 @@ impl MultigrainWave {
 
     /// The state at many points at one time (the exponential computed once).
     pub fn states(&self, xs: &[f64], t: f64) -> Vec<MultigrainState> {
-        let nd = self.dust.len();
         let amp = self.amplitudes(t);
-        let u0 = self.one().u0();
-        xs.iter()
-            .map(|&x| {
-                let (s, c) = (self.wavenumber * x).sin_cos();
-                let e = Complex::new(c, s);
-                let f = |i: usize| (amp[i] * e).re;
-                MultigrainState {
-                    rho_gas: self.rho_gas + f(0),
-                    v_gas: f(nd + 1),
-                    u: u0 + f(2 * nd + 2),
-                    rho_dust: (0..nd).map(|s| self.dust[s].0 + f(1 + s)).collect(),
-                    v_dust: (0..nd).map(|s| f(nd + 2 + s)).collect(),
-                }
-            })
-            .collect()
+        xs.iter().map(|&x| self.state_from(&amp, x)).collect()
+    }
+
+    /// The state at (x, t), keeping the last time's amplitudes in `cache` (for curves drawn
+    /// point by point).
+    pub fn state_cached(&self, cache: &WaveCache, x: f64, t: f64) -> MultigrainState {
+        let mut c = cache.lock().unwrap_or_else(|e| e.into_inner());
+        if c.as_ref().is_none_or(|(tc, _)| *tc != t) {
+            *c = Some((t, self.amplitudes(t)));
+        }
+        let (_, amp) = c.as_ref().expect("filled above");
+        self.state_from(amp, x)
+    }
+
+    fn state_from(&self, amp: &[Complex], x: f64) -> MultigrainState {
+        let nd = self.dust.len();
+        let (s, c) = (self.wavenumber * x).sin_cos();
+        let e = Complex::new(c, s);
+        let f = |i: usize| (amp[i] * e).re;
+        MultigrainState {
+            rho_gas: self.rho_gas + f(0),
+            v_gas: f(nd + 1),
+            u: self.one().u0() + f(2 * nd + 2),
+            rho_dust: (0..nd).map(|s| self.dust[s].0 + f(1 + s)).collect(),
+            v_dust: (0..nd).map(|s| f(nd + 2 + s)).collect(),
+        }
     }
 }
 

@@ -250,6 +250,11 @@ impl<V: Vector> Simulation<V> {
         if self.initialised {
             return Err("dust must be enabled before the first step".into());
         }
+        if self.timestep.timestepping == Timestepping::Individual {
+            return Err(Self::individual_refused(
+                "dust (a scene with a [dust] section)",
+            ));
+        }
         if options.method == DustMethod::TwoFluid {
             return self.enable_two_fluid(options);
         }
@@ -822,7 +827,7 @@ impl<V: Vector> Simulation<V> {
             if let (Some(s), Some(ds)) = (p.dust_s.as_mut(), p.dust_ds.as_ref()) {
                 s.par_iter_mut()
                     .zip(ds.par_iter())
-                    .for_each(|(s, &d)| *s = (*s + d * half).max(0.0));
+                    .for_each(|(s, &d)| *s = non_negative(*s + d * half));
             }
             // Predict h from ∇·v: d ln h/dt = (∇·v)/d.
             let d = V::DIM as f64;
@@ -895,7 +900,16 @@ impl<V: Vector> Simulation<V> {
     /// timesteps, one block: every particle takes its own steps until all are synchronised again.
     pub fn step(&mut self, t_stop: f64) -> StepReport {
         if self.timestep.timestepping == Timestepping::Individual {
-            return self.block(t_stop);
+            if self.dust.is_none() && self.external.is_none() {
+                return self.block(t_stop);
+            }
+            // `set_timestep` refuses this; the field was set directly. Say so, and go on with
+            // the global step, which does evolve the physics.
+            tracing::warn!(
+                "individual timesteps do not evolve dust or external forces yet: the global \
+                 step is used"
+            );
+            self.timestep.timestepping = Timestepping::Global;
         }
         self.particles.dt_next = None;
         self.initialise();
@@ -955,6 +969,17 @@ impl<V: Vector> Simulation<V> {
             particles.dust_s.is_some() && particles.dust_ds.is_some(),
             p.dust_s.is_some(),
         )?;
+        if self.two_fluid() {
+            let kinds = particles.kind.as_deref().unwrap_or(&[]);
+            let dust = kinds.iter().filter(|k| **k == ParticleKind::Dust).count();
+            let gas = kinds.iter().filter(|k| **k == ParticleKind::Gas).count();
+            if dust == 0 || gas == 0 {
+                return Err(format!(
+                    "the scene has two-fluid dust but the stored state has {gas} gas and {dust} \
+                     dust particles"
+                ));
+            }
+        }
         if particles.dust_species != p.dust_species {
             return Err(format!(
                 "the stored state has {} dust species but the scene's options {}",
@@ -1022,5 +1047,12 @@ impl<V: Vector> Simulation<V> {
 fn kick_dust(s: &mut [f64], from: &[f64], ds: &[f64], dt: f64) {
     s.par_iter_mut()
         .zip(from.par_iter().zip(ds.par_iter()))
-        .for_each(|(s, (&s0, &d))| *s = (s0 + d * dt).max(0.0));
+        .for_each(|(s, (&s0, &d))| *s = non_negative(s0 + d * dt));
+}
+
+/// x, or 0 where x < 0; NaN stays NaN (so that the run's check of non-finite values sees it,
+/// which `f64::max` would hide).
+#[inline(always)]
+fn non_negative(x: f64) -> f64 {
+    if x < 0.0 { 0.0 } else { x }
 }

@@ -104,7 +104,7 @@ impl DustyGas {
         v.real_list(
             "dust_to_gas",
             &mut self.dust_to_gas,
-            Range::NON_NEGATIVE,
+            Range::POSITIVE,
             crate::dust::MAX_SPECIES,
             "dust-to-gas ratio ρ_d/ρ_g of each grain species (one per entry of the drag law's list)",
         );
@@ -314,6 +314,12 @@ impl DustyBoxScene {
 
     pub fn build(&self) -> Result<AnySimulation, String> {
         self.gas.validate()?;
+        if self.gas.dust_to_gas.len() != 1 {
+            return Err(format!(
+                "dustybox: the exact solution is for one grain species, got {} (setup.dust_to_gas)",
+                self.gas.dust_to_gas.len()
+            ));
+        }
         match self.dim {
             1 => self.build_dim::<V1>().map(AnySimulation::One),
             2 => self.build_dim::<DVec2>().map(AnySimulation::Two),
@@ -746,14 +752,20 @@ impl crate::scenes::Scene for DustyWaveScene {
 
     fn exact_profile(&self, quantity: Quantity) -> Option<ExactProfile> {
         let exact = self.exact();
-        let at = move |x: f64, t: f64| exact.states(&[x], t).remove(0);
+        // The operator's exponential once per time, not once per point of the curve.
+        let cache = std::sync::Mutex::new(None);
+        let at = move |x: f64, t: f64| exact.state_cached(&cache, x, t);
+        // Two-fluid frames hold the gas particles: their density and velocity are the gas's.
+        let two_fluid = self.gas.two_fluid();
         let f: ExactProfile = match quantity {
             Quantity::GasDensity => Arc::new(move |x, t| at(x, t).rho_gas),
             Quantity::DustDensity => Arc::new(move |x, t| at(x, t).rho_dust.iter().sum()),
+            Quantity::Density if two_fluid => Arc::new(move |x, t| at(x, t).rho_gas),
             Quantity::Density => Arc::new(move |x, t| {
                 let s = at(x, t);
                 s.rho_gas + s.rho_dust.iter().sum::<f64>()
             }),
+            Quantity::Vx if two_fluid => Arc::new(move |x, t| at(x, t).v_gas),
             Quantity::Vx => Arc::new(move |x, t| {
                 let s = at(x, t);
                 let rho = s.rho_gas + s.rho_dust.iter().sum::<f64>();

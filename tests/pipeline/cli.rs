@@ -301,7 +301,7 @@ fn bad_dust_options_are_errors_naming_the_key() {
         ),
         (
             &["--set", "time.timestepping=\"individual\""],
-            "does not evolve dust yet",
+            "time.timestepping = \"individual\" does not evolve dust",
         ),
     ];
     for (sets, message) in cases {
