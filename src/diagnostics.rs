@@ -67,7 +67,12 @@ impl Diagnostics {
             d.momentum_scale += m * v.length();
             d.angular_momentum += p.x[i].cross3(v) * m;
         }
-        d.total_energy = d.kinetic + d.thermal + d.potential;
+        // What the central mass accreted still counts.
+        let acc = sim.accreted;
+        d.mass += acc.mass;
+        d.momentum += acc.momentum;
+        d.angular_momentum += acc.angular_momentum;
+        d.total_energy = d.kinetic + d.thermal + d.potential + acc.energy;
         d
     }
 

@@ -23,6 +23,9 @@ pub struct ExternalForces {
     pub spin: Option<DVec3>,
     /// C in the timestep dt < C √(|r|/|a_ext|) = C/Ω (the orbital frequency at the particle).
     pub timestep_factor: f64,
+    /// Particles closer than this to the mass are accreted: removed at the end of the step,
+    /// their mass, momentum and angular momentum counted as the mass's (0: none).
+    pub accretion_radius: f64,
 }
 
 impl Default for ExternalForces {
@@ -32,6 +35,7 @@ impl Default for ExternalForces {
             centre: DVec3::ZERO,
             spin: None,
             timestep_factor: 0.25,
+            accretion_radius: 0.0,
         }
     }
 }
@@ -55,6 +59,12 @@ impl ExternalForces {
             return Err(format!(
                 "external.timestep_factor must be in (0, 1], got {}",
                 self.timestep_factor
+            ));
+        }
+        if !(self.accretion_radius >= 0.0 && self.accretion_radius.is_finite()) {
+            return Err(format!(
+                "external.accretion_radius must be ≥ 0, got {}",
+                self.accretion_radius
             ));
         }
         if self.spin.is_some() && dim != 3 {

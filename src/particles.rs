@@ -114,7 +114,7 @@ fn gather_strided(arr: &mut Vec<f64>, order: &[u32], stride: usize, scratch: &mu
     if stride == 1 {
         return gather(arr, order, scratch);
     }
-    scratch.resize(arr.len(), 0.0);
+    scratch.resize(order.len() * stride, 0.0);
     scratch
         .par_chunks_mut(stride)
         .zip(order.par_iter())
@@ -206,6 +206,19 @@ impl<V: Vector> Particles<V> {
     /// `order` must be a permutation of 0..len.
     pub fn permute(&mut self, order: &[u32], scratch: &mut PermuteScratch<V>) {
         debug_assert_eq!(order.len(), self.len());
+        self.select(order, scratch);
+    }
+
+    /// Keeps only the particles for which `keep` is true (accreted ones go), in their order.
+    pub fn retain(&mut self, keep: &[bool]) {
+        let order: Vec<u32> = (0..self.len() as u32)
+            .filter(|&i| keep[i as usize])
+            .collect();
+        self.select(&order, &mut PermuteScratch::default());
+    }
+
+    /// `new[i] = old[order[i]]` for every array: a permutation, or a subset.
+    fn select(&mut self, order: &[u32], scratch: &mut PermuteScratch<V>) {
         let s = scratch;
         for arr in [&mut self.x, &mut self.v, &mut self.a] {
             gather(arr, order, &mut s.vectors);

@@ -98,6 +98,7 @@ pub fn built_in(name: &str) -> Option<Box<dyn Scene>> {
         "sod" => Some(Box::new(Sod::default())),
         "sedov" => Some(Box::new(Sedov::default())),
         "kelvin-helmholtz" | "kh" => Some(Box::new(KelvinHelmholtz::default())),
+        "disc" => Some(Box::new(crate::scenes::disc::DiscScene::default())),
         "dustybox" => Some(Box::new(dusty::DustyBoxScene::default())),
         "dustywave" => Some(Box::new(dusty::DustyWaveScene::default())),
         "dustyshock" => Some(Box::new(dusty::DustyShockScene::default())),

@@ -160,6 +160,7 @@ pub fn compute<V: Vector, K: KernelShape, const DUST: bool>(
     let du_out = du.as_deref_mut().map(DisjointSlice::new);
     let vsig_out = DisjointSlice::new(vsig);
     let beta = shock.beta;
+    let disc_viscosity = shock.disc_viscosity;
     let alpha_u = shock.alpha_u;
 
     let leaves = active.map_or(&tree.leaves[..], |a| a.leaves);
@@ -269,10 +270,15 @@ pub fn compute<V: Vector, K: KernelShape, const DUST: bool>(
                                 let c_courant = if pair_courant { ci.max(nb.cs) } else { ci };
                                 vsig_max = vsig_max.max(c_courant - beta * approach);
                                 // (P + q)/(ρ²Ω) with q/(ρ²Ω) = −½ v_sig proj⁻ / (ρ Ω), times F.
-                                let ga =
-                                    (me.pro2 - 0.5 * vsig_a * approach * me.inv_rho_omega) * fa;
-                                let gb =
-                                    (nb.pro2 - 0.5 * vsig_b * approach * nb.inv_rho_omega) * fb;
+                                // The q term's velocity factor: proj⁻ (shocks), or for discs the
+                                // whole proj times h/r (receding pairs too: a shear viscosity).
+                                let (wa, wb) = if disc_viscosity {
+                                    (proj * rinv / me.inv_h, proj * rinv / nb.inv_h)
+                                } else {
+                                    (approach, approach)
+                                };
+                                let ga = (me.pro2 - 0.5 * vsig_a * wa * me.inv_rho_omega) * fa;
+                                let gb = (nb.pro2 - 0.5 * vsig_b * wb * nb.inv_rho_omega) * fb;
                                 acc -= dx * (nb.m * (ga + gb) * rinv);
                                 if DUST {
                                     let d = dust.expect("checked above");

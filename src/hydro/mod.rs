@@ -55,6 +55,10 @@ pub struct ShockCapturing {
     pub decay: f64,
     /// Where the switch's d(∇·v)/dt comes from.
     pub divv_rate: DivvRate,
+    /// The viscosity of discs (Lodato & Price 2010; PHANTOM's `DISC_VISCOSITY`): applied to
+    /// receding pairs as well as approaching ones, with the q term scaled by h/r, so that it acts
+    /// as a shear viscosity ν = α_AV c_s h/10 — an α-disc with α_SS = α_AV ⟨h⟩/(10 H).
+    pub disc_viscosity: bool,
 }
 
 impl Default for ShockCapturing {
@@ -66,6 +70,7 @@ impl Default for ShockCapturing {
             alpha_u: 1.0,
             decay: 0.1,
             divv_rate: DivvRate::SuccessiveSteps,
+            disc_viscosity: false,
         }
     }
 }

@@ -79,6 +79,20 @@ pub struct StepState {
     pub dt_next: f64,
     /// The last step's length, for the switch's d(∇·v)/dt (none before the first step).
     pub dt_switch: Option<f64>,
+    /// What the central mass has accreted so far.
+    pub accreted: Accreted,
+}
+
+/// Mass, momentum, angular momentum and energy (kinetic, thermal and potential) that particles
+/// carried into the central mass's accretion radius: the diagnostics add them back, so that
+/// the totals are still conserved.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Accreted {
+    pub mass: f64,
+    pub momentum: glam::DVec3,
+    pub angular_momentum: glam::DVec3,
+    pub energy: f64,
+    pub count: u64,
 }
 
 /// A running simulation: particles, domain, physics options and the integrator's state.
@@ -119,6 +133,8 @@ pub struct Simulation<V: Vector> {
     /// A central point mass (and its spin), when the scene has one (see
     /// [`Simulation::set_external`]).
     external: Option<ExternalForces>,
+    /// What it has accreted.
+    pub accreted: Accreted,
     initialised: bool,
 }
 
@@ -232,6 +248,7 @@ impl<V: Vector> Simulation<V> {
             block_state: individual::BlockState::default(),
             dust: None,
             external: None,
+            accreted: Accreted::default(),
             initialised: false,
         })
     }
@@ -623,6 +640,40 @@ impl<V: Vector> Simulation<V> {
             .reduce(|| f64::INFINITY, f64::min)
     }
 
+    /// Removes the free particles inside the central mass's accretion radius, adding what they
+    /// carried to [`Simulation::accreted`].
+    fn accrete(&mut self) {
+        let Some(ext) = self.external.filter(|e| e.accretion_radius > 0.0) else {
+            return;
+        };
+        let r2 = ext.accretion_radius * ext.accretion_radius;
+        let p = &self.particles;
+        let keep: Vec<bool> = (0..p.len())
+            .into_par_iter()
+            .map(|i| p.is_fixed(i) || (p.x[i].to_dvec3() - ext.centre).length_squared() >= r2)
+            .collect();
+        if keep.iter().all(|&k| k) {
+            return;
+        }
+        let a = &mut self.accreted;
+        for i in (0..p.len()).filter(|&i| !keep[i]) {
+            let (m, x, v) = (p.m[i], p.x[i].to_dvec3(), p.v[i].to_dvec3());
+            let eps = one_fluid::total_fraction(p, i);
+            let u = p.u.as_ref().map_or(0.0, |u| u[i]) * (1.0 - eps);
+            a.mass += m;
+            a.momentum += v * m;
+            a.angular_momentum += x.cross(v) * m;
+            a.energy += m * (0.5 * v.length_squared() + u + ext.gravity(x).1);
+            a.count += 1;
+        }
+        self.particles.retain(&keep);
+        if self.two_fluid() {
+            // The next step opens with a drag update on the tree of the particles as they are.
+            self.rebuild_tree();
+            self.tree.refit_hmax(&self.particles.h);
+        }
+    }
+
     /// With a spinning mass, adds v × Ω_p at the current velocities to the accelerations (for
     /// the next opening kick).
     fn add_precession(&mut self) {
@@ -887,6 +938,7 @@ impl<V: Vector> Simulation<V> {
         }
         report.velocity_iterations = iterations;
         self.drag_kick(half);
+        self.accrete();
         self.time += dt;
         self.steps += 1;
         report.substeps = 1;
@@ -943,6 +995,7 @@ impl<V: Vector> Simulation<V> {
             steps: self.steps,
             dt_next: self.dt_next,
             dt_switch: self.dt_switch,
+            accreted: self.accreted,
         }
     }
 
@@ -1030,6 +1083,7 @@ impl<V: Vector> Simulation<V> {
         self.steps = state.steps;
         self.dt_next = state.dt_next;
         self.dt_switch = state.dt_switch;
+        self.accreted = state.accreted;
         self.initialised = true;
         self.history.clear();
         self.history.push(self.diagnostics());

@@ -238,6 +238,23 @@ fn write_file<V: Vector>(path: &Path, data: &SnapshotData<V>) -> Result<(), Stri
             .and_then(|a| a.write_scalar(&value))
             .map_err(e(name))?;
     }
+    let acc = h.state.accreted;
+    let accreted = [
+        acc.mass,
+        acc.momentum.x,
+        acc.momentum.y,
+        acc.momentum.z,
+        acc.angular_momentum.x,
+        acc.angular_momentum.y,
+        acc.angular_momentum.z,
+        acc.energy,
+        acc.count as f64,
+    ];
+    ours.new_attr::<f64>()
+        .shape(accreted.len())
+        .create("Accreted")
+        .and_then(|a| a.write_raw(&accreted[..]))
+        .map_err(e("Accreted"))?;
     let integers = [
         ("Step", h.state.steps),
         ("Dimension", V::DIM as u64),
@@ -374,6 +391,28 @@ pub fn read_header(path: &Path) -> Result<SnapshotHeader, String> {
             .map_err(e(&format!("attribute /Phasma/{name}")))
     };
     let dt_switch = real("DtSwitch")?;
+    // Mass, momentum, angular momentum, energy and count accreted by a central mass (absent in
+    // older snapshots: none).
+    let accreted = match ours.attr("Accreted") {
+        Ok(a) => {
+            let v: Vec<f64> = a.read_raw().map_err(e("attribute /Phasma/Accreted"))?;
+            if v.len() != 9 {
+                return Err(format!(
+                    "{}: /Phasma/Accreted has {} values, expected 9",
+                    path.display(),
+                    v.len()
+                ));
+            }
+            crate::integrate::Accreted {
+                mass: v[0],
+                momentum: glam::DVec3::new(v[1], v[2], v[3]),
+                angular_momentum: glam::DVec3::new(v[4], v[5], v[6]),
+                energy: v[7],
+                count: v[8] as u64,
+            }
+        }
+        Err(_) => crate::integrate::Accreted::default(),
+    };
     Ok(SnapshotHeader {
         dimension: int("Dimension")? as usize,
         time: real("Time")?,
@@ -386,6 +425,7 @@ pub fn read_header(path: &Path) -> Result<SnapshotHeader, String> {
             } else {
                 Some(dt_switch)
             },
+            accreted,
         },
         scene_name: text("Scene")?,
         run_name: text("RunName")?,

@@ -1,6 +1,7 @@
 //! Built-in scenes: initial conditions, their parameters and (where one exists) the analytic
 //! solution they are compared with. One file per scene.
 
+pub mod disc;
 pub mod dusty;
 pub mod kelvin_helmholtz;
 pub mod sedov;
@@ -156,6 +157,12 @@ pub fn visit_physics(p: Physics<'_>, v: &mut Visitor) {
                 ],
                 "the switch's d(∇·v)/dt: from successive steps, or from ∇·a (9% dearer, more accurate)",
             );
+            v.flag(
+                "disc_viscosity",
+                &mut s.disc_viscosity,
+                "discs: viscosity on receding pairs too, scaled by h/r (a shear viscosity with \
+                 α_SS = α ⟨h⟩/(10 H), Lodato & Price 2010)",
+            );
         },
     );
     v.section(
@@ -237,6 +244,10 @@ pub const BUILT_IN: &[(&str, &str)] = &[
     (
         "kelvin-helmholtz",
         "Kelvin–Helmholtz instability, 2D periodic, Robertson et al. (2010) smoothed interfaces",
+    ),
+    (
+        "disc",
+        "accretion disc around a star: Σ ∝ R^(−p), locally isothermal, α_SS disc viscosity, 3D",
     ),
     (
         "dustybox",

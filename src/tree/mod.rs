@@ -112,6 +112,11 @@ impl<V: Vector> Tree<V> {
         if !canonical {
             self.order.clear();
             self.order.extend(0..n as u32);
+            // Unique ids that are not 0..n (after accretion removed some): sorted by id all the
+            // same, so the tree still depends on positions and ids only.
+            if let Some(ids) = ids.filter(|ids| ids.len() == n) {
+                self.order.par_sort_unstable_by_key(|&i| ids[i as usize]);
+            }
         }
         let total = subtree_nodes(n.max(1), self.leaf_size);
         self.nodes.clear();

@@ -3,6 +3,7 @@
 
 mod common;
 mod density;
+mod disc;
 mod dust;
 mod dusty_wave;
 mod kelvin_helmholtz;

@@ -1,0 +1,90 @@
+//! The disc set-up (`scenes::disc`): the requested surface density and vertical profile, orbits
+//! in radial balance with gravity and pressure, and a disc that keeps its profile while it
+//! orbits.
+
+use glam::DVec3;
+use phasma::integrate::Simulation;
+use phasma::scenes::disc::DiscScene;
+
+fn small(n: usize) -> DiscScene {
+    DiscScene {
+        n,
+        ..DiscScene::default()
+    }
+}
+
+#[test]
+fn the_disc_setup_has_the_requested_profiles_and_is_in_radial_balance() {
+    let d = small(20_000);
+    let mut sim = d.build_3d().unwrap();
+    // Σ in annuli against the profile asked for: the quiet placement puts each annulus's
+    // share of mass to within a particle or two.
+    let dev = d.sigma_deviation(&sim);
+    assert!(dev < 0.01, "Σ deviates by {dev:.3e} on average");
+    // Vertical: the mass-weighted rms of z/H is 1.
+    let p = &sim.particles;
+    let (mut sum, mut m) = (0.0, 0.0);
+    for i in 0..p.len() {
+        let x = p.x[i];
+        let r = (x.x * x.x + x.y * x.y).sqrt();
+        if r > 0.5 && r < 2.0 {
+            let zh = x.z / d.scale_height(r);
+            sum += p.m[i] * zh * zh;
+            m += p.m[i];
+        }
+    }
+    let rms = (sum / m).sqrt();
+    assert!((rms - 1.0).abs() < 0.01, "rms z/H = {rms}");
+    // Radial balance at the first evaluation: a_R against −v_φ²/R, relative to the star's pull,
+    // over the bulk of the disc (the SPH pressure gradient of 20 000 particles is noisy at the
+    // particle level; its mean in annuli is what the orbits feel).
+    sim.initialise();
+    let p = &sim.particles;
+    let bins = 10;
+    let mut num = vec![0.0; bins];
+    let mut den = vec![0.0; bins];
+    for i in 0..p.len() {
+        let x = p.x[i];
+        let r = (x.x * x.x + x.y * x.y).sqrt();
+        if !(0.6..2.0).contains(&r) {
+            continue;
+        }
+        let k = ((r - 0.6) / 1.4 * bins as f64) as usize;
+        let rhat = DVec3::new(x.x / r, x.y / r, 0.0);
+        let a_r = p.a[i].dot(rhat);
+        let v = p.v[i];
+        let vphi2 = (v.x * x.y - v.y * x.x).powi(2) / (r * r);
+        num[k] += p.m[i] * (a_r + vphi2 / r);
+        den[k] += p.m[i] * d.gm / (r * r);
+    }
+    let worst = (0..bins)
+        .map(|k| (num[k] / den[k]).abs())
+        .fold(0.0, f64::max);
+    eprintln!("disc set-up: Σ {dev:.2e}, rms z/H {rms:.4}, radial imbalance {worst:.2e}");
+    assert!(
+        worst < 5e-3,
+        "annulus-mean radial imbalance {worst:e} of GM/R²"
+    );
+}
+
+#[test]
+fn a_disc_keeps_its_surface_density_over_an_orbit() {
+    let d = small(10_000);
+    let mut sim: Simulation<DVec3> = d.build_3d().unwrap();
+    sim.run_until(d.period(), |_, _| {});
+    let dev = d.sigma_deviation(&sim);
+    let accreted = sim.accreted.count;
+    eprintln!(
+        "disc of 10 000 after one orbit at R_0: Σ deviates by {dev:.3e}, {accreted} accreted, {} \
+         steps",
+        sim.steps
+    );
+    // Inside 2.5 R_in the tapered inner edge, a few particles across, drains towards the
+    // accretion radius (Σ down to a fifth within 0.45 after seven inner orbits): the measure
+    // keeps to 2.5 R_in ... 0.8 R_out.
+    assert!(dev < 0.05, "Σ deviates by {dev:.3e}");
+    // Mass is gas plus accreted.
+    let (first, last) = (sim.history[0], *sim.history.last().unwrap());
+    let dm = (last.mass - first.mass).abs() / first.mass;
+    assert!(dm < 1e-13, "mass changed by {dm:e}");
+}
