@@ -21,6 +21,22 @@ pub enum ParticleKind {
     DustBoundary = 8,
 }
 
+/// Kinds for `n` particles along a 1D tube whose first and last `layers` are fixed walls
+/// (none when `layers` is 0).
+pub fn tube_walls(n: usize, layers: usize) -> Option<Vec<ParticleKind>> {
+    (layers > 0).then(|| {
+        (0..n)
+            .map(|i| {
+                if i < layers || i + layers >= n {
+                    ParticleKind::Boundary
+                } else {
+                    ParticleKind::Gas
+                }
+            })
+            .collect()
+    })
+}
+
 impl ParticleKind {
     /// Never moved.
     #[inline(always)]

@@ -884,19 +884,7 @@ impl DustyShockScene {
             .collect();
         let mut p = Particles::new(x, vec![m; n], h);
         let nb = self.boundary_layers;
-        if nb > 0 {
-            p.kind = Some(
-                (0..n)
-                    .map(|i| {
-                        if i < nb || i >= n - nb {
-                            ParticleKind::Boundary
-                        } else {
-                            ParticleKind::Gas
-                        }
-                    })
-                    .collect(),
-            );
-        }
+        p.kind = crate::particles::tube_walls(n, nb);
         p
     }
 

@@ -154,19 +154,7 @@ impl Sod {
                 .map(|i| eos.u_from_pressure(side(i).0, side(i).1))
                 .collect(),
         );
-        if nb > 0 {
-            p.kind = Some(
-                (0..n)
-                    .map(|i| {
-                        if i < nb || i >= n - nb {
-                            ParticleKind::Boundary
-                        } else {
-                            ParticleKind::Gas
-                        }
-                    })
-                    .collect(),
-            );
-        }
+        p.kind = crate::particles::tube_walls(n, nb);
         Simulation::new(p, Domain::open(), hydro, eos)
     }
 
