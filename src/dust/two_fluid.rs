@@ -41,6 +41,8 @@ use rayon::prelude::*;
 pub struct DragScratch<V: Vector> {
     stack: Vec<u32>,
     cand: Candidates<V>,
+    /// The leaf's free candidates split by kind: gas, dust (each particle looks at the other).
+    split: [Candidates<V>; 2],
     r2: Vec<f64>,
 }
 
@@ -51,6 +53,8 @@ pub struct TwoFluidWork<V: Vector> {
     rate: Vec<f64>,
     /// Velocities before the drag.
     v_old: Vec<V>,
+    /// Each leaf's drag partners, from the last rate walk.
+    leaves: Vec<LeafPartners<V>>,
     pub scratch: PerThread<DragScratch<V>>,
     /// The shortest stopping time of any gas–dust pair at the last evaluation.
     pub t_s_min: f64,
@@ -147,17 +151,28 @@ fn relaxation(x: f64) -> f64 {
     }
 }
 
-/// Which pass a leaf walk is doing.
-#[derive(Clone, Copy, PartialEq, Eq)]
-enum Pass {
-    Rate,
-    Kick,
-    Heat,
+/// One drag partner of a particle: its index, Q, and the gas-minus-dust separation (periodic
+/// image applied).
+#[derive(Clone, Copy, Debug, Default)]
+struct Partner<V: Vector> {
+    j: u32,
+    q: f64,
+    sep: V,
+}
+
+/// The drag partners of one leaf's particles, found by the rate walk and used again by the
+/// kick and the heat (no second or third tree walk, no second pair law).
+#[derive(Clone, Debug, Default)]
+pub struct LeafPartners<V: Vector> {
+    /// Particle k of the leaf has partners[starts[k]..starts[k + 1]].
+    starts: Vec<u32>,
+    partners: Vec<Partner<V>>,
 }
 
 /// The relaxation rates R of every particle, the shortest pair stopping time and the validity
 /// counts, from the particles as they are (positions, densities and sound speeds of the last
-/// evaluation, the current velocities). Each drag update computes them first.
+/// evaluation, the current velocities), and each particle's drag partners for [`kick`]. Each
+/// drag update computes them first.
 pub fn rates<V: Vector, K: KernelShape>(
     p: &mut Particles<V>,
     tree: &Tree<V>,
@@ -166,208 +181,215 @@ pub fn rates<V: Vector, K: KernelShape>(
     gamma: f64,
     work: &mut TwoFluidWork<V>,
 ) {
-    walk::<V, K>(p, tree, domain, opts, gamma, 0.0, work, &[Pass::Rate]);
-}
-
-/// Applies the drag for `dt` with the rates of the last evaluation: the velocities of gas and
-/// dust, and the heat into the gas's u.
-#[allow(clippy::too_many_arguments)]
-pub fn kick<V: Vector, K: KernelShape>(
-    p: &mut Particles<V>,
-    tree: &Tree<V>,
-    domain: &Domain<V>,
-    opts: &DustOptions,
-    gamma: f64,
-    dt: f64,
-    work: &mut TwoFluidWork<V>,
-) {
-    walk::<V, K>(
-        p,
-        tree,
-        domain,
-        opts,
-        gamma,
-        dt,
-        work,
-        &[Pass::Kick, Pass::Heat],
-    );
-}
-
-#[allow(clippy::too_many_arguments)]
-fn walk<V: Vector, K: KernelShape>(
-    p: &mut Particles<V>,
-    tree: &Tree<V>,
-    domain: &Domain<V>,
-    opts: &DustOptions,
-    gamma: f64,
-    dt: f64,
-    work: &mut TwoFluidWork<V>,
-    passes: &[Pass],
-) {
     let n = p.len();
     work.scratch.ensure();
     work.rate.resize(n, 0.0);
-    work.v_old.clear();
-    work.v_old.extend_from_slice(&p.v);
+    work.leaves
+        .resize_with(tree.leaves.len(), LeafPartners::default);
     let norm = drag_norm::<K>(V::DIM);
     let nu = V::DIM as f64;
     let kinds = p
         .kind
         .as_deref()
         .expect("two-fluid dust has particle kinds");
-    // Rates; or the kick from the old velocities, then the heat from old and new.
-    for &pass in passes {
-        if pass == Pass::Heat && p.u.is_none() {
-            break;
-        }
-        let rate_out = DisjointSlice::new(&mut work.rate);
-        let v_out = DisjointSlice::new(&mut p.v);
-        let u_out = p.u.as_deref_mut().map(DisjointSlice::new);
-        let (x, h, m, rho, cs) = (&p.x[..], &p.h[..], &p.m[..], &p.rho[..], &p.cs[..]);
-        let v_old = &work.v_old[..];
-        let (t_min, outside, counted) = tree
-            .leaves
-            .par_iter()
-            .map(|&leaf| {
-                work.scratch.with(|s| {
-                    let node = &tree.nodes[leaf as usize];
-                    let (start, end) = (node.start as usize, node.end as usize);
-                    let mut t_min = f64::INFINITY;
-                    let (mut outside, mut counted) = (0usize, 0usize);
-                    tree.gather_scatter(
-                        x,
-                        h,
-                        domain,
-                        node.centre,
-                        node.half,
-                        K::RADIUS * node.hmax,
-                        K::RADIUS,
-                        &mut s.stack,
-                        &mut s.cand,
-                    );
-                    for i in start..end {
-                        if kinds[i].is_fixed() {
+    let (x, h, m, rho, cs, v) = (
+        &p.x[..],
+        &p.h[..],
+        &p.m[..],
+        &p.rho[..],
+        &p.cs[..],
+        &p.v[..],
+    );
+    let rate_out = DisjointSlice::new(&mut work.rate);
+    let scratch = &work.scratch;
+    let (t_min, outside, counted) = work
+        .leaves
+        .par_iter_mut()
+        .zip(tree.leaves.par_iter())
+        .map(|(cache, &leaf)| {
+            scratch.with(|s| {
+                let node = &tree.nodes[leaf as usize];
+                let (start, end) = (node.start as usize, node.end as usize);
+                let mut t_min = f64::INFINITY;
+                let (mut outside, mut counted) = (0usize, 0usize);
+                cache.starts.clear();
+                cache.partners.clear();
+                tree.gather_scatter(
+                    x,
+                    h,
+                    domain,
+                    node.centre,
+                    node.half,
+                    K::RADIUS * node.hmax,
+                    K::RADIUS,
+                    &mut s.stack,
+                    &mut s.cand,
+                );
+                for part in &mut s.split {
+                    part.clear();
+                }
+                for k in 0..s.cand.len() {
+                    let j = s.cand.index[k];
+                    let kind = kinds[j as usize];
+                    if !kind.is_fixed() {
+                        s.split[usize::from(kind.is_dust())].push(s.cand.position(k), j);
+                    }
+                }
+                for i in start..end {
+                    cache.starts.push(cache.partners.len() as u32);
+                    if kinds[i].is_fixed() {
+                        // SAFETY: this leaf owns i.
+                        unsafe { rate_out.write(i, 0.0) };
+                        continue;
+                    }
+                    let dust_i = kinds[i].is_dust();
+                    let other = &s.split[usize::from(!dust_i)];
+                    other.distances_squared(x[i], &mut s.r2);
+                    // Σ m Q r̂ r̂ᵀ: xx, yy, zz, xy, xz, yz.
+                    let mut tensor = [0.0f64; 6];
+                    let mut unresolved = false;
+                    for (k, &r2) in s.r2.iter().enumerate() {
+                        let j = other.index[k] as usize;
+                        let hmax = h[i].max(h[j]);
+                        let reach = K::RADIUS * hmax;
+                        if !(r2 < reach * reach && r2 > 0.0) {
                             continue;
                         }
-                        let dust_i = kinds[i].is_dust();
-                        s.cand.distances_squared(x[i], &mut s.r2);
-                        // Σ m Q r̂ r̂ᵀ: xx, yy, zz, xy, xz, yz.
-                        let mut tensor = [0.0f64; 6];
-                        let mut dv = V::ZERO;
-                        let mut heat = 0.0;
-                        let mut partners = false;
-                        let mut unresolved = false;
-                        // SAFETY (all DisjointSlice reads of others' rates): the rate pass is
-                        // finished before the kick reads them; writes are to this leaf's own.
-                        let rate_i = if pass == Pass::Rate {
-                            0.0
+                        // Every pair quantity is formed gas-first, so both sides compute the
+                        // same numbers (bit for bit away from periodic images, whose offsets
+                        // each side forms from its own position).
+                        let (g, d) = if dust_i { (j, i) } else { (i, j) };
+                        let sep = if dust_i {
+                            other.position(k) - x[i]
                         } else {
-                            unsafe { rate_out.get(i) }
+                            x[i] - other.position(k)
                         };
-                        for (k, &r2) in s.r2.iter().enumerate() {
-                            let j = s.cand.index[k] as usize;
-                            if kinds[j].is_dust() == dust_i || kinds[j].is_fixed() {
-                                continue;
-                            }
-                            let hmax = h[i].max(h[j]);
-                            let reach = K::RADIUS * hmax;
-                            if !(r2 < reach * reach && r2 > 0.0) {
-                                continue;
-                            }
-                            // Every pair quantity is formed gas-first, so both sides compute
-                            // the same numbers (bit for bit away from periodic images, whose
-                            // offsets each side forms from its own position).
-                            let (g, d) = if dust_i { (j, i) } else { (i, j) };
-                            let r = r2.sqrt();
-                            let dx_gd = if dust_i {
-                                s.cand.position(k) - x[i]
-                            } else {
-                                x[i] - s.cand.position(k)
-                            };
-                            let rhat = dx_gd * (1.0 / r);
-                            let dv_gd = v_old[g] - v_old[d];
-                            let (q, ts) = pair_q::<V, K>(
-                                opts,
-                                gamma,
-                                norm,
-                                r,
-                                hmax,
-                                rho[g],
-                                rho[d],
-                                cs[g],
-                                dv_gd.length_squared(),
-                            );
-                            let m_other = m[j];
-                            match pass {
-                                Pass::Rate => {
-                                    let w = m_other * q;
-                                    let c = |k: usize| if k < V::DIM { rhat[k] } else { 0.0 };
-                                    let (ex, ey, ez) = (c(0), c(1), c(2));
-                                    tensor[0] += w * ex * ex;
-                                    tensor[1] += w * ey * ey;
-                                    tensor[2] += w * ez * ez;
-                                    tensor[3] += w * ex * ey;
-                                    tensor[4] += w * ex * ez;
-                                    tensor[5] += w * ey * ez;
-                                    t_min = t_min.min(ts);
-                                    partners = true;
-                                    unresolved |= !dust_i && h[i] > cs[i] * ts;
-                                }
-                                Pass::Kick | Pass::Heat => {
-                                    let rate_j = unsafe { rate_out.get(j) };
-                                    let (rg, rd) = if dust_i {
-                                        (rate_j, rate_i)
-                                    } else {
-                                        (rate_i, rate_j)
-                                    };
-                                    let x_rel = dt * (rg + rd);
-                                    // Impulse per unit mass of the gas particle's partner, along r̂.
-                                    let jr = -dt * nu * q * relaxation(x_rel) * dv_gd.dot(rhat);
-                                    // Gas: J/m_g = m_d jr r̂; dust: −J/m_d = −m_g jr r̂.
-                                    let sign = if dust_i { -1.0 } else { 1.0 };
-                                    if pass == Pass::Kick {
-                                        dv += rhat * (sign * m_other * jr);
-                                    } else {
-                                        // −J·(v̄_g − v̄_d)/m_g, J = m_g m_d jr r̂.
-                                        let vbar_g = (v_old[g] + unsafe { v_out.get(g) }) * 0.5;
-                                        let vbar_d = (v_old[d] + unsafe { v_out.get(d) }) * 0.5;
-                                        heat -= m_other * jr * rhat.dot(vbar_g - vbar_d);
-                                    }
-                                }
-                            }
-                        }
-                        // SAFETY: this leaf owns i.
-                        unsafe {
-                            match pass {
-                                Pass::Rate => {
-                                    rate_out.write(i, nu * largest_eigenvalue(&tensor));
-                                    if !dust_i && partners {
-                                        counted += 1;
-                                        outside += usize::from(unresolved);
-                                    }
-                                }
-                                Pass::Kick => v_out.write(i, v_old[i] + dv),
-                                Pass::Heat => {
-                                    if let (false, Some(u)) = (dust_i, &u_out) {
-                                        u.write(i, u.get(i) + heat);
-                                    }
-                                }
-                            }
-                        }
+                        let r = r2.sqrt();
+                        let (q, ts) = pair_q::<V, K>(
+                            opts,
+                            gamma,
+                            norm,
+                            r,
+                            hmax,
+                            rho[g],
+                            rho[d],
+                            cs[g],
+                            (v[g] - v[d]).length_squared(),
+                        );
+                        let w = m[j] * q;
+                        let rhat = sep * (1.0 / r);
+                        let c = |k: usize| if k < V::DIM { rhat[k] } else { 0.0 };
+                        let (ex, ey, ez) = (c(0), c(1), c(2));
+                        tensor[0] += w * ex * ex;
+                        tensor[1] += w * ey * ey;
+                        tensor[2] += w * ez * ez;
+                        tensor[3] += w * ex * ey;
+                        tensor[4] += w * ex * ez;
+                        tensor[5] += w * ey * ez;
+                        t_min = t_min.min(ts);
+                        unresolved |= !dust_i && h[i] > cs[i] * ts;
+                        cache.partners.push(Partner {
+                            j: j as u32,
+                            q,
+                            sep,
+                        });
                     }
-                    (t_min, outside, counted)
-                })
+                    // SAFETY: this leaf owns i.
+                    unsafe { rate_out.write(i, nu * largest_eigenvalue(&tensor)) };
+                    if !dust_i && cache.partners.len() > *cache.starts.last().unwrap() as usize {
+                        counted += 1;
+                        outside += usize::from(unresolved);
+                    }
+                }
+                cache.starts.push(cache.partners.len() as u32);
+                (t_min, outside, counted)
             })
-            .reduce(
-                || (f64::INFINITY, 0, 0),
-                |a, b| (a.0.min(b.0), a.1 + b.1, a.2 + b.2),
-            );
-        if pass == Pass::Rate {
-            work.outside = outside;
-            work.counted = counted;
-            work.t_s_min = t_min;
-        }
+        })
+        .reduce(
+            || (f64::INFINITY, 0, 0),
+            |a, b| (a.0.min(b.0), a.1 + b.1, a.2 + b.2),
+        );
+    work.outside = outside;
+    work.counted = counted;
+    work.t_s_min = t_min;
+}
+
+/// Applies the drag for `dt` with the rates and partners of the last [`rates`]: the velocities
+/// of gas and dust, then the heat into the gas's u (from the velocities before and after).
+pub fn kick<V: Vector>(p: &mut Particles<V>, tree: &Tree<V>, dt: f64, work: &mut TwoFluidWork<V>) {
+    let nu = V::DIM as f64;
+    work.v_old.clear();
+    work.v_old.extend_from_slice(&p.v);
+    let kinds = p
+        .kind
+        .as_deref()
+        .expect("two-fluid dust has particle kinds");
+    let (rate, v_old, m) = (&work.rate[..], &work.v_old[..], &p.m[..]);
+    // The impulse per unit mass of the gas particle's partner along r̂: −dt ν Q φ (v_gd · r̂).
+    let impulse = |g: usize, d: usize, e: &Partner<V>| -> (V, f64) {
+        let r = e.sep.length();
+        let rhat = e.sep * (1.0 / r);
+        let jr =
+            -dt * nu * e.q * relaxation(dt * (rate[g] + rate[d])) * (v_old[g] - v_old[d]).dot(rhat);
+        (rhat, jr)
+    };
+    let pairs = |i: usize, dust_i: bool, e: &Partner<V>| {
+        let j = e.j as usize;
+        if dust_i { (j, i) } else { (i, j) }
+    };
+    {
+        let v_out = DisjointSlice::new(&mut p.v);
+        work.leaves
+            .par_iter()
+            .zip(tree.leaves.par_iter())
+            .for_each(|(cache, &leaf)| {
+                let node = &tree.nodes[leaf as usize];
+                for (k, i) in (node.start as usize..node.end as usize).enumerate() {
+                    let (a, b) = (cache.starts[k] as usize, cache.starts[k + 1] as usize);
+                    if a == b {
+                        continue;
+                    }
+                    let dust_i = kinds[i].is_dust();
+                    // Gas: J/m_g = m_d jr r̂; dust: −J/m_d = −m_g jr r̂.
+                    let sign = if dust_i { -1.0 } else { 1.0 };
+                    let mut dv = V::ZERO;
+                    for e in &cache.partners[a..b] {
+                        let (g, d) = pairs(i, dust_i, e);
+                        let (rhat, jr) = impulse(g, d, e);
+                        dv += rhat * (sign * m[e.j as usize] * jr);
+                    }
+                    // SAFETY: this leaf owns i.
+                    unsafe { v_out.write(i, v_old[i] + dv) };
+                }
+            });
     }
+    let Some(u) = p.u.as_deref_mut() else {
+        return;
+    };
+    let v_new = &p.v[..];
+    let u_out = DisjointSlice::new(u);
+    work.leaves
+        .par_iter()
+        .zip(tree.leaves.par_iter())
+        .for_each(|(cache, &leaf)| {
+            let node = &tree.nodes[leaf as usize];
+            for (k, i) in (node.start as usize..node.end as usize).enumerate() {
+                let (a, b) = (cache.starts[k] as usize, cache.starts[k + 1] as usize);
+                if a == b || kinds[i].is_dust() {
+                    continue;
+                }
+                let mut heat = 0.0;
+                for e in &cache.partners[a..b] {
+                    let (g, d) = pairs(i, false, e);
+                    let (rhat, jr) = impulse(g, d, e);
+                    // −J·(v̄_g − v̄_d)/m_g, J = m_g m_d jr r̂.
+                    let vbar = (v_old[g] + v_new[g] - v_old[d] - v_new[d]) * 0.5;
+                    heat -= m[d] * jr * rhat.dot(vbar);
+                }
+                // SAFETY: this leaf owns i.
+                unsafe { u_out.write(i, u_out.get(i) + heat) };
+            }
+        });
 }
 
 #[cfg(test)]
@@ -438,7 +460,7 @@ mod tests {
         for _ in 0..3 {
             let before = (p.v[g] - p.v[d]).dot(p.x[g] - p.x[d]);
             rates::<DVec3, CubicM4>(&mut p, &tree, &domain, &opts, 1.0, &mut work);
-            kick::<DVec3, CubicM4>(&mut p, &tree, &domain, &opts, 1.0, 0.1, &mut work);
+            kick(&mut p, &tree, 0.1, &mut work);
             let after = (p.v[g] - p.v[d]).dot(p.x[g] - p.x[d]);
             // Towards zero, never past it.
             assert!(

@@ -378,16 +378,8 @@ impl<V: Vector> Simulation<V> {
                 gamma,
                 &mut d.drag,
             );
-            two_fluid::kick::<V, K>(
-                &mut self.particles,
-                &self.tree,
-                &self.domain,
-                &d.options,
-                gamma,
-                dt,
-                &mut d.drag,
-            )
         });
+        two_fluid::kick(&mut self.particles, &self.tree, dt, &mut d.drag);
         d.last = Advice {
             method: d.options.method,
             outside: d.drag.outside,

@@ -319,7 +319,7 @@ impl<V: Vector> Candidates<V> {
     }
 
     #[inline(always)]
-    fn push(&mut self, x: V, index: u32) {
+    pub(crate) fn push(&mut self, x: V, index: u32) {
         self.x.push(x);
         self.index.push(index);
         for d in 0..V::DIM {
