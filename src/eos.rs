@@ -76,3 +76,36 @@ impl Eos {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use glam::DVec3;
+
+    #[test]
+    fn a_locally_isothermal_gas_has_the_sound_speed_of_its_cylindrical_radius() {
+        let eos = Eos::LocallyIsothermal {
+            cs0: 0.05,
+            r0: 1.0,
+            q: 0.25,
+        };
+        let (p, c) = eos.pressure_sound_speed(2.0, 0.0, DVec3::new(1.0, 0.0, 0.3));
+        assert!((c - 0.05).abs() < 1e-16 && (p - 2.0 * 0.05 * 0.05).abs() < 1e-16);
+        // R = 4 (in any direction in the plane), at any height: c_s0 4^(−1/4).
+        let want = 0.05 * 4f64.powf(-0.25);
+        for x in [DVec3::new(0.0, 4.0, 0.0), DVec3::new(2.4, 3.2, -1.0)] {
+            let (_, c) = eos.pressure_sound_speed(1.0, 0.0, x);
+            assert!((c - want).abs() < 1e-16, "{c} against {want}");
+        }
+        assert!(!eos.evolves_energy() && eos.gamma() == 1.0);
+        assert!(
+            Eos::LocallyIsothermal {
+                cs0: 0.0,
+                r0: 1.0,
+                q: 0.0
+            }
+            .validate()
+            .is_err()
+        );
+    }
+}
