@@ -70,6 +70,7 @@ impl Diagnostics {
         // What the central mass accreted still counts.
         let acc = sim.accreted;
         d.mass += acc.mass;
+        d.dust_mass += acc.dust_mass;
         d.momentum += acc.momentum;
         d.angular_momentum += acc.angular_momentum;
         d.total_energy = d.kinetic + d.thermal + d.potential + acc.energy;

@@ -7,8 +7,9 @@ pub enum Eos {
     Adiabatic { gamma: f64 },
     /// P = c_s² ρ with a fixed sound speed; no thermal energy is stored or evolved.
     Isothermal { cs: f64 },
-    /// P = c_s(R)² ρ with c_s = c_s0 (R/R_0)^(−q), R the cylindrical radius about the origin:
-    /// the temperature profile of a disc fixed by its star (no thermal energy evolved).
+    /// P = c_s(r)² ρ with c_s = c_s0 (r/R_0)^(−q), r the distance from the origin (spherical, as
+    /// PHANTOM's `ieos = 3`, so that a tilted disc has the same profile in its own plane): the
+    /// temperature of a disc fixed by its star (no thermal energy evolved).
     LocallyIsothermal { cs0: f64, r0: f64, q: f64 },
 }
 
@@ -36,8 +37,7 @@ impl Eos {
             }
             Eos::Isothermal { cs } => (cs * cs * rho, cs),
             Eos::LocallyIsothermal { cs0, r0, q } => {
-                let r = (x.x * x.x + x.y * x.y).sqrt();
-                let cs = cs0 * (r / r0).powf(-q);
+                let cs = cs0 * (x.length() / r0).powf(-q);
                 (cs * cs * rho, cs)
             }
         }
@@ -83,17 +83,17 @@ mod tests {
     use glam::DVec3;
 
     #[test]
-    fn a_locally_isothermal_gas_has_the_sound_speed_of_its_cylindrical_radius() {
+    fn a_locally_isothermal_gas_has_the_sound_speed_of_its_distance_from_the_star() {
         let eos = Eos::LocallyIsothermal {
             cs0: 0.05,
             r0: 1.0,
             q: 0.25,
         };
-        let (p, c) = eos.pressure_sound_speed(2.0, 0.0, DVec3::new(1.0, 0.0, 0.3));
+        let (p, c) = eos.pressure_sound_speed(2.0, 0.0, DVec3::new(0.6, 0.0, 0.8));
         assert!((c - 0.05).abs() < 1e-16 && (p - 2.0 * 0.05 * 0.05).abs() < 1e-16);
-        // R = 4 (in any direction in the plane), at any height: c_s0 4^(−1/4).
+        // r = 4 in any direction (a tilted disc sees the same): c_s0 4^(−1/4).
         let want = 0.05 * 4f64.powf(-0.25);
-        for x in [DVec3::new(0.0, 4.0, 0.0), DVec3::new(2.4, 3.2, -1.0)] {
+        for x in [DVec3::new(0.0, 4.0, 0.0), DVec3::new(2.4, 0.0, -3.2)] {
             let (_, c) = eos.pressure_sound_speed(1.0, 0.0, x);
             assert!((c - want).abs() < 1e-16, "{c} against {want}");
         }

@@ -37,6 +37,8 @@ pub struct DensityScratch<V: Vector> {
     /// Slots of the candidates inside the current particle's search radius.
     slots: Vec<u32>,
     near: Near,
+    /// The leaf's smoothing lengths when the pass began (an isolated particle keeps its own).
+    h_start: Vec<f64>,
 }
 
 /// The candidates inside a particle's search radius, as flat arrays: everything in the kernel
@@ -401,6 +403,10 @@ pub fn compute<V: Vector, K: KernelShape, const RATE: bool>(
                         let mut hmax = (start..end)
                             .filter(|&i| Active::has(active, i))
                             .fold(0.0, |a, i| f64::max(a, unsafe { h_out.get(i) }));
+                        let hmax_start = hmax;
+                        s.h_start.clear();
+                        s.h_start
+                            .extend((start..end).map(|i| unsafe { h_out.get(i) }));
                         let mut widenings = 0;
                         'collect: loop {
                             let radius = K::RADIUS * hmax * SEARCH_MARGIN;
@@ -436,11 +442,17 @@ pub fn compute<V: Vector, K: KernelShape, const RATE: bool>(
                                     phases,
                                 );
                                 let hmax_ok = radius / K::RADIUS;
-                                // Alone within the search radius (a test particle, or one thrown
-                                // far out): no h solves ρ_sum = ρ(h), and widening only makes h
-                                // grow without end, so it keeps its h and the density it implies.
-                                if s.near.r.len() <= 1 {
+                                // Alone even within twice the leaf's reach at the start of the pass
+                                // (a test particle, or one thrown far out): no h solves
+                                // ρ_sum = ρ(h), and widening further only makes h grow without
+                                // end, so it keeps the h it came with and the density that
+                                // implies. Nearer neighbours are found by widening as usual.
+                                if s.near.r.len() <= 1
+                                    && radius >= 2.0 * K::RADIUS * hmax_start * SEARCH_MARGIN
+                                {
+                                    let hi = s.h_start[i - start];
                                     unsafe {
+                                        h_out.write(i, hi);
                                         rho_out.write(i, mi * (hfact / hi).powi(V::DIM as i32));
                                         omega_out.write(i, 1.0);
                                         divv_out.write(i, 0.0);

@@ -92,6 +92,8 @@ pub struct Accreted {
     pub momentum: glam::DVec3,
     pub angular_momentum: glam::DVec3,
     pub energy: f64,
+    /// The part of `mass` that was dust.
+    pub dust_mass: f64,
     pub count: u64,
 }
 
@@ -656,14 +658,14 @@ impl<V: Vector> Simulation<V> {
             a.momentum += v * m;
             a.angular_momentum += x.cross(v) * m;
             a.energy += m * (0.5 * v.length_squared() + u + ext.gravity(x).1);
+            a.dust_mass += if p.is_dust(i) { m } else { m * eps };
             a.count += 1;
         }
         self.particles.retain(&keep);
-        if self.two_fluid() {
-            // The next step opens with a drag update on the tree of the particles as they are.
-            self.rebuild_tree();
-            self.tree.refit_hmax(&self.particles.h);
-        }
+        // The tree of the particles as they now are (the next step of two-fluid dust opens
+        // with a drag update on it).
+        self.rebuild_tree();
+        self.tree.refit_hmax(&self.particles.h);
     }
 
     /// With a spinning mass, adds v × Ω_p at the current velocities to the accelerations (for

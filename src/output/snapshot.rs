@@ -249,6 +249,7 @@ fn write_file<V: Vector>(path: &Path, data: &SnapshotData<V>) -> Result<(), Stri
         acc.angular_momentum.z,
         acc.energy,
         acc.count as f64,
+        acc.dust_mass,
     ];
     ours.new_attr::<f64>()
         .shape(accreted.len())
@@ -391,14 +392,14 @@ pub fn read_header(path: &Path) -> Result<SnapshotHeader, String> {
             .map_err(e(&format!("attribute /Phasma/{name}")))
     };
     let dt_switch = real("DtSwitch")?;
-    // Mass, momentum, angular momentum, energy and count accreted by a central mass (absent in
-    // older snapshots: none).
+    // Mass, momentum, angular momentum, energy, count and dust mass accreted by a central mass
+    // (absent in older snapshots: none).
     let accreted = match ours.attr("Accreted") {
         Ok(a) => {
             let v: Vec<f64> = a.read_raw().map_err(e("attribute /Phasma/Accreted"))?;
-            if v.len() != 9 {
+            if v.len() != 10 {
                 return Err(format!(
-                    "{}: /Phasma/Accreted has {} values, expected 9",
+                    "{}: /Phasma/Accreted has {} values, expected 10",
                     path.display(),
                     v.len()
                 ));
@@ -409,6 +410,7 @@ pub fn read_header(path: &Path) -> Result<SnapshotHeader, String> {
                 angular_momentum: glam::DVec3::new(v[4], v[5], v[6]),
                 energy: v[7],
                 count: v[8] as u64,
+                dust_mass: v[9],
             }
         }
         Err(_) => crate::integrate::Accreted::default(),

@@ -204,16 +204,20 @@ impl DiscScene {
         sigma_norm * self.sigma_shape(r) / ((2.0 * PI).sqrt() * h) * (-0.5 * z * z / (h * h)).exp()
     }
 
-    /// v_φ² at (R, z): gravity's R·g_R and the pressure term (R/ρ) ∂P/∂R (by central
-    /// differences of the analytic P = c_s² ρ).
+    /// v_φ² at (R, z): gravity's R·g_R and the pressure term (R/ρ) ∂P/∂R = c_s² ∂ln P/∂ln R,
+    /// with ln P = −2q ln R + ln Σ − ln H − z²/2H² and H ∝ R^(3/2 − q):
+    /// ∂ln P/∂ln R = −2q − p + ½√(R_in/R)/(1 − √(R_in/R)) (the taper) − (3/2 − q)(1 − z²/H²).
     pub fn v_phi_squared(&self, r: f64, z: f64) -> f64 {
-        let d = 1e-5 * r;
-        let pressure = |r: f64| self.sound_speed(r).powi(2) * self.density(r, z, 1.0);
-        let rho = self.density(r, z, 1.0);
-        let grad = (pressure(r + d) - pressure(r - d)) / (2.0 * d);
+        let h = self.scale_height(r);
+        let taper = if self.inner_taper {
+            let s = (self.r_in / r).sqrt();
+            0.5 * s / (1.0 - s).max(f64::MIN_POSITIVE)
+        } else {
+            0.0
+        };
+        let dlnp = -2.0 * self.q - self.p + taper - (1.5 - self.q) * (1.0 - z * z / (h * h));
         let gravity = self.gm * r * r / (r * r + z * z).powf(1.5);
-        let term = if rho > 0.0 { r * grad / rho } else { 0.0 };
-        (gravity + term).max(0.0)
+        (gravity + self.sound_speed(r).powi(2) * dlnp).max(0.0)
     }
 
     fn validate(&self) -> Result<(), String> {
@@ -225,6 +229,13 @@ impl DiscScene {
         }
         if self.n < 100 {
             return Err(format!("setup.n must be at least 100, got {}", self.n));
+        }
+        if self.accretion_radius > self.r_in {
+            return Err(format!(
+                "setup.accretion_radius = {} is beyond setup.r_in = {}: the star would swallow \
+                 the inner disc at the first step",
+                self.accretion_radius, self.r_in
+            ));
         }
         if self.t_end.is_nan() || self.t_end <= 0.0 {
             return Err(format!("time.t_end must be > 0, got {}", self.t_end));
@@ -282,6 +293,14 @@ impl DiscScene {
             shock.disc_viscosity = true;
             shock.switch = false;
             shock.alpha_max = 10.0 * self.alpha_ss / mean_h_over_scale;
+            if shock.alpha_max > 10.0 {
+                return Err(format!(
+                    "setup.alpha_ss = {} needs α_AV = 10 α_SS H/⟨h⟩ = {:.1} at this resolution \
+                     (⟨h⟩/H = {mean_h_over_scale:.3}), above the viscosity's limit of 10: use a \
+                     smaller alpha_ss or fewer particles",
+                    self.alpha_ss, shock.alpha_max
+                ));
+            }
             tracing::info!(
                 "disc: α_SS = {} with ⟨h⟩/H = {:.3} at set-up: disc viscosity α_AV = {:.4}",
                 self.alpha_ss,

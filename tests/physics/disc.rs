@@ -88,3 +88,37 @@ fn a_disc_keeps_its_surface_density_over_an_orbit() {
     let dm = (last.mass - first.mass).abs() / first.mass;
     assert!(dm < 1e-13, "mass changed by {dm:e}");
 }
+
+#[test]
+fn a_tilted_disc_is_the_same_disc_in_its_own_plane() {
+    let flat = small(5_000);
+    let tilted = DiscScene {
+        tilt: 60.0,
+        ..small(5_000)
+    };
+    let mut a = flat.build_3d().unwrap();
+    let mut b = tilted.build_3d().unwrap();
+    a.initialise();
+    b.initialise();
+    // The sound speeds (a locally isothermal gas measures its distance from the star) and the
+    // densities are those of the flat disc, particle for particle (ids match: same placement).
+    let by_id = |s: &Simulation<DVec3>| {
+        let mut v: Vec<(u32, f64, f64)> = (0..s.particles.len())
+            .map(|i| (s.particles.id[i], s.particles.cs[i], s.particles.rho[i]))
+            .collect();
+        v.sort_by_key(|x| x.0);
+        v
+    };
+    let (pa, pb) = (by_id(&a), by_id(&b));
+    let worst = pa
+        .iter()
+        .zip(&pb)
+        .map(|(x, y)| ((x.1 - y.1) / x.1).abs().max(((x.2 - y.2) / x.2).abs()))
+        .fold(0.0, f64::max);
+    assert!(worst < 1e-6, "tilted disc differs by {worst:e}");
+    assert!(tilted.sigma_deviation(&b) < 0.02);
+    // Its angular momentum points 60° from z.
+    let l = b.diagnostics().angular_momentum;
+    let angle = l.angle_between(DVec3::Z).to_degrees();
+    assert!((angle - 60.0).abs() < 1e-2, "L is {angle}° from z");
+}
