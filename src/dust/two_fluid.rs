@@ -339,55 +339,58 @@ pub fn kick<V: Vector>(p: &mut Particles<V>, tree: &Tree<V>, dt: f64, work: &mut
     };
     {
         let v_out = DisjointSlice::new(&mut p.v);
-        work.leaves
-            .par_iter()
-            .zip(tree.leaves.par_iter())
-            .for_each(|(cache, &leaf)| {
-                let node = &tree.nodes[leaf as usize];
-                for (k, i) in (node.start as usize..node.end as usize).enumerate() {
-                    let (a, b) = (cache.starts[k] as usize, cache.starts[k + 1] as usize);
-                    if a == b {
-                        continue;
-                    }
-                    let dust_i = kinds[i].is_dust();
-                    // Gas: J/m_g = m_d jr r̂; dust: −J/m_d = −m_g jr r̂.
-                    let sign = if dust_i { -1.0 } else { 1.0 };
-                    let mut dv = V::ZERO;
-                    for e in &cache.partners[a..b] {
-                        let (g, d) = pairs(i, dust_i, e);
-                        let (rhat, jr) = impulse(g, d, e);
-                        dv += rhat * (sign * m[e.j as usize] * jr);
-                    }
-                    // SAFETY: this leaf owns i.
-                    unsafe { v_out.write(i, v_old[i] + dv) };
-                }
-            });
+        for_each_with_partners(&work.leaves, tree, |i, partners| {
+            let dust_i = kinds[i].is_dust();
+            // Gas: J/m_g = m_d jr r̂; dust: −J/m_d = −m_g jr r̂.
+            let sign = if dust_i { -1.0 } else { 1.0 };
+            let mut dv = V::ZERO;
+            for e in partners {
+                let (g, d) = pairs(i, dust_i, e);
+                let (rhat, jr) = impulse(g, d, e);
+                dv += rhat * (sign * m[e.j as usize] * jr);
+            }
+            // SAFETY: each i is visited once (its leaf owns it).
+            unsafe { v_out.write(i, v_old[i] + dv) };
+        });
     }
     let Some(u) = p.u.as_deref_mut() else {
         return;
     };
     let v_new = &p.v[..];
     let u_out = DisjointSlice::new(u);
-    work.leaves
+    for_each_with_partners(&work.leaves, tree, |i, partners| {
+        if kinds[i].is_dust() {
+            return;
+        }
+        let mut heat = 0.0;
+        for e in partners {
+            let (g, d) = pairs(i, false, e);
+            let (rhat, jr) = impulse(g, d, e);
+            // −J·(v̄_g − v̄_d)/m_g, J = m_g m_d jr r̂.
+            let vbar = (v_old[g] + v_new[g] - v_old[d] - v_new[d]) * 0.5;
+            heat -= m[d] * jr * rhat.dot(vbar);
+        }
+        // SAFETY: each i is visited once (its leaf owns it).
+        unsafe { u_out.write(i, u_out.get(i) + heat) };
+    });
+}
+
+/// Calls `f(i, partners)` for every particle with drag partners, leaves in parallel.
+fn for_each_with_partners<V: Vector>(
+    leaves: &[LeafPartners<V>],
+    tree: &Tree<V>,
+    f: impl Fn(usize, &[Partner<V>]) + Sync,
+) {
+    leaves
         .par_iter()
         .zip(tree.leaves.par_iter())
         .for_each(|(cache, &leaf)| {
             let node = &tree.nodes[leaf as usize];
             for (k, i) in (node.start as usize..node.end as usize).enumerate() {
                 let (a, b) = (cache.starts[k] as usize, cache.starts[k + 1] as usize);
-                if a == b || kinds[i].is_dust() {
-                    continue;
+                if a < b {
+                    f(i, &cache.partners[a..b]);
                 }
-                let mut heat = 0.0;
-                for e in &cache.partners[a..b] {
-                    let (g, d) = pairs(i, false, e);
-                    let (rhat, jr) = impulse(g, d, e);
-                    // −J·(v̄_g − v̄_d)/m_g, J = m_g m_d jr r̂.
-                    let vbar = (v_old[g] + v_new[g] - v_old[d] - v_new[d]) * 0.5;
-                    heat -= m[d] * jr * rhat.dot(vbar);
-                }
-                // SAFETY: this leaf owns i.
-                unsafe { u_out.write(i, u_out.get(i) + heat) };
             }
         });
 }
