@@ -102,36 +102,13 @@ pub fn prepare<V: Vector>(
         .zip(work.gas_inv.par_iter_mut())
         .enumerate()
         .map(|(i, (sd, gas_inv))| {
-            let (rho, cs, h) = (p.rho[i], p.cs[i], p.h[i]);
+            let (cs, h) = (p.cs[i], p.h[i]);
             let si = &s[i * ns..(i + 1) * ns];
             let eps = total_fraction(p, i);
-            let rho_gas = (1.0 - eps) * rho;
+            let rho_gas = (1.0 - eps) * p.rho[i];
             *gas_inv = 1.0 / (1.0 - eps);
-            let crossing = h / cs;
             let mut ts = [0.0; MAX_SPECIES];
-            let mut too_long = false;
-            let mut t_mean = 0.0;
-            for k in 0..ns {
-                let eps_k = si[k] * si[k] / rho;
-                let t = opts.stopping_time(
-                    k,
-                    &DragState {
-                        rho_gas,
-                        rho_dust: eps_k * rho,
-                        rho_total: rho,
-                        cs,
-                        gamma,
-                        dv2: 0.0,
-                    },
-                );
-                too_long |= t > crossing;
-                ts[k] = if opts.flux_limiter {
-                    t.min(crossing)
-                } else {
-                    t
-                };
-                t_mean += eps_k * ts[k];
-            }
+            let (t_mean, too_long) = stopping_times(p, opts, gamma, i, &mut ts);
             for k in 0..ns {
                 sd[k] = si[k];
                 sd[ns + k] = (ts[k] - t_mean) / rho_gas;
@@ -153,6 +130,45 @@ pub fn prepare<V: Vector>(
     work.dt = dt;
     work.outside = outside;
     work.counted = counted;
+}
+
+/// The stopping time of each species at particle `i` (into `ts`, capped at h/c_s with the
+/// flux limiter), their mean T = Σ ε_k t_k, and whether any uncapped one exceeds h/c_s (the
+/// method's criterion).
+fn stopping_times<V: Vector>(
+    p: &Particles<V>,
+    opts: &DustOptions,
+    gamma: f64,
+    i: usize,
+    ts: &mut [f64; MAX_SPECIES],
+) -> (f64, bool) {
+    let mut eps = [0.0; MAX_SPECIES];
+    fractions(p, i, &mut eps);
+    let (rho, cs) = (p.rho[i], p.cs[i]);
+    let rho_gas = (1.0 - total_fraction(p, i)) * rho;
+    let crossing = p.h[i] / cs;
+    let (mut t_mean, mut too_long) = (0.0, false);
+    for k in 0..p.dust_species {
+        let t = opts.stopping_time(
+            k,
+            &DragState {
+                rho_gas,
+                rho_dust: eps[k] * rho,
+                rho_total: rho,
+                cs,
+                gamma,
+                dv2: 0.0,
+            },
+        );
+        too_long |= t > crossing;
+        ts[k] = if opts.flux_limiter {
+            t.min(crossing)
+        } else {
+            t
+        };
+        t_mean += eps[k] * ts[k];
+    }
+    (t_mean, too_long)
 }
 
 /// The force pass's view of one-fluid dust: the records and where ds/dt goes.
@@ -233,25 +249,8 @@ pub fn phase_velocities<V: Vector>(
     let mut eps = [0.0; MAX_SPECIES];
     fractions(p, i, &mut eps);
     let eps_total = total_fraction(p, i);
-    let (rho, cs, h) = (p.rho[i], p.cs[i], p.h[i]);
-    let rho_gas = (1.0 - eps_total) * rho;
     let mut ts = [0.0; MAX_SPECIES];
-    let mut t_mean = 0.0;
-    for k in 0..ns {
-        let t = opts.stopping_time(
-            k,
-            &DragState {
-                rho_gas,
-                rho_dust: eps[k] * rho,
-                rho_total: rho,
-                cs,
-                gamma,
-                dv2: 0.0,
-            },
-        );
-        ts[k] = if opts.flux_limiter { t.min(h / cs) } else { t };
-        t_mean += eps[k] * ts[k];
-    }
+    let (t_mean, _) = stopping_times(p, opts, gamma, i, &mut ts);
     // ∇P/ρ_g = −a ρ/ρ_g.
     let grad_p_on_rho_gas = p.a[i] * (-1.0 / (1.0 - eps_total));
     let mut v_gas = p.v[i];

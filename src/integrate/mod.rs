@@ -154,6 +154,54 @@ struct DustRun<V: Vector> {
     last: Advice,
 }
 
+impl<V: Vector> DustRun<V> {
+    fn new(options: DustOptions, initial_fractions: Option<Vec<Vec<f64>>>) -> Self {
+        DustRun {
+            last: Advice {
+                method: options.method,
+                ..Advice::default()
+            },
+            options,
+            initial_fractions,
+            work: OneFluidWork::default(),
+            drag: TwoFluidWork::default(),
+            s_half: Vec::new(),
+            log: AdviceLog::default(),
+        }
+    }
+
+    /// Two-fluid: the drag rates and partners of the particles as they are.
+    fn drag_rates(
+        &mut self,
+        kernel: phasma_render::Kernel,
+        p: &mut Particles<V>,
+        tree: &Tree<V>,
+        domain: &Domain<V>,
+        gamma: f64,
+    ) {
+        with_kernel!(kernel, K => two_fluid::rates::<V, K>(
+            p,
+            tree,
+            domain,
+            &self.options,
+            gamma,
+            &mut self.drag,
+        ));
+    }
+
+    /// Keeps the method's validity check and logs the warning when one is due.
+    fn record_advice(&mut self, outside: usize, counted: usize, time: f64) {
+        self.last = Advice {
+            method: self.options.method,
+            outside,
+            counted,
+        };
+        if let Some(warning) = self.log.record(self.last) {
+            tracing::warn!("t = {time:.6}: {warning}");
+        }
+    }
+}
+
 impl<V: Vector> Simulation<V> {
     /// A simulation of `particles`; allocates the arrays the options need (u, du for an
     /// adiabatic gas; α and the previous ∇·v for the switch) if the scene has not.
@@ -302,18 +350,7 @@ impl<V: Vector> Simulation<V> {
         p.dust_species = ns;
         p.dust_s = Some(vec![0.0; n * ns]);
         p.dust_ds = Some(vec![0.0; n * ns]);
-        self.dust = Some(Box::new(DustRun {
-            initial_fractions: Some(fractions),
-            drag: TwoFluidWork::default(),
-            last: Advice {
-                method: options.method,
-                ..Advice::default()
-            },
-            options,
-            work: OneFluidWork::default(),
-            s_half: Vec::new(),
-            log: AdviceLog::default(),
-        }));
+        self.dust = Some(Box::new(DustRun::new(options, Some(fractions))));
         Ok(())
     }
 
@@ -336,18 +373,7 @@ impl<V: Vector> Simulation<V> {
                 }
             }
         }
-        self.dust = Some(Box::new(DustRun {
-            last: Advice {
-                method: options.method,
-                ..Advice::default()
-            },
-            options,
-            initial_fractions: None,
-            work: OneFluidWork::default(),
-            drag: TwoFluidWork::default(),
-            s_half: Vec::new(),
-            log: AdviceLog::default(),
-        }));
+        self.dust = Some(Box::new(DustRun::new(options, None)));
         Ok(())
     }
 
@@ -371,25 +397,15 @@ impl<V: Vector> Simulation<V> {
         let gamma = self.eos.gamma();
         // The rates from the state as it is now (a restart can rebuild exactly that), then
         // the kick and the heat.
-        with_kernel!(self.hydro.kernel, K => {
-            two_fluid::rates::<V, K>(
-                &mut self.particles,
-                &self.tree,
-                &self.domain,
-                &d.options,
-                gamma,
-                &mut d.drag,
-            );
-        });
+        d.drag_rates(
+            self.hydro.kernel,
+            &mut self.particles,
+            &self.tree,
+            &self.domain,
+            gamma,
+        );
         two_fluid::kick(&mut self.particles, &self.tree, dt, &mut d.drag);
-        d.last = Advice {
-            method: d.options.method,
-            outside: d.drag.outside,
-            counted: d.drag.counted,
-        };
-        if let Some(warning) = d.log.record(d.last) {
-            tracing::warn!("t = {:.6}: {warning}", self.time);
-        }
+        d.record_advice(d.drag.outside, d.drag.counted, self.time);
         if d.options.drag_courant > 0.0 {
             self.dt_next = self.dt_next.min(d.options.drag_courant * d.drag.t_s_min);
         }
@@ -642,13 +658,13 @@ impl<V: Vector> Simulation<V> {
         };
         let r2 = ext.accretion_radius * ext.accretion_radius;
         let p = &self.particles;
-        let keep: Vec<bool> = (0..p.len())
-            .into_par_iter()
-            .map(|i| p.is_fixed(i) || (p.x[i].to_dvec3() - ext.centre).length_squared() >= r2)
-            .collect();
-        if keep.iter().all(|&k| k) {
+        let outside =
+            |i: usize| p.is_fixed(i) || (p.x[i].to_dvec3() - ext.centre).length_squared() >= r2;
+        // Most steps accrete nothing: look before allocating.
+        if (0..p.len()).into_par_iter().all(outside) {
             return;
         }
+        let keep: Vec<bool> = (0..p.len()).into_par_iter().map(outside).collect();
         let a = &mut self.accreted;
         for i in (0..p.len()).filter(|&i| !keep[i]) {
             let (m, x, v) = (p.m[i], p.x[i].to_dvec3(), p.v[i].to_dvec3());
@@ -718,25 +734,17 @@ impl<V: Vector> Simulation<V> {
             // evaluation does it here, for the first step and the first advice.
             DustMethod::TwoFluid if self.initialised => return,
             DustMethod::TwoFluid => {
-                with_kernel!(self.hydro.kernel, K => two_fluid::rates::<V, K>(
+                d.drag_rates(
+                    self.hydro.kernel,
                     &mut self.particles,
                     &self.tree,
                     &self.domain,
-                    &d.options,
                     gamma,
-                    &mut d.drag,
-                ));
+                );
                 (d.drag.outside, d.drag.counted)
             }
         };
-        d.last = Advice {
-            method: d.options.method,
-            outside,
-            counted,
-        };
-        if let Some(warning) = d.log.record(d.last) {
-            tracing::warn!("t = {:.6}: {warning}", self.time);
-        }
+        d.record_advice(outside, counted, self.time);
     }
 
     /// The force pass over every particle or the `active` ones, with the limiter's bounds when
