@@ -17,7 +17,7 @@ pub struct Diagnostics {
     pub dust_mass: f64,
     pub kinetic: f64,
     pub thermal: f64,
-    /// Potential energy in the external point mass's field (0 without one).
+    /// Potential energy in the external point mass's field and the sinks' (0 without them).
     pub potential: f64,
     pub total_energy: f64,
     /// Linear momentum Σ m v (embedded in 3D).
@@ -48,11 +48,18 @@ impl Diagnostics {
             ..Default::default()
         };
         let external = sim.external();
+        let sinks = sim.sinks();
         for i in 0..p.len() {
             let m = p.m[i];
             let v = p.v[i];
-            if let (Some(ext), false) = (external, p.is_fixed(i)) {
-                d.potential += m * ext.gravity(p.x[i].to_dvec3()).1;
+            if !p.is_fixed(i) {
+                let x = p.x[i].to_dvec3();
+                if let Some(ext) = external {
+                    d.potential += m * ext.gravity(x).1;
+                }
+                if let Some(s) = sinks {
+                    d.potential += m * s.potential_at(x);
+                }
             }
             d.mass += m;
             d.kinetic += 0.5 * m * v.length_squared();
@@ -73,7 +80,22 @@ impl Diagnostics {
         d.dust_mass += acc.dust_mass;
         d.momentum += acc.momentum;
         d.angular_momentum += acc.angular_momentum;
-        d.total_energy = d.kinetic + d.thermal + d.potential + acc.energy;
+        // The sinks are part of the system: their mass, momenta (spin included) and energies, and
+        // the energy their mergers dissipated.
+        let mut dissipated = 0.0;
+        if let Some(s) = sinks {
+            for k in &s.list {
+                d.mass += k.m;
+                d.kinetic += 0.5 * k.m * k.v.length_squared();
+                d.momentum += k.v * k.m;
+                d.momentum_scale += k.m * k.v.length();
+                d.angular_momentum += k.x.cross(k.v) * k.m + k.spin;
+                d.dust_mass += k.accreted_dust_mass;
+            }
+            d.potential += s.own_potential(external);
+            dissipated = s.dissipated;
+        }
+        d.total_energy = d.kinetic + d.thermal + d.potential + acc.energy + dissipated;
         d
     }
 

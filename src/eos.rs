@@ -8,9 +8,15 @@ pub enum Eos {
     /// P = c_s² ρ with a fixed sound speed; no thermal energy is stored or evolved.
     Isothermal { cs: f64 },
     /// P = c_s(r)² ρ with c_s = c_s0 (r/R_0)^(−q), r the distance from the origin (spherical, as
-    /// PHANTOM's `ieos = 3`, so that a tilted disc has the same profile in its own plane): the
-    /// temperature of a disc fixed by its star (no thermal energy evolved).
-    LocallyIsothermal { cs0: f64, r0: f64, q: f64 },
+    /// PHANTOM's `ieos = 3`, so that a tilted disc has the same profile in its own plane), or
+    /// from sink `sink` (0-based) when the star is a sink that moves: the temperature of a disc
+    /// fixed by its star (no thermal energy evolved).
+    LocallyIsothermal {
+        cs0: f64,
+        r0: f64,
+        q: f64,
+        sink: Option<usize>,
+    },
 }
 
 impl Eos {
@@ -27,7 +33,8 @@ impl Eos {
         }
     }
 
-    /// (P, c_s) from ρ and u (u is ignored when isothermal) at position `x`.
+    /// (P, c_s) from ρ and u (u is ignored when isothermal) at position `x` from the centre (the
+    /// origin, or the sink a locally isothermal EOS names).
     #[inline(always)]
     pub fn pressure_sound_speed(&self, rho: f64, u: f64, x: glam::DVec3) -> (f64, f64) {
         match *self {
@@ -36,7 +43,7 @@ impl Eos {
                 (p, (gamma * p / rho).sqrt())
             }
             Eos::Isothermal { cs } => (cs * cs * rho, cs),
-            Eos::LocallyIsothermal { cs0, r0, q } => {
+            Eos::LocallyIsothermal { cs0, r0, q, .. } => {
                 let cs = cs0 * (x.length() / r0).powf(-q);
                 (cs * cs * rho, cs)
             }
@@ -60,7 +67,7 @@ impl Eos {
             Eos::Isothermal { cs } if !(cs > 0.0 && cs.is_finite()) => {
                 Err(format!("eos.cs must be > 0, got {cs}"))
             }
-            Eos::LocallyIsothermal { cs0, r0, q }
+            Eos::LocallyIsothermal { cs0, r0, q, .. }
                 if !(cs0 > 0.0
                     && cs0.is_finite()
                     && r0 > 0.0
@@ -88,6 +95,7 @@ mod tests {
             cs0: 0.05,
             r0: 1.0,
             q: 0.25,
+            sink: None,
         };
         let (p, c) = eos.pressure_sound_speed(2.0, 0.0, DVec3::new(0.6, 0.0, 0.8));
         assert!((c - 0.05).abs() < 1e-16 && (p - 2.0 * 0.05 * 0.05).abs() < 1e-16);
@@ -102,7 +110,8 @@ mod tests {
             Eos::LocallyIsothermal {
                 cs0: 0.0,
                 r0: 1.0,
-                q: 0.0
+                q: 0.0,
+                sink: None
             }
             .validate()
             .is_err()

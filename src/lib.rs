@@ -27,6 +27,7 @@ pub mod pipeline;
 pub mod render_files;
 pub mod scene_file;
 pub mod scenes;
+pub mod sinks;
 pub mod tree;
 
 pub use phasma_render::kernel::{self, Kernel};

@@ -218,7 +218,7 @@ pub fn run(req: &RunRequest, stop: &AtomicBool) -> Result<RunSummary, String> {
             }
             with_simulation!(&mut sim, s => {
                 let particles = snapshot::read_particles(path)?;
-                s.restore(particles, header.state)
+                s.restore(particles, header.state.clone())
                     .map_err(|e| format!("cannot restart from {}: {e}", path.display()))?;
             });
         }

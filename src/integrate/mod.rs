@@ -25,6 +25,7 @@ use crate::hydro::force::{self, ForceScratch, ForceStats, ForceWork};
 use crate::hydro::{DivvRate, HydroOptions, switch};
 use crate::parallel::{DisjointSlice, PerThread};
 use crate::particles::{ParticleKind, Particles, PermuteScratch};
+use crate::sinks::{Sink, SinkOptions, SinkRun};
 use crate::tree::Tree;
 use phasma_render::with_kernel;
 use rayon::prelude::*;
@@ -71,7 +72,7 @@ pub struct StepReport {
 
 /// The integrator's state beyond the particles: what a snapshot must hold for a restart to
 /// continue exactly as the uninterrupted run would.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct StepState {
     pub time: f64,
     pub steps: u64,
@@ -81,6 +82,8 @@ pub struct StepState {
     pub dt_switch: Option<f64>,
     /// What the central mass has accreted so far.
     pub accreted: Accreted,
+    /// The sinks and their integrator state.
+    pub sinks: Option<SinkRun>,
 }
 
 /// Mass, momentum, angular momentum and energy (kinetic, thermal and potential) that particles
@@ -137,6 +140,8 @@ pub struct Simulation<V: Vector> {
     external: Option<ExternalForces>,
     /// What it has accreted.
     pub accreted: Accreted,
+    /// Sink particles, when the scene has them (see [`Simulation::add_sinks`]).
+    sinks: Option<Box<SinkRun>>,
     initialised: bool,
 }
 
@@ -299,6 +304,7 @@ impl<V: Vector> Simulation<V> {
             dust: None,
             external: None,
             accreted: Accreted::default(),
+            sinks: None,
             initialised: false,
         })
     }
@@ -440,6 +446,50 @@ impl<V: Vector> Simulation<V> {
         self.external.as_ref()
     }
 
+    /// Adds sink particles, before the first step. A locally isothermal EOS centred on a sink
+    /// must name one of them.
+    pub fn add_sinks(&mut self, list: Vec<Sink>, options: SinkOptions) -> Result<(), String> {
+        options.validate()?;
+        if self.initialised {
+            return Err("sinks must be added before the first step".into());
+        }
+        if self.timestep.timestepping == Timestepping::Individual {
+            return Err(Self::individual_refused("sink particles"));
+        }
+        if self.domain.any_periodic() {
+            return Err("sink particles need an open domain (no periodic axis)".into());
+        }
+        if list.is_empty() {
+            return Err("a [sinks] list needs at least one sink".into());
+        }
+        for (k, s) in list.iter().enumerate() {
+            s.validate(k + 1)?;
+            if V::DIM < 3 && (s.x.z != 0.0 || s.v.z != 0.0 || (V::DIM == 1 && s.x.y != 0.0)) {
+                return Err(format!(
+                    "sink {}: position and velocity must lie in the scene's {}D space",
+                    k + 1,
+                    V::DIM
+                ));
+            }
+        }
+        if let Eos::LocallyIsothermal { sink: Some(k), .. } = self.eos
+            && k >= list.len()
+        {
+            return Err(format!(
+                "the locally isothermal EOS is centred on sink {}, but there are {} sinks",
+                k + 1,
+                list.len()
+            ));
+        }
+        self.sinks = Some(Box::new(SinkRun::new(list, options)));
+        Ok(())
+    }
+
+    /// The sinks, if any.
+    pub fn sinks(&self) -> Option<&SinkRun> {
+        self.sinks.as_deref()
+    }
+
     fn individual_refused(what: &str) -> String {
         format!(
             "time.timestepping = \"individual\" does not evolve {what} yet: use \"global\" for \
@@ -458,6 +508,9 @@ impl<V: Vector> Simulation<V> {
             }
             if self.external.is_some() {
                 return Err(Self::individual_refused("external forces"));
+            }
+            if self.sinks.is_some() {
+                return Err(Self::individual_refused("sink particles"));
             }
         }
         self.timestep = options;
@@ -617,6 +670,10 @@ impl<V: Vector> Simulation<V> {
         if let Some(ext) = self.external {
             self.dt_next = self.dt_next.min(self.add_external_gravity(&ext));
         }
+        if let Some(s) = self.sinks.as_mut() {
+            let dt = s.gravity(&mut self.particles, self.external.as_ref());
+            self.dt_next = self.dt_next.min(dt);
+        }
         if let Some(d) = &self.dust {
             self.dt_next = match d.options.method {
                 DustMethod::OneFluid => self.dt_next.min(d.work.dt),
@@ -682,6 +739,27 @@ impl<V: Vector> Simulation<V> {
         // with a drag update on it).
         self.rebuild_tree();
         self.tree.refit_hmax(&self.particles.h);
+    }
+
+    /// Merges the particles that fell into a sink (between the drift and the force evaluation:
+    /// see [`crate::sinks`]), keeping the energy the mergers dissipate.
+    fn accrete_into_sinks(&mut self, half: f64) {
+        let Some(sinks) = self.sinks.as_mut() else {
+            return;
+        };
+        let found = sinks.candidates(&self.particles);
+        if found.is_empty() {
+            return;
+        }
+        let external = self.external.as_ref();
+        let before = sinks.energy(&self.particles, external, half);
+        let mut keep = vec![true; self.particles.len()];
+        for &(i, k) in &found {
+            sinks.merge(&self.particles, i, k);
+            keep[i] = false;
+        }
+        self.particles.retain(&keep);
+        sinks.dissipated += before - sinks.energy(&self.particles, external, half);
     }
 
     /// With a spinning mass, adds v × Ω_p at the current velocities to the accelerations (for
@@ -797,6 +875,13 @@ impl<V: Vector> Simulation<V> {
 
     fn apply_eos(&mut self) {
         let eos = self.eos;
+        // The centre a locally isothermal EOS measures from (a sink that moves, or the origin).
+        let centre = match (eos, self.sinks.as_deref()) {
+            (Eos::LocallyIsothermal { sink: Some(k), .. }, Some(s)) => {
+                s.list.get(k).map_or(glam::DVec3::ZERO, |s| s.x)
+            }
+            _ => glam::DVec3::ZERO,
+        };
         let p = &mut self.particles;
         let u = p.u.as_deref();
         let (rho, x) = (&p.rho, &p.x);
@@ -819,8 +904,11 @@ impl<V: Vector> Simulation<V> {
                     }
                     None => rho[i],
                 };
-                let (pr, c) =
-                    eos.pressure_sound_speed(rho_gas, u.map_or(0.0, |u| u[i]), x[i].to_dvec3());
+                let (pr, c) = eos.pressure_sound_speed(
+                    rho_gas,
+                    u.map_or(0.0, |u| u[i]),
+                    x[i].to_dvec3() - centre,
+                );
                 *pi = pr;
                 *ci = c;
             });
@@ -889,6 +977,10 @@ impl<V: Vector> Simulation<V> {
                 *h *= (dt * divv[i] / d).clamp(-0.5, 0.5).exp();
             });
         }
+        if let Some(s) = self.sinks.as_mut() {
+            s.open_and_drift(half, dt, self.external.as_ref());
+            self.accrete_into_sinks(half);
+        }
         self.timings.integrate += t0.elapsed();
         self.rebuild_tree();
         let t1 = Instant::now();
@@ -939,6 +1031,9 @@ impl<V: Vector> Simulation<V> {
             report.dt = self.dt_next;
         }
         report.velocity_iterations = iterations;
+        if let Some(s) = self.sinks.as_mut() {
+            s.close(half);
+        }
         self.drag_kick(half);
         self.accrete();
         self.time += dt;
@@ -954,13 +1049,13 @@ impl<V: Vector> Simulation<V> {
     /// timesteps, one block: every particle takes its own steps until all are synchronised again.
     pub fn step(&mut self, t_stop: f64) -> StepReport {
         if self.timestep.timestepping == Timestepping::Individual {
-            if self.dust.is_none() && self.external.is_none() {
+            if self.dust.is_none() && self.external.is_none() && self.sinks.is_none() {
                 return self.block(t_stop);
             }
             // `set_timestep` refuses this; the field was set directly. Say so, and go on with
             // the global step, which does evolve the physics.
             tracing::warn!(
-                "individual timesteps do not evolve dust or external forces yet: the global \
+                "individual timesteps do not evolve dust, external forces or sinks yet: the global \
                  step is used"
             );
             self.timestep.timestepping = Timestepping::Global;
@@ -998,6 +1093,7 @@ impl<V: Vector> Simulation<V> {
             dt_next: self.dt_next,
             dt_switch: self.dt_switch,
             accreted: self.accreted,
+            sinks: self.sinks.as_deref().cloned(),
         }
     }
 
@@ -1065,6 +1161,15 @@ impl<V: Vector> Simulation<V> {
                 "the stored state's arrays do not all hold {n} particles"
             ));
         }
+        match (&state.sinks, &self.sinks) {
+            (Some(_), None) => {
+                return Err("the stored state has sinks but the scene has none".into());
+            }
+            (None, Some(_)) => {
+                return Err("the scene has sinks, which the stored state lacks".into());
+            }
+            _ => {}
+        }
         if !(state.dt_next > 0.0 && state.time.is_finite()) {
             return Err(format!(
                 "the stored state has time {} and next timestep {}",
@@ -1086,6 +1191,10 @@ impl<V: Vector> Simulation<V> {
         self.dt_next = state.dt_next;
         self.dt_switch = state.dt_switch;
         self.accreted = state.accreted;
+        self.sinks = state.sinks.map(|stored| {
+            let options = self.sinks.as_ref().expect("checked above").options;
+            Box::new(SinkRun { options, ..stored })
+        });
         self.initialised = true;
         self.history.clear();
         self.history.push(self.diagnostics());

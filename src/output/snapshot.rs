@@ -3,13 +3,15 @@
 //! `/PartType0` (`Coordinates`, `Velocities`, `Masses`, `SmoothingLength`, `Density`,
 //! `InternalEnergy`, `ParticleIDs`, plus our own fields), unit attributes in `/Units` as SWIFT
 //! writes them, and everything a restart needs in `/Phasma` (the scene file as TOML text, the step,
-//! the next timestep). Every array is stored in full (f64) precision, in the particles' current
+//! the next timestep), and the sinks in `/PartType3` (SWIFT's sink group). Every array is stored in full (f64) precision, in the particles' current
 //! order, so a restart continues bit for bit. Files are written to a temporary name and renamed.
 
 use crate::boundary::Domain;
 use crate::dim::Vector;
 use crate::integrate::{Simulation, StepState};
 use crate::particles::{ParticleKind, Particles};
+use crate::sinks::{Sink, SinkOptions, SinkRun};
+use glam::DVec3;
 use hdf5::types::VarLenUnicode;
 use hdf5_metno as hdf5;
 use std::path::{Path, PathBuf};
@@ -135,7 +137,8 @@ fn write_file<V: Vector>(path: &Path, data: &SnapshotData<V>) -> Result<(), Stri
     let file = hdf5::File::create(path).map_err(e("cannot create the file"))?;
 
     let header = file.create_group("Header").map_err(e("Header"))?;
-    let counts = [n as u32, 0, 0, 0, 0, 0];
+    let sinks = h.state.sinks.as_ref().map_or(0, |s| s.list.len() as u32);
+    let counts = [n as u32, 0, 0, sinks, 0, 0];
     for name in ["NumPart_ThisFile", "NumPart_Total"] {
         header
             .new_attr::<u32>()
@@ -343,8 +346,159 @@ fn write_file<V: Vector>(path: &Path, data: &SnapshotData<V>) -> Result<(), Stri
             .and_then(|d| d.write_raw(&kinds[..]))
             .map_err(e("ParticleKind"))?;
     }
+    if let Some(sinks) = &h.state.sinks {
+        write_sinks(&file, sinks).map_err(e("PartType3 (sinks)"))?;
+    }
     file.flush().map_err(e("flush"))?;
     Ok(())
+}
+
+/// The sinks in `/PartType3` (SWIFT's group for sinks): their state and the integrator's.
+fn write_sinks(file: &hdf5::File, run: &SinkRun) -> hdf5::Result<()> {
+    let g = file.create_group("PartType3")?;
+    let n = run.list.len();
+    let vectors: [(&str, Vec<DVec3>); 4] = [
+        ("Coordinates", run.list.iter().map(|s| s.x).collect()),
+        ("Velocities", run.list.iter().map(|s| s.v).collect()),
+        ("Spin", run.list.iter().map(|s| s.spin).collect()),
+        ("GasAcceleration", run.a_gas.clone()),
+    ];
+    for (name, v) in vectors {
+        let flat: Vec<f64> = v.iter().flat_map(|d| d.to_array()).collect();
+        g.new_dataset::<f64>()
+            .shape([n, 3])
+            .create(name)?
+            .write_raw(&flat[..])?;
+    }
+    type Field = fn(&Sink) -> f64;
+    let reals: [(&str, Field); 5] = [
+        ("Masses", |s| s.m),
+        ("AccretionRadius", |s| s.accretion_radius),
+        ("Softening", |s| s.softening),
+        ("AccretedMass", |s| s.accreted_mass),
+        ("AccretedDustMass", |s| s.accreted_dust_mass),
+    ];
+    for (name, f) in reals {
+        let v: Vec<f64> = run.list.iter().map(f).collect();
+        g.new_dataset::<f64>()
+            .shape(n)
+            .create(name)?
+            .write_raw(&v[..])?;
+    }
+    let counts: Vec<u64> = run.list.iter().map(|s| s.accreted_count).collect();
+    g.new_dataset::<u64>()
+        .shape(n)
+        .create("AccretedCount")?
+        .write_raw(&counts[..])?;
+    g.new_attr::<f64>()
+        .create("DissipatedEnergy")?
+        .write_scalar(&run.dissipated)?;
+    g.new_attr::<f64>()
+        .create("Timestep")?
+        .write_scalar(&run.dt)?;
+    g.new_attr::<u32>()
+        .create("Substeps")?
+        .write_scalar(&run.substeps)?;
+    Ok(())
+}
+
+/// The sinks of a snapshot, if it has any (options are the scene's: the caller sets them).
+fn read_sinks(file: &hdf5::File, path: &Path) -> Result<Option<SinkRun>, String> {
+    let Ok(g) = file.group("PartType3") else {
+        return Ok(None);
+    };
+    let e = |what: &str| h5err(path, &format!("PartType3/{what}"));
+    let masses: Vec<f64> = g
+        .dataset("Masses")
+        .and_then(|d| d.read_raw())
+        .map_err(e("Masses"))?;
+    let n = masses.len();
+    let vectors = |name: &str| -> Result<Vec<DVec3>, String> {
+        let flat: Vec<f64> = g
+            .dataset(name)
+            .and_then(|d| d.read_raw())
+            .map_err(e(name))?;
+        if flat.len() != 3 * n {
+            return Err(format!(
+                "{}: PartType3/{name} has {} values for {n} sinks, expected {}",
+                path.display(),
+                flat.len(),
+                3 * n
+            ));
+        }
+        Ok(flat
+            .chunks_exact(3)
+            .map(|c| DVec3::new(c[0], c[1], c[2]))
+            .collect())
+    };
+    let reals = |name: &str| -> Result<Vec<f64>, String> {
+        let v: Vec<f64> = g
+            .dataset(name)
+            .and_then(|d| d.read_raw())
+            .map_err(e(name))?;
+        if v.len() != n {
+            return Err(format!(
+                "{}: PartType3/{name} has {} values for {n} sinks",
+                path.display(),
+                v.len()
+            ));
+        }
+        Ok(v)
+    };
+    let (x, v, spin, a_gas) = (
+        vectors("Coordinates")?,
+        vectors("Velocities")?,
+        vectors("Spin")?,
+        vectors("GasAcceleration")?,
+    );
+    let (r_acc, soft, acc_m, acc_d) = (
+        reals("AccretionRadius")?,
+        reals("Softening")?,
+        reals("AccretedMass")?,
+        reals("AccretedDustMass")?,
+    );
+    let counts: Vec<u64> = g
+        .dataset("AccretedCount")
+        .and_then(|d| d.read_raw())
+        .map_err(e("AccretedCount"))?;
+    if counts.len() != n {
+        return Err(format!(
+            "{}: PartType3/AccretedCount has {} values for {n} sinks",
+            path.display(),
+            counts.len()
+        ));
+    }
+    let list: Vec<Sink> = (0..n)
+        .map(|k| Sink {
+            m: masses[k],
+            x: x[k],
+            v: v[k],
+            accretion_radius: r_acc[k],
+            softening: soft[k],
+            spin: spin[k],
+            accreted_mass: acc_m[k],
+            accreted_dust_mass: acc_d[k],
+            accreted_count: counts[k],
+        })
+        .collect();
+    for (k, s) in list.iter().enumerate() {
+        s.validate(k + 1)
+            .map_err(|m| format!("{}: {m}", path.display()))?;
+    }
+    let attr = |name: &str| -> Result<f64, String> {
+        g.attr(name)
+            .and_then(|a| a.read_scalar::<f64>())
+            .map_err(e(name))
+    };
+    let mut run = SinkRun::new(list, SinkOptions::default());
+    run.a_gas = a_gas;
+    run.dissipated = attr("DissipatedEnergy")?;
+    run.dt = attr("Timestep")?;
+    run.substeps = g
+        .attr("Substeps")
+        .and_then(|a| a.read_scalar::<u32>())
+        .map_err(e("Substeps"))?;
+    Ok(Some(run))
 }
 
 /// The per-particle reals and their dataset names (absent optional arrays are `None`).
@@ -428,6 +582,7 @@ pub fn read_header(path: &Path) -> Result<SnapshotHeader, String> {
                 Some(dt_switch)
             },
             accreted,
+            sinks: read_sinks(&file, path)?,
         },
         scene_name: text("Scene")?,
         run_name: text("RunName")?,

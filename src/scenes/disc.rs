@@ -159,6 +159,7 @@ impl DiscScene {
             cs0: self.cs0(),
             r0: self.r0,
             q: self.q,
+            sink: None,
         }
     }
 

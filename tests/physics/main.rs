@@ -10,6 +10,7 @@ mod kelvin_helmholtz;
 mod kernels;
 mod orbits;
 mod sedov;
+mod sinks;
 mod sod;
 mod threads;
 mod timesteps;

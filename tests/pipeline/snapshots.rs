@@ -255,7 +255,7 @@ fn a_non_finite_value_stops_the_run_naming_the_particle_quantity_and_step() {
         1,
         header.frame_index,
     );
-    data.header.state = header.state;
+    data.header.state = header.state.clone();
     data.header.time = header.time;
     data.particles = p;
     snapshot::write(&bad, &data).unwrap();

@@ -1,0 +1,513 @@
+//! Sink particles: point masses that pull on the gas and on each other, feel the gas's pull, and
+//! swallow the gas that falls inside their accretion radius bound to them (Bate, Bonnell & Price
+//! 1995; PHANTOM's form, Price et al. 2018 §2.8). G = 1.
+//!
+//! Gravity between a sink and a gas particle is softened with the cubic-spline kernel over the
+//! sink's `softening` radius (exactly Newtonian beyond it: a planet's pull on the disc is
+//! Keplerian outside its softening); between sinks over `[sinks] softening` (0: Newtonian).
+//!
+//! **Integration** (reversible and symplectic, as PHANTOM's `step_extern`): the gas's pull on the
+//! sinks is the slow force and goes with the gas's kicks; the sinks' pull on each other and the
+//! central mass's are the fast forces, integrated by `n` leapfrog substeps inside the drift,
+//! `n = ⌈dt / dt_sinks⌉`, dt_sinks = C / √(G (M_i + M_j) g(r_ij)) over pairs (C/Ω for a
+//! point-mass orbit). With n = 1 this is the ordinary kick–drift–kick.
+//!
+//! **Accretion** happens between the drift and the force evaluation (as PHANTOM does), so each
+//! accreted particle's pair forces were applied to both sides in the opening kick and to neither
+//! in the closing one: mass, linear and angular momentum of gas plus sinks are conserved to
+//! round-off. A particle is accreted by the sink it is most bound to if it lies inside that
+//! sink's accretion radius, is bound to it (½|Δv|² − G(M + m)/|Δx| < 0) and has less specific
+//! angular momentum about it than a circular orbit at the accretion radius (|Δx × Δv|² < G M
+//! r_acc), so gas that would orbit out again is left alone. The sink moves to the pair's centre of
+//! mass with its momentum, and the angular momentum of the particle's motion about it goes into
+//! the sink's spin; the energy the merger dissipates is kept in [`SinkRun::dissipated`] (the
+//! diagnostics add it back, so the total energy is still a check of the integration).
+
+use crate::dim::Vector;
+use crate::dust::one_fluid;
+use crate::external::{self, ExternalForces};
+use crate::particles::Particles;
+use glam::DVec3;
+use rayon::prelude::*;
+
+/// One sink particle.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Sink {
+    pub m: f64,
+    pub x: DVec3,
+    pub v: DVec3,
+    /// Gas inside this radius, bound to the sink, is accreted (0: the sink accretes nothing).
+    pub accretion_radius: f64,
+    /// The radius within which its pull on the gas is softened (Newtonian beyond; 0: never).
+    pub softening: f64,
+    /// Angular momentum accreted about itself (part of the total angular momentum).
+    pub spin: DVec3,
+    pub accreted_mass: f64,
+    /// The part of `accreted_mass` that was dust.
+    pub accreted_dust_mass: f64,
+    pub accreted_count: u64,
+}
+
+impl Sink {
+    /// A sink of mass `m` at `x` moving with `v`, not yet having accreted anything.
+    pub fn new(m: f64, x: DVec3, v: DVec3, accretion_radius: f64, softening: f64) -> Sink {
+        Sink {
+            m,
+            x,
+            v,
+            accretion_radius,
+            softening,
+            spin: DVec3::ZERO,
+            accreted_mass: 0.0,
+            accreted_dust_mass: 0.0,
+            accreted_count: 0,
+        }
+    }
+
+    /// Checks the sink's values; `k` (from 1) names it in the message.
+    pub fn validate(&self, k: usize) -> Result<(), String> {
+        let finite = self.x.is_finite() && self.v.is_finite();
+        if !(self.m > 0.0 && self.m.is_finite() && finite) {
+            return Err(format!(
+                "sink {k}: mass must be > 0 and position and velocity finite, got m = {}, x = {}, \
+                 v = {}",
+                self.m, self.x, self.v
+            ));
+        }
+        for (name, v) in [
+            ("accretion_radius", self.accretion_radius),
+            ("softening", self.softening),
+        ] {
+            if !(v >= 0.0 && v.is_finite()) {
+                return Err(format!("sink {k}: {name} must be ≥ 0, got {v}"));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// The `[sinks]` options: how sinks pull on each other and how they are substepped.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SinkOptions {
+    /// Softening radius of sink–sink gravity (0: Newtonian).
+    pub softening: f64,
+    /// C in the sinks' timestep C/Ω (and in the gas's C √(r/|a|) near a sink).
+    pub timestep_factor: f64,
+    /// The most substeps of the sinks' orbits per gas step: the gas step is shortened to keep
+    /// within it.
+    pub max_substeps: u32,
+}
+
+impl Default for SinkOptions {
+    fn default() -> Self {
+        SinkOptions {
+            softening: 0.0,
+            timestep_factor: 0.25,
+            max_substeps: 1000,
+        }
+    }
+}
+
+impl SinkOptions {
+    pub fn validate(&self) -> Result<(), String> {
+        if !(self.softening >= 0.0 && self.softening.is_finite()) {
+            return Err(format!(
+                "sinks.softening must be ≥ 0, got {}",
+                self.softening
+            ));
+        }
+        if !(self.timestep_factor > 0.0 && self.timestep_factor <= 1.0) {
+            return Err(format!(
+                "sinks.timestep_factor must be in (0, 1], got {}",
+                self.timestep_factor
+            ));
+        }
+        if self.max_substeps == 0 {
+            return Err("sinks.max_substeps must be ≥ 1".into());
+        }
+        Ok(())
+    }
+}
+
+/// The softened pull at separation² `r2` with softening radius `eps`: (g, φ) such that the
+/// acceleration towards a mass M is M g Δx and its potential M φ. Cubic-spline softening
+/// (Price & Monaghan 2007) with support `eps` (h = eps/2): exactly 1/r³ and −1/r beyond it.
+#[inline]
+pub fn pull(r2: f64, eps: f64) -> (f64, f64) {
+    if r2 >= eps * eps {
+        let inv_r = 1.0 / r2.sqrt();
+        return (inv_r * inv_r * inv_r, -inv_r);
+    }
+    let h = 0.5 * eps;
+    let q = r2.sqrt() / h;
+    let (q2, q3) = (q * q, q * q * q);
+    // f(q)/q (the force over r in units of 1/h³) and the potential in units of 1/h.
+    let (f_over_q, phi) = if q < 1.0 {
+        (
+            4.0 / 3.0 - 1.2 * q2 + 0.5 * q3,
+            2.0 / 3.0 * q2 - 0.3 * q2 * q2 + 0.1 * q2 * q3 - 1.4,
+        )
+    } else {
+        (
+            8.0 / 3.0 - 3.0 * q + 1.2 * q2 - q3 / 6.0 - 1.0 / (15.0 * q3),
+            4.0 / 3.0 * q2 - q3 + 0.3 * q2 * q2 - q2 * q3 / 30.0 - 1.6 + 1.0 / (15.0 * q),
+        )
+    };
+    (f_over_q / (h * h * h), phi / h)
+}
+
+/// The sinks of a run and their integrator state.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SinkRun {
+    pub list: Vec<Sink>,
+    pub options: SinkOptions,
+    /// Each sink's acceleration from the gas at the last force evaluation (the slow force).
+    pub a_gas: Vec<DVec3>,
+    /// Energy dissipated by mergers so far.
+    pub dissipated: f64,
+    /// Substeps of the last step, and the sinks' own timestep.
+    pub substeps: u32,
+    pub dt: f64,
+}
+
+/// Gas particles per chunk of the gas–sink pass (fixed, so that the sums are the same for any
+/// thread count).
+const CHUNK: usize = 2048;
+
+impl SinkRun {
+    pub fn new(list: Vec<Sink>, options: SinkOptions) -> SinkRun {
+        let n = list.len();
+        SinkRun {
+            list,
+            options,
+            a_gas: vec![DVec3::ZERO; n],
+            dissipated: 0.0,
+            substeps: 1,
+            dt: f64::INFINITY,
+        }
+    }
+
+    /// The accelerations of the sinks from each other and from the central mass, and their
+    /// timestep C/√(G M g) over pairs (and about the central mass).
+    fn fast(&self, external: Option<&ExternalForces>, a: &mut Vec<DVec3>) -> f64 {
+        let s = &self.list;
+        a.clear();
+        a.resize(s.len(), DVec3::ZERO);
+        let c = self.options.timestep_factor;
+        let mut dt = f64::INFINITY;
+        for i in 0..s.len() {
+            for j in i + 1..s.len() {
+                let d = s[j].x - s[i].x;
+                let (g, _) = pull(d.length_squared(), self.options.softening);
+                a[i] += d * (s[j].m * g);
+                a[j] -= d * (s[i].m * g);
+                dt = dt.min(c / ((s[i].m + s[j].m) * g).sqrt());
+            }
+            if let Some(ext) = external {
+                let (g, _) = ext.gravity(s[i].x);
+                a[i] += g;
+                dt = dt.min(ext.timestep(s[i].x, g));
+            }
+        }
+        dt
+    }
+
+    /// The sinks' timestep (for the gas step's limit: `max_substeps` of them).
+    pub fn update_timestep(&mut self, external: Option<&ExternalForces>) -> f64 {
+        let mut a = Vec::new();
+        self.dt = self.fast(external, &mut a);
+        self.dt
+    }
+
+    /// The opening half kick by the gas, then the drift over `dt`: `n` leapfrog substeps in the
+    /// sinks' own field and the central mass's.
+    pub fn open_and_drift(&mut self, half: f64, dt: f64, external: Option<&ExternalForces>) {
+        for (s, a) in self.list.iter_mut().zip(&self.a_gas) {
+            s.v += *a * half;
+        }
+        let mut a = Vec::new();
+        let dt_fast = self.fast(external, &mut a);
+        let n = if dt_fast.is_finite() {
+            ((dt / dt_fast).ceil() as u32).clamp(1, self.options.max_substeps)
+        } else {
+            1
+        };
+        let sub = dt / n as f64;
+        for _ in 0..n {
+            for (s, a) in self.list.iter_mut().zip(&a) {
+                s.v += *a * (0.5 * sub);
+                s.x += s.v * sub;
+            }
+            self.fast(external, &mut a);
+            for (s, a) in self.list.iter_mut().zip(&a) {
+                s.v += *a * (0.5 * sub);
+            }
+        }
+        self.substeps = n;
+    }
+
+    /// The closing half kick by the gas.
+    pub fn close(&mut self, half: f64) {
+        for (s, a) in self.list.iter_mut().zip(&self.a_gas) {
+            s.v += *a * half;
+        }
+    }
+
+    /// Adds the sinks' pull to the free particles' accelerations (`sign` −1 takes it away) and
+    /// returns the sinks' accelerations from those particles, and the particles' shortest
+    /// timestep C √(r/|a|) near a sink.
+    pub fn pull_on_gas<V: Vector>(&self, p: &mut Particles<V>, sign: f64) -> (Vec<DVec3>, f64) {
+        let ns = self.list.len();
+        let c = self.options.timestep_factor;
+        let list = &self.list;
+        let kinds = p.kind.as_deref();
+        let (x, m) = (&p.x, &p.m);
+        let chunks: Vec<(Vec<DVec3>, f64)> =
+            p.a.par_chunks_mut(CHUNK)
+                .enumerate()
+                .map(|(ch, a)| {
+                    let mut back = vec![DVec3::ZERO; ns];
+                    let mut dt = f64::INFINITY;
+                    for (k, a) in a.iter_mut().enumerate() {
+                        let i = ch * CHUNK + k;
+                        if kinds.is_some_and(|k| k[i].is_fixed()) {
+                            continue;
+                        }
+                        let xi = x[i].to_dvec3();
+                        let mut acc = DVec3::ZERO;
+                        for (s, b) in list.iter().zip(back.iter_mut()) {
+                            let d = xi - s.x;
+                            let r2 = d.length_squared();
+                            let (g, _) = pull(r2, s.softening);
+                            let ai = d * (-s.m * g);
+                            acc += ai;
+                            *b += d * (m[i] * g);
+                            let a_len = ai.length();
+                            if a_len > 0.0 {
+                                dt = dt.min(c * (r2.sqrt() / a_len).sqrt());
+                            }
+                        }
+                        *a += external::from_dvec3::<V>(acc * sign);
+                    }
+                    (back, dt)
+                })
+                .collect();
+        let mut back = vec![DVec3::ZERO; ns];
+        let mut dt = f64::INFINITY;
+        for (b, d) in chunks {
+            for (t, b) in back.iter_mut().zip(b) {
+                *t += b;
+            }
+            dt = dt.min(d);
+        }
+        (back, dt)
+    }
+
+    /// The force evaluation's part: the sinks' pull added to the gas, the gas's pull on the
+    /// sinks kept for their kicks. Returns the gas's timestep near the sinks and the gas step's
+    /// limit from the sinks' substeps.
+    pub fn gravity<V: Vector>(
+        &mut self,
+        p: &mut Particles<V>,
+        external: Option<&ExternalForces>,
+    ) -> f64 {
+        let (a_gas, dt) = self.pull_on_gas(p, 1.0);
+        self.a_gas = a_gas;
+        let dt_sinks = self.update_timestep(external);
+        dt.min(dt_sinks * self.options.max_substeps as f64)
+    }
+
+    /// Total energy of gas and sinks together (kinetic, thermal, the gas's and sinks' potential in
+    /// each other's field and the central mass's), summed in fixed chunks: used before and after
+    /// the mergers, between the drift and the closing kick, to measure what they dissipated. The
+    /// velocities are those predicted for the step's end, v + a `half` (the half-step velocity
+    /// would bias the measure by v·a dt/2 per particle, large for gas falling in).
+    pub fn energy<V: Vector>(
+        &self,
+        p: &Particles<V>,
+        external: Option<&ExternalForces>,
+        half: f64,
+    ) -> f64 {
+        let gas: f64 = (0..p.len())
+            .collect::<Vec<_>>()
+            .par_chunks(CHUNK)
+            .map(|c| {
+                c.iter()
+                    .filter(|&&i| !p.is_fixed(i))
+                    .map(|&i| particle_energy(p, i, &self.list, external, half))
+                    .sum::<f64>()
+            })
+            .collect::<Vec<f64>>()
+            .iter()
+            .sum();
+        let kinetic: f64 = self
+            .list
+            .iter()
+            .zip(&self.a_gas)
+            .map(|(s, a)| 0.5 * s.m * (s.v + *a * half).length_squared())
+            .sum();
+        gas + kinetic + self.own_potential(external)
+    }
+
+    /// The sinks' potential energy in each other's field and the central mass's.
+    pub fn own_potential(&self, external: Option<&ExternalForces>) -> f64 {
+        let s = &self.list;
+        let mut e = 0.0;
+        for i in 0..s.len() {
+            if let Some(ext) = external {
+                e += s[i].m * ext.gravity(s[i].x).1;
+            }
+            for j in i + 1..s.len() {
+                let (_, phi) = pull((s[j].x - s[i].x).length_squared(), self.options.softening);
+                e += s[i].m * s[j].m * phi;
+            }
+        }
+        e
+    }
+
+    /// The potential energy per unit mass of a gas particle at `x` in the sinks' field.
+    pub fn potential_at(&self, x: DVec3) -> f64 {
+        self.list
+            .iter()
+            .map(|s| s.m * pull((x - s.x).length_squared(), s.softening).1)
+            .sum()
+    }
+
+    /// Finds the free particles to accrete: (particle, sink) pairs in particle order.
+    pub fn candidates<V: Vector>(&self, p: &Particles<V>) -> Vec<(usize, usize)> {
+        let list = &self.list;
+        if list.iter().all(|s| s.accretion_radius == 0.0) {
+            return Vec::new();
+        }
+        (0..p.len())
+            .into_par_iter()
+            .filter_map(|i| {
+                if p.is_fixed(i) {
+                    return None;
+                }
+                let (xi, vi) = (p.x[i].to_dvec3(), p.v[i].to_dvec3());
+                let mut best: Option<(usize, f64)> = None;
+                for (k, s) in list.iter().enumerate() {
+                    let d = xi - s.x;
+                    let r2 = d.length_squared();
+                    if r2 >= s.accretion_radius * s.accretion_radius {
+                        continue;
+                    }
+                    let dv = vi - s.v;
+                    let energy = 0.5 * dv.length_squared() - (s.m + p.m[i]) / r2.sqrt();
+                    let j2 = d.cross(dv).length_squared();
+                    if energy < 0.0
+                        && j2 < s.m * s.accretion_radius
+                        && best.is_none_or(|(_, e)| energy < e)
+                    {
+                        best = Some((k, energy));
+                    }
+                }
+                best.map(|(k, _)| (i, k))
+            })
+            .collect()
+    }
+
+    /// Merges particle `i` into sink `k`: mass, momentum and angular momentum added exactly. The
+    /// sink's acceleration becomes the pair's mass-weighted one (until the force evaluation
+    /// replaces it), so that its predicted velocity is the pair's.
+    pub fn merge<V: Vector>(&mut self, p: &Particles<V>, i: usize, k: usize) {
+        let s = &mut self.list[k];
+        let a = &mut self.a_gas[k];
+        *a = (*a * s.m + p.a[i].to_dvec3() * p.m[i]) / (s.m + p.m[i]);
+        let (m, x, v) = (p.m[i], p.x[i].to_dvec3(), p.v[i].to_dvec3());
+        let before = s.x.cross(s.v) * s.m + x.cross(v) * m;
+        let mass = s.m + m;
+        s.x = (s.x * s.m + x * m) / mass;
+        s.v = (s.v * s.m + v * m) / mass;
+        s.m = mass;
+        s.spin += before - s.x.cross(s.v) * mass;
+        s.accreted_mass += m;
+        s.accreted_dust_mass += if p.is_dust(i) {
+            m
+        } else {
+            m * one_fluid::total_fraction(p, i)
+        };
+        s.accreted_count += 1;
+    }
+}
+
+/// ½ m v² + m (1 − ε) u + m (φ_sinks + φ_external) of particle `i`, with v + a `half` for v.
+fn particle_energy<V: Vector>(
+    p: &Particles<V>,
+    i: usize,
+    sinks: &[Sink],
+    external: Option<&ExternalForces>,
+    half: f64,
+) -> f64 {
+    let x = p.x[i].to_dvec3();
+    let eps = one_fluid::total_fraction(p, i);
+    let u = p.u.as_ref().map_or(0.0, |u| u[i]) * (1.0 - eps);
+    let phi: f64 = sinks
+        .iter()
+        .map(|s| s.m * pull((x - s.x).length_squared(), s.softening).1)
+        .sum::<f64>()
+        + external.map_or(0.0, |e| e.gravity(x).1);
+    let v = p.v[i] + p.a[i] * half;
+    p.m[i] * (0.5 * v.length_squared() + u + phi)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_softened_pull_is_the_derivative_of_its_potential_and_newtonian_beyond_the_softening() {
+        let eps = 0.4;
+        for k in 1..200 {
+            let r = k as f64 * 0.0025;
+            let (g, _) = pull(r * r, eps);
+            let dr = 1e-6;
+            let (_, p1) = pull((r + dr).powi(2), eps);
+            let (_, p0) = pull((r - dr).powi(2), eps);
+            // a = −dφ/dr r̂ = −g r r̂ (towards the mass).
+            let dphi = (p1 - p0) / (2.0 * dr);
+            assert!((dphi - g * r).abs() < 1e-6 * (1.0 + g * r), "r = {r}");
+            if r >= eps {
+                assert!((g - 1.0 / r.powi(3)).abs() < 1e-12 / r.powi(3));
+            }
+        }
+        // Continuous at the softening radius and finite at the centre.
+        let (g0, p0) = pull(0.0, eps);
+        assert!((g0 - 4.0 / 3.0 / 0.2f64.powi(3)).abs() < 1e-9 && (p0 + 1.4 / 0.2).abs() < 1e-12);
+        let (g1, p1) = pull((eps * (1.0 - 1e-12)).powi(2), eps);
+        assert!((g1 * eps.powi(3) - 1.0).abs() < 1e-9 && (p1 * eps + 1.0).abs() < 1e-9);
+    }
+
+    #[test]
+    fn a_merger_keeps_mass_momentum_and_angular_momentum() {
+        let mut p =
+            Particles::<DVec3>::new(vec![DVec3::new(1.05, 0.02, -0.01)], vec![1e-3], vec![0.01]);
+        p.v[0] = DVec3::new(0.1, 0.9, 0.05);
+        let sink = Sink::new(
+            1.0,
+            DVec3::new(1.0, 0.0, 0.0),
+            DVec3::new(0.0, 1.0, 0.0),
+            0.1,
+            0.0,
+        );
+        let mut run = SinkRun::new(vec![sink], SinkOptions::default());
+        assert_eq!(run.candidates(&p), vec![(0, 0)]);
+        let total = |s: &Sink, with_particle: bool| {
+            let (mut m, mut q, mut l) = (s.m, s.v * s.m, s.x.cross(s.v) * s.m + s.spin);
+            if with_particle {
+                m += p.m[0];
+                q += p.v[0] * p.m[0];
+                l += p.x[0].cross(p.v[0]) * p.m[0];
+            }
+            (m, q, l)
+        };
+        let before = total(&run.list[0], true);
+        run.merge(&p, 0, 0);
+        let after = total(&run.list[0], false);
+        assert!((before.0 - after.0).abs() < 1e-15);
+        assert!((before.1 - after.1).length() < 1e-15);
+        assert!((before.2 - after.2).length() < 1e-15);
+        assert!(run.list[0].spin.length() > 0.0 && run.list[0].accreted_count == 1);
+    }
+}
