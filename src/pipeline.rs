@@ -15,7 +15,7 @@ use crate::output::movie::{self, Movie};
 use crate::output::recording::Recording;
 use crate::output::render_spec::{Quantity, RenderKind};
 use crate::output::snapshot::{self, SnapshotData};
-use crate::output::timeseries::EvFile;
+use crate::output::timeseries::{EvFile, SinkEvFiles};
 use crate::scene_file::SceneFile;
 use crate::scenes::{AnySimulation, ExactProfile, Scene};
 use crate::with_simulation;
@@ -414,6 +414,12 @@ fn drive<V: Vector>(sim: &mut Simulation<V>, ctx: &Context) -> Result<Driven, St
         crate::output::timeseries::truncate_after(&ev_path, sim.time)?;
     }
     let mut ev = EvFile::open(&ev_path, restarted)?;
+    let mut sink_ev = SinkEvFiles::open(
+        ctx.out_dir,
+        name,
+        sim.sinks().map_or(0, |s| s.list.len()),
+        restarted.then_some(sim.time),
+    )?;
     sim.initialise();
     let start = sim.diagnostics();
     let mut handoff = Duration::ZERO;
@@ -508,8 +514,13 @@ fn drive<V: Vector>(sim: &mut Simulation<V>, ctx: &Context) -> Result<Driven, St
     };
 
     let mut last_frame_time = f64::NAN;
+    let sink_rows = |sim: &Simulation<V>, files: &mut SinkEvFiles| match sim.sinks() {
+        Some(s) => files.rows(sim.time, &s.list),
+        None => Ok(()),
+    };
     if !restarted {
         ev.row(&start)?;
+        sink_rows(sim, &mut sink_ev)?;
         // The frame first, so the snapshot counts it (a restart from it starts at frame 1).
         if out.render_every > 0.0 || out.render_every_steps > 0 {
             queue_frame(sim, frame_index, &mut handoff);
@@ -570,6 +581,7 @@ fn drive<V: Vector>(sim: &mut Simulation<V>, ctx: &Context) -> Result<Driven, St
             .last()
             .expect("every step records its diagnostics");
         ev.row(&d)?;
+        sink_rows(sim, &mut sink_ev)?;
         if let Some(rec) = ctx.recording {
             rec.diagnostics(&d)?;
         }
@@ -598,6 +610,7 @@ fn drive<V: Vector>(sim: &mut Simulation<V>, ctx: &Context) -> Result<Driven, St
         if near(sim.time, next_dump) && !near(sim.time, t_end) {
             queue_snapshot(sim, dump_index, frame_index, &mut handoff);
             ev.flush()?;
+            sink_ev.flush()?;
             dump_index += 1;
             last_dump_time = sim.time;
             next_dump = next_multiple(sim.time, out.dump_every);
@@ -636,6 +649,7 @@ fn drive<V: Vector>(sim: &mut Simulation<V>, ctx: &Context) -> Result<Driven, St
         snapshots.push(path);
     }
     ev.flush()?;
+    sink_ev.flush()?;
     Ok(Driven {
         ending,
         snapshots,

@@ -169,7 +169,26 @@ pub fn from_phantom(dump: &Dump, types: &[i64]) -> Result<FrameData, String> {
         // A dump's dust particles are drawn by choosing their type (itype 7).
         dust: None,
         is_dust: false,
+        sinks: phantom_sinks(dump),
     })
+}
+
+/// The sink particles of a PHANTOM dump (its second array block: x, y, z and the accretion
+/// radius `h`), for marking on maps; none when the block is empty or lacks them.
+fn phantom_sinks(dump: &Dump) -> Vec<[f64; 4]> {
+    let Some(block) = dump.blocks.get(1).filter(|b| b.length > 0) else {
+        return Vec::new();
+    };
+    let get = |tag: &str| block.get(tag).map(|v| v.to_f64());
+    match (get("x"), get("y"), get("z")) {
+        (Some(x), Some(y), Some(z)) => {
+            let h = get("h").unwrap_or_else(|| vec![0.0; x.len()]);
+            (0..x.len().min(y.len()).min(z.len()).min(h.len()))
+                .map(|k| [x[k], y[k], z[k], h[k]])
+                .collect()
+        }
+        _ => Vec::new(),
+    }
 }
 
 /// PHANTOM dumps do not name their kernel; its hfact tells the usual choice (1.2 with the cubic
@@ -248,7 +267,11 @@ pub fn from_snapshot(path: &Path) -> Result<FrameData, String> {
                 v
             };
             let domain = Domain::mixed(corner(&lo), corner(&hi), flags);
-            FrameData::from_particles(&p, &domain, kernel, alpha_max, at, &all)
+            let mut frame = FrameData::from_particles(&p, &domain, kernel, alpha_max, at, &all);
+            if let Some(sinks) = &header.state.sinks {
+                frame.set_sinks(&sinks.list);
+            }
+            frame
         }};
     }
     Ok(match header.dimension {

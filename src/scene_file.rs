@@ -99,6 +99,9 @@ pub fn built_in(name: &str) -> Option<Box<dyn Scene>> {
         "sedov" => Some(Box::new(Sedov::default())),
         "kelvin-helmholtz" | "kh" => Some(Box::new(KelvinHelmholtz::default())),
         "disc" => Some(Box::new(crate::scenes::disc::DiscScene::default())),
+        "planet-disc" => Some(Box::new(crate::scenes::disc::DiscScene::planet_disc())),
+        "dusty-disc" => Some(Box::new(crate::scenes::disc::DiscScene::dusty_disc())),
+        "warp" => Some(Box::new(crate::scenes::disc::DiscScene::warp())),
         "dustybox" => Some(Box::new(dusty::DustyBoxScene::default())),
         "dustywave" => Some(Box::new(dusty::DustyWaveScene::default())),
         "dustyshock" => Some(Box::new(dusty::DustyShockScene::default())),
@@ -245,6 +248,13 @@ impl Options for SceneFile {
                 "dust",
                 "Dust: the method, the drag law and its parameters per grain species",
                 |v| dust.visit(v),
+            );
+        }
+        if let Some(sinks) = scene.sinks() {
+            v.section(
+                "sinks",
+                "Sink particles: their gravity on each other and their substeps",
+                |v| sinks.visit(v),
             );
         }
         let t_end = scene.physics().t_end;

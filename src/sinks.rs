@@ -109,6 +109,31 @@ impl Default for SinkOptions {
 }
 
 impl SinkOptions {
+    pub fn visit(&mut self, v: &mut crate::options::Visitor) {
+        use crate::options::Range;
+        v.real(
+            "softening",
+            &mut self.softening,
+            Range::NON_NEGATIVE,
+            "softening radius of sink–sink gravity (0: Newtonian)",
+        );
+        v.real(
+            "timestep_factor",
+            &mut self.timestep_factor,
+            Range::closed(1e-6, 1.0),
+            "C in the sinks' step C/Ω (substeps) and the gas's C √(r/|a|) near a sink",
+        );
+        let mut most = self.max_substeps as usize;
+        v.count(
+            "max_substeps",
+            &mut most,
+            1,
+            1_000_000,
+            "most substeps of the sinks per gas step (the gas step is shortened to keep within it)",
+        );
+        self.max_substeps = most as u32;
+    }
+
     pub fn validate(&self) -> Result<(), String> {
         if !(self.softening >= 0.0 && self.softening.is_finite()) {
             return Err(format!(

@@ -478,6 +478,50 @@ pub fn figure(
     Ok((img, layout))
 }
 
+/// A point marked on a map (a sink particle, as SPLASH marks them): its position in the map's
+/// coordinates and a radius in the same units (drawn at least a few pixels wide).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Marker {
+    pub x: f64,
+    pub y: f64,
+    pub radius: f64,
+}
+
+/// Draws `markers` onto the map occupying pixel rectangle `rect` ([x0, y0, x1, y1), y down) of
+/// `img`, whose data ranges are the grid's: a filled black dot with a white rim (it shows on dark
+/// and bright maps alike) and, where the marker's radius is wider than the dot, a thin white
+/// circle of that radius (a sink's accretion radius), so the map inside stays visible. Markers
+/// outside the map are left out.
+pub fn mark(img: &mut RgbImage, rect: [u32; 4], grid: &Grid, markers: &[Marker]) {
+    let [x0, y0, x1, y1] = rect.map(f64::from);
+    let (sx, sy) = (
+        (x1 - x0) / (grid.x_range[1] - grid.x_range[0]),
+        (y1 - y0) / (grid.y_range[1] - grid.y_range[0]),
+    );
+    let smallest = (img.width() as f64 / 800.0 * 3.5).max(2.0);
+    for m in markers {
+        let cx = x0 + (m.x - grid.x_range[0]) * sx;
+        let cy = y1 - (m.y - grid.y_range[0]) * sy;
+        if !(cx >= x0 && cx < x1 && cy >= y0 && cy < y1) {
+            continue;
+        }
+        let r = m.radius * sx.min(sy);
+        if r > 1.5 * smallest {
+            let steps = (2.0 * std::f64::consts::PI * r).ceil().max(16.0) as usize;
+            let w = (0.25 * smallest).max(0.6);
+            for k in 0..steps {
+                let t = 2.0 * std::f64::consts::PI * k as f64 / steps as f64;
+                let (x, y) = (cx + r * t.cos(), cy + r * t.sin());
+                if x >= x0 && x < x1 && y >= y0 && y < y1 {
+                    disc(img, x, y, w, WHITE);
+                }
+            }
+        }
+        disc(img, cx, cy, smallest * 1.4, WHITE);
+        disc(img, cx, cy, smallest, BLACK);
+    }
+}
+
 /// The map alone, one pixel per grid cell (for movies).
 pub fn bare(grid: &Grid, colours: &ColourScale) -> Result<RgbImage> {
     Ok(colours.to_image(grid)?.0)
@@ -930,5 +974,41 @@ mod chart_tests {
             ..Chart::default()
         };
         assert!(chart(&empty, 800).is_err());
+    }
+
+    #[test]
+    fn markers_land_at_their_coordinates_with_a_ring_at_their_radius() {
+        let grid = Grid {
+            width: 10,
+            height: 10,
+            x_range: [-1.0, 1.0],
+            y_range: [0.0, 2.0],
+            data: vec![0.0; 100],
+        };
+        let grey = Rgb([100u8, 100, 100]);
+        let mut img = RgbImage::from_pixel(800, 800, grey);
+        let markers = [
+            Marker {
+                x: 0.5,
+                y: 0.5,
+                radius: 0.25,
+            },
+            // Outside the map: not drawn.
+            Marker {
+                x: 3.0,
+                y: 1.0,
+                radius: 0.0,
+            },
+        ];
+        mark(&mut img, [0, 0, 800, 800], &grid, &markers);
+        // (0.5, 0.5) is at pixel (600, 600) (y up in data, down in the image).
+        assert_eq!(img.get_pixel(600, 600).0, BLACK);
+        // The ring: 0.25 in data is 100 px (antialiased: nearly white on the pixel it crosses).
+        assert!(img.get_pixel(699, 600).0[0].max(img.get_pixel(700, 600).0[0]) > 230);
+        assert!(img.get_pixel(600, 499).0[0].max(img.get_pixel(600, 500).0[0]) > 230);
+        // Inside the ring, between dot and ring, the map is untouched.
+        assert_eq!(*img.get_pixel(650, 600), grey);
+        let untouched = img.pixels().filter(|p| **p == grey).count();
+        assert!(untouched > 800 * 800 - 2000, "{untouched}");
     }
 }

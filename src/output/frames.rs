@@ -47,6 +47,8 @@ pub struct FrameData {
     pub dust: Option<Box<FrameData>>,
     /// This is such a frame of dust particles.
     pub is_dust: bool,
+    /// Sink particles, marked on maps as dots: (x, y, z, accretion radius).
+    pub sinks: Vec<[f64; 4]>,
 }
 
 /// Physical units of a data set: how axes are labelled and how column densities are converted.
@@ -108,14 +110,27 @@ impl FrameData {
     /// Copies positions, masses, h, ρ and `quantities` of the gas particles (boundary particles
     /// are left out, as SPLASH leaves out PHANTOM's boundary type).
     pub fn capture<V: Vector>(sim: &Simulation<V>, quantities: &[Quantity]) -> FrameData {
-        FrameData::from_particles(
+        let mut frame = FrameData::from_particles(
             &sim.particles,
             &sim.domain,
             sim.hydro.kernel,
             sim.hydro.shock.alpha_max,
             (sim.time, sim.steps),
             quantities,
-        )
+        );
+        frame.set_sinks(sim.sinks().map_or(&[][..], |s| &s.list[..]));
+        frame
+    }
+
+    /// Marks `sinks` on this frame's maps (and its dust frame's).
+    pub fn set_sinks(&mut self, sinks: &[crate::sinks::Sink]) {
+        self.sinks = sinks
+            .iter()
+            .map(|s| [s.x.x, s.x.y, s.x.z, s.accretion_radius])
+            .collect();
+        if let Some(d) = self.dust.as_mut() {
+            d.sinks = self.sinks.clone();
+        }
     }
 
     /// The same from particles and their domain (a running simulation's, or a snapshot's);
@@ -201,6 +216,7 @@ impl FrameData {
             fields,
             dust: None,
             is_dust: false,
+            sinks: Vec::new(),
         }
     }
 
@@ -516,15 +532,39 @@ pub fn draw(
         }
         None => {}
     }
+    // Sinks as dots, at their place in the view (2D data: the plane itself).
+    let markers: Vec<phasma_render::plot::Marker> = data
+        .sinks
+        .iter()
+        .map(|s| {
+            let r = if data.dim == 3 {
+                view.to_view(DVec3::new(s[0], s[1], s[2]))
+            } else {
+                DVec3::new(s[0], s[1], 0.0)
+            };
+            phasma_render::plot::Marker {
+                x: r.x,
+                y: r.y,
+                radius: s[3],
+            }
+        })
+        .collect();
     let image = match spec.style {
         FrameStyle::Publication => {
             let (xl, yl) = axis_names(spec, data.units.as_ref());
             let ann = Annotation::new(&xl, &yl, &bar).with_time(data.time);
-            phasma_render::figure(&grid, &colours, &ann, spec.figure_width as u32)
-                .map_err(fail)?
-                .0
+            let (mut image, layout) =
+                phasma_render::figure(&grid, &colours, &ann, spec.figure_width as u32)
+                    .map_err(fail)?;
+            phasma_render::plot::mark(&mut image, layout.map, &grid, &markers);
+            image
         }
-        FrameStyle::Bare => phasma_render::plot::bare(&grid, &colours).map_err(fail)?,
+        FrameStyle::Bare => {
+            let mut image = phasma_render::plot::bare(&grid, &colours).map_err(fail)?;
+            let rect = [0, 0, image.width(), image.height()];
+            phasma_render::plot::mark(&mut image, rect, &grid, &markers);
+            image
+        }
     };
     let t_image = t0.elapsed();
     phasma_render::output::write_png(&path, &image).map_err(fail)?;

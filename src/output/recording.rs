@@ -148,9 +148,30 @@ mod enabled {
                 .map_err(fail)
         }
 
-        /// Particle positions, coloured by log density on viridis.
+        /// Particle positions, coloured by log density on viridis, and the sinks.
         pub fn particles(&self, data: &FrameData) -> Result<(), String> {
             self.at(data.step, data.time);
+            if !data.sinks.is_empty() {
+                // Sinks as white spheres of their accretion radius (a fixed size where none).
+                let positions: Vec<[f32; 3]> = data
+                    .sinks
+                    .iter()
+                    .map(|s| [s[0] as f32, s[1] as f32, s[2] as f32])
+                    .collect();
+                let radii: Vec<f32> = data
+                    .sinks
+                    .iter()
+                    .map(|s| if s[3] > 0.0 { s[3] as f32 } else { 0.01 })
+                    .collect();
+                self.rec
+                    .log(
+                        "sinks",
+                        &rerun::Points3D::new(positions)
+                            .with_colors([[255u8, 255, 255]])
+                            .with_radii(radii),
+                    )
+                    .map_err(fail)?;
+            }
             let n = data.real();
             let chosen: Vec<usize> = (0..n)
                 .filter(|&i| in_subset(data.id[i], n, self.max_points))

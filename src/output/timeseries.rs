@@ -1,5 +1,7 @@
 //! The time series of a run, `DIR/NAME.ev`: a header line of column names, then one row of
-//! whitespace-separated diagnostics per step, as PHANTOM's .ev files.
+//! whitespace-separated diagnostics per step, as PHANTOM's .ev files; and one file per sink
+//! particle, `DIR/NAME_sink01.ev`, ..., with its position, velocity, mass, spin and what it
+//! accreted at every step (as PHANTOM's per-sink files).
 
 use crate::diagnostics::Diagnostics;
 use std::fs::{File, OpenOptions};
@@ -15,6 +17,11 @@ pub struct EvFile {
 impl EvFile {
     /// A new file (or, with `append`, the end of an existing one: a restart continues it).
     pub fn open(path: &Path, append: bool) -> Result<EvFile, String> {
+        Self::open_with(path, append, Diagnostics::HEADER)
+    }
+
+    /// The same with its own column names.
+    pub fn open_with(path: &Path, append: bool, header: &str) -> Result<EvFile, String> {
         let exists = path.exists();
         let file = if append {
             OpenOptions::new().create(true).append(true).open(path)
@@ -28,7 +35,7 @@ impl EvFile {
             rows: 0,
         };
         if !(append && exists) {
-            ev.line(&format!("# {}", Diagnostics::HEADER))?;
+            ev.line(&format!("# {header}"))?;
         }
         Ok(ev)
     }
@@ -47,6 +54,64 @@ impl EvFile {
         self.out
             .flush()
             .map_err(|e| format!("cannot write {}: {e}", self.path.display()))
+    }
+}
+
+/// The per-sink time series.
+pub struct SinkEvFiles(Vec<EvFile>);
+
+impl SinkEvFiles {
+    pub const HEADER: &'static str =
+        "time x y z vx vy vz m spinx spiny spinz accreted_mass accreted_count";
+
+    /// `DIR/NAME_sinkKK.ev` for each of `count` sinks (continued after `time` on a restart).
+    pub fn open(
+        dir: &Path,
+        name: &str,
+        count: usize,
+        restart_time: Option<f64>,
+    ) -> Result<SinkEvFiles, String> {
+        let mut files = Vec::with_capacity(count);
+        for k in 0..count {
+            let path = dir.join(format!("{name}_sink{:02}.ev", k + 1));
+            if let Some(t) = restart_time {
+                truncate_after(&path, t)?;
+            }
+            files.push(EvFile::open_with(
+                &path,
+                restart_time.is_some(),
+                Self::HEADER,
+            )?);
+        }
+        Ok(SinkEvFiles(files))
+    }
+
+    /// One row per sink at `time`.
+    pub fn rows(&mut self, time: f64, sinks: &[crate::sinks::Sink]) -> Result<(), String> {
+        for (f, s) in self.0.iter_mut().zip(sinks) {
+            f.rows += 1;
+            f.line(&format!(
+                "{time:.10e} {:.12e} {:.12e} {:.12e} {:.12e} {:.12e} {:.12e} {:.12e} {:.6e} \
+                 {:.6e} {:.6e} {:.12e} {}",
+                s.x.x,
+                s.x.y,
+                s.x.z,
+                s.v.x,
+                s.v.y,
+                s.v.z,
+                s.m,
+                s.spin.x,
+                s.spin.y,
+                s.spin.z,
+                s.accreted_mass,
+                s.accreted_count
+            ))?;
+        }
+        Ok(())
+    }
+
+    pub fn flush(&mut self) -> Result<(), String> {
+        self.0.iter_mut().try_for_each(EvFile::flush)
     }
 }
 

@@ -3,7 +3,14 @@
 //! gas with c_s ∝ R^(−q) and aspect ratio H/R at R_0, a vertical Gaussian ρ ∝ exp(−z²/2H²) in
 //! hydrostatic balance, and orbits that are Keplerian corrected for the pressure gradient
 //! (v_φ² = R ∂Φ/∂R + (R/ρ) ∂P/∂R at each particle's R and z). The star is an external point
-//! mass (G M = 1 by default); the disc may be tilted for warps.
+//! mass (G M = 1 by default), or a sink that moves and accretes (`star_sink`), with planets as
+//! further sinks on circular orbits (`[[setup.planet]]`); the disc may be tilted for warps,
+//! the star may spin (Lense–Thirring precession), and the gas may carry dust (`[dust]`).
+//!
+//! The four built-in discs are this scene with different defaults: `disc` (gas around a star),
+//! `planet-disc` (a Jupiter-mass planet opening a gap), `dusty-disc` (the same planet in a disc
+//! with one-fluid dust: dust rings and gaps) and `warp` (a tilted disc precessing around a
+//! spinning black hole).
 //!
 //! Particles are placed quietly rather than at random: the i-th of N takes the radius that
 //! holds a fraction (i + ½)/N of the disc's mass, and azimuth and height from the R2
@@ -14,20 +21,91 @@
 //! is logged; `alpha_ss = 0` keeps `[shock]` as given.
 
 use crate::boundary::Domain;
+use crate::dust::{DragLaw, DustMethod, DustOptions};
 use crate::eos::Eos;
 use crate::external::ExternalForces;
 use crate::hydro::ShockCapturing;
 use crate::integrate::Simulation;
-use crate::options::{Range, Visitor};
-use crate::output::render_spec::{Plane, RenderSpec};
+use crate::options::{Options, Range, Visitor};
+use crate::output::render_spec::{Plane, Quantity, RenderSpec};
 use crate::particles::Particles;
 use crate::scenes::AnySimulation;
+use crate::sinks::{Sink, SinkOptions};
 use glam::DVec3;
 use phasma_render::Kernel;
 use std::f64::consts::PI;
 
+/// Which of the built-in discs this is (its name and defaults).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum DiscKind {
+    Disc,
+    PlanetDisc,
+    DustyDisc,
+    Warp,
+}
+
+/// A planet: a sink on a circular orbit in the disc's plane.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Planet {
+    /// Mass in units of the star's.
+    pub mass: f64,
+    /// Orbital radius.
+    pub radius: f64,
+    /// Azimuth at the start, degrees.
+    pub phase: f64,
+    /// Accretion radius in Hill radii R_H = a (M_p/3M_*)^(1/3) (its pull is softened inside it).
+    pub accretion_radius: f64,
+}
+
+impl Default for Planet {
+    fn default() -> Self {
+        Planet {
+            mass: 1e-3,
+            radius: 1.0,
+            phase: 0.0,
+            accretion_radius: 0.25,
+        }
+    }
+}
+
+impl Planet {
+    pub fn hill_radius(&self) -> f64 {
+        self.radius * (self.mass / 3.0).cbrt()
+    }
+}
+
+impl Options for Planet {
+    fn visit(&mut self, v: &mut Visitor) {
+        v.real(
+            "mass",
+            &mut self.mass,
+            Range::open(0.0, 1.0),
+            "mass in units of the star's (Jupiter around the Sun: 9.5e-4)",
+        );
+        v.real(
+            "radius",
+            &mut self.radius,
+            Range::POSITIVE,
+            "orbital radius",
+        );
+        v.real(
+            "phase",
+            &mut self.phase,
+            Range::closed(-360.0, 360.0),
+            "azimuth at the start, degrees",
+        );
+        v.real(
+            "accretion_radius",
+            &mut self.accretion_radius,
+            Range::open(0.0, 10.0),
+            "accretion radius in Hill radii (gravity softened inside it)",
+        );
+    }
+}
+
 #[derive(Clone, Debug, PartialEq)]
 pub struct DiscScene {
+    pub kind: DiscKind,
     /// Gas particles.
     pub n: usize,
     pub r_in: f64,
@@ -51,6 +129,18 @@ pub struct DiscScene {
     pub alpha_ss: f64,
     /// Gas closer to the star than this is accreted.
     pub accretion_radius: f64,
+    /// The star is a sink (it moves, feels the disc, accretes; the EOS follows it) rather than a
+    /// fixed external mass.
+    pub star_sink: bool,
+    pub planets: Vec<Planet>,
+    /// Spin S of the (fixed) central mass along the disc's original z axis, G = c = 1: Lense–
+    /// Thirring precession (0: none).
+    pub spin: f64,
+    /// Dust, when the scene has a `[dust]` section; the dust-to-gas mass ratio of the set-up.
+    pub dust: Option<DustOptions>,
+    pub dust_to_gas: f64,
+    /// The `[sinks]` options (when there are sinks).
+    pub sink_options: SinkOptions,
     pub kernel: Kernel,
     pub hfact: Option<f64>,
     pub gamma: f64,
@@ -61,6 +151,7 @@ pub struct DiscScene {
 impl Default for DiscScene {
     fn default() -> Self {
         DiscScene {
+            kind: DiscKind::Disc,
             n: 100_000,
             r_in: 0.25,
             r_out: 2.5,
@@ -74,6 +165,12 @@ impl Default for DiscScene {
             tilt: 0.0,
             alpha_ss: 0.005,
             accretion_radius: 0.25,
+            star_sink: false,
+            planets: Vec::new(),
+            spin: 0.0,
+            dust: None,
+            dust_to_gas: 0.01,
+            sink_options: SinkOptions::default(),
             kernel: Kernel::CubicM4,
             hfact: None,
             gamma: 5.0 / 3.0,
@@ -136,6 +233,62 @@ fn inverse_normal(p: f64) -> f64 {
 }
 
 impl DiscScene {
+    /// A Jupiter-mass planet (M_p/M_* = 1e-3, eight thermal masses (H/R)³ M_* at H/R = 0.05) at
+    /// R = 1 in a disc from 0.4 to 2.5 around a star that is a sink: it opens a gap in a few
+    /// orbits.
+    pub fn planet_disc() -> DiscScene {
+        DiscScene {
+            kind: DiscKind::PlanetDisc,
+            n: 200_000,
+            r_in: 0.4,
+            accretion_radius: 0.3,
+            star_sink: true,
+            planets: vec![Planet::default()],
+            // Ten orbits of the planet.
+            t_end: 20.0 * PI,
+            ..DiscScene::default()
+        }
+    }
+
+    /// The planet in a dusty disc: one-fluid dust, Epstein drag on grains whose Stokes number
+    /// t_s Ω is ~0.03 at the planet (code units: grain density 1, size 2e-5 against a midplane
+    /// density ~7e-3): the dust drifts into rings at the gap's edges.
+    pub fn dusty_disc() -> DiscScene {
+        DiscScene {
+            kind: DiscKind::DustyDisc,
+            dust: Some(DustOptions {
+                method: DustMethod::OneFluid,
+                drag: DragLaw::Epstein,
+                grain_size: vec![2e-5],
+                grain_density: 1.0,
+                ..DustOptions::default()
+            }),
+            ..DiscScene::planet_disc()
+        }
+    }
+
+    /// A disc tilted by 10° around a maximally spinning black hole (G = c = M = 1, S = 1), from
+    /// 4 to 20 gravitational radii: the inner disc precesses about the spin faster than the
+    /// outer (2S/R³), which twists the disc into a warp within a few orbits at R_0 = 10.
+    pub fn warp() -> DiscScene {
+        DiscScene {
+            kind: DiscKind::Warp,
+            n: 100_000,
+            r_in: 4.0,
+            r_out: 20.0,
+            r0: 10.0,
+            p: 1.0,
+            q: 0.25,
+            tilt: 10.0,
+            spin: 1.0,
+            accretion_radius: 3.0,
+            alpha_ss: 0.01,
+            // Three orbits at R_0.
+            t_end: 6.0 * PI * 10f64.powf(1.5),
+            ..DiscScene::default()
+        }
+    }
+
     /// Σ(R) up to its normalisation.
     fn sigma_shape(&self, r: f64) -> f64 {
         if r < self.r_in || r > self.r_out {
@@ -159,7 +312,8 @@ impl DiscScene {
             cs0: self.cs0(),
             r0: self.r0,
             q: self.q,
-            sink: None,
+            // The star, when it is a sink, is sink 0.
+            sink: self.star_sink.then_some(0),
         }
     }
 
@@ -208,7 +362,8 @@ impl DiscScene {
     /// v_φ² at (R, z): gravity's R·g_R and the pressure term (R/ρ) ∂P/∂R = c_s² ∂ln P/∂ln R,
     /// with ln P = −2q ln R + ln Σ − ln H − z²/2H² and H ∝ R^(3/2 − q):
     /// ∂ln P/∂ln R = −2q − p + ½√(R_in/R)/(1 − √(R_in/R)) (the taper) − (3/2 − q)(1 − z²/H²).
-    pub fn v_phi_squared(&self, r: f64, z: f64) -> f64 {
+    /// With one-fluid dust (fraction `eps`) the mixture feels (1 − ε) of the pressure term.
+    pub fn v_phi_squared(&self, r: f64, z: f64, eps: f64) -> f64 {
         let h = self.scale_height(r);
         let taper = if self.inner_taper {
             let s = (self.r_in / r).sqrt();
@@ -218,7 +373,7 @@ impl DiscScene {
         };
         let dlnp = -2.0 * self.q - self.p + taper - (1.5 - self.q) * (1.0 - z * z / (h * h));
         let gravity = self.gm * r * r / (r * r + z * z).powf(1.5);
-        (gravity + self.sound_speed(r).powi(2) * dlnp).max(0.0)
+        (gravity + (1.0 - eps) * self.sound_speed(r).powi(2) * dlnp).max(0.0)
     }
 
     fn validate(&self) -> Result<(), String> {
@@ -241,7 +396,68 @@ impl DiscScene {
         if self.t_end.is_nan() || self.t_end <= 0.0 {
             return Err(format!("time.t_end must be > 0, got {}", self.t_end));
         }
+        if self.spin != 0.0 && self.star_sink {
+            return Err(
+                "setup.spin needs the star fixed (setup.star_sink = false): Lense–Thirring \
+                 precession is about a fixed central mass"
+                    .into(),
+            );
+        }
+        for (k, planet) in self.planets.iter().enumerate() {
+            if planet.radius <= self.accretion_radius {
+                return Err(format!(
+                    "setup.planet[{k}].radius = {} is inside the star's accretion radius {}",
+                    planet.radius, self.accretion_radius
+                ));
+            }
+        }
         Ok(())
+    }
+
+    /// The one-fluid dust fraction of the set-up (0 without one-fluid dust).
+    fn dust_fraction(&self) -> f64 {
+        match &self.dust {
+            Some(d) if d.method == DustMethod::OneFluid => {
+                self.dust_to_gas / (1.0 + self.dust_to_gas)
+            }
+            _ => 0.0,
+        }
+    }
+
+    /// The sinks: the star (when it is one) and the planets on circular orbits in the disc's
+    /// plane (`rotate` tilts it), with the star's reflex motion so that the centre of mass of
+    /// star and planets is at rest at the origin.
+    fn sinks(&self, rotate: impl Fn(DVec3) -> DVec3) -> Vec<Sink> {
+        let mut list = Vec::new();
+        if self.star_sink {
+            list.push(Sink::new(
+                self.gm,
+                DVec3::ZERO,
+                DVec3::ZERO,
+                self.accretion_radius,
+                0.0,
+            ));
+        }
+        for planet in &self.planets {
+            let m = planet.mass * self.gm;
+            let a = planet.radius;
+            let phase = planet.phase.to_radians();
+            let v = ((self.gm + m) / a).sqrt();
+            let x = DVec3::new(a * phase.cos(), a * phase.sin(), 0.0);
+            let vel = DVec3::new(-v * phase.sin(), v * phase.cos(), 0.0);
+            let r_acc = planet.accretion_radius * planet.hill_radius();
+            list.push(Sink::new(m, rotate(x), rotate(vel), r_acc, r_acc));
+        }
+        if self.star_sink {
+            let mass: f64 = list.iter().map(|s| s.m).sum();
+            let centre = list.iter().map(|s| s.x * s.m).sum::<DVec3>() / mass;
+            let drift = list.iter().map(|s| s.v * s.m).sum::<DVec3>() / mass;
+            for s in &mut list {
+                s.x -= centre;
+                s.v -= drift;
+            }
+        }
+        list
     }
 
     pub fn build(&self) -> Result<AnySimulation, String> {
@@ -263,6 +479,10 @@ impl DiscScene {
         let tilt = self.tilt.to_radians();
         let (ct, st) = (tilt.cos(), tilt.sin());
         let rotate = |v: DVec3| DVec3::new(v.x, ct * v.y - st * v.z, st * v.y + ct * v.z);
+        // One-fluid dust: the particles are the mixture (gas mass m, dust ε/(1 − ε) m more), and
+        // only the gas's share feels the pressure.
+        let eps = self.dust_fraction();
+        let m = m / (1.0 - eps);
         let mut x = Vec::with_capacity(n);
         let mut v = Vec::with_capacity(n);
         let mut h = Vec::with_capacity(n);
@@ -279,7 +499,7 @@ impl DiscScene {
             let hz = self.scale_height(r);
             let z = hz * inverse_normal(u3.clamp(1e-12, 1.0 - 1e-12));
             let pos = DVec3::new(r * phi.cos(), r * phi.sin(), z);
-            let vphi = self.v_phi_squared(r, z).sqrt();
+            let vphi = self.v_phi_squared(r, z, eps).sqrt();
             let vel = DVec3::new(-vphi * phi.sin(), vphi * phi.cos(), 0.0);
             let rho = self.density(r, z, sigma_norm).max(1e-300);
             let hi = hfact * (m / rho).cbrt();
@@ -309,15 +529,60 @@ impl DiscScene {
                 shock.alpha_max
             );
         }
-        let mut p = Particles::new(x, vec![m; n], h);
+        let mut p = Particles::new(x.clone(), vec![m; n], h.clone());
         p.v = v;
+        let two_fluid = self
+            .dust
+            .as_ref()
+            .is_some_and(|d| d.method == DustMethod::TwoFluid);
+        if two_fluid {
+            // Dust particles where the gas particles are, on Keplerian orbits (no pressure
+            // support): they will drift inwards.
+            let md = self.dust_to_gas * m;
+            let vd: Vec<DVec3> = x
+                .iter()
+                .map(|&xi| {
+                    let r = xi.length();
+                    let l = DVec3::new(0.0, -st, ct); // the disc's axis
+                    l.cross(xi).normalize_or_zero() * (self.gm / r).sqrt()
+                })
+                .collect();
+            let mut dust = Particles::new(
+                x,
+                vec![md; n],
+                h.iter().map(|h| h * self.dust_to_gas.cbrt()).collect(),
+            );
+            dust.v = vd;
+            p = crate::scenes::dusty::combine(p, dust);
+        }
+        let sinks = self.sinks(rotate);
+        // With the star a sink, the disc moves with it about the centre of mass.
+        if let Some(star) = sinks.first().filter(|_| self.star_sink) {
+            for (x, v) in p.x.iter_mut().zip(p.v.iter_mut()) {
+                *x += star.x;
+                *v += star.v;
+            }
+        }
         let hydro = crate::scenes::hydro_options(self.kernel, self.hfact, shock);
         let mut sim = Simulation::new(p, Domain::open(), hydro, self.eos())?;
-        sim.set_external(ExternalForces {
-            gm: self.gm,
-            accretion_radius: self.accretion_radius,
-            ..ExternalForces::default()
-        })?;
+        if !self.star_sink {
+            sim.set_external(ExternalForces {
+                gm: self.gm,
+                accretion_radius: self.accretion_radius,
+                spin: (self.spin != 0.0).then_some(DVec3::new(0.0, 0.0, self.spin)),
+                ..ExternalForces::default()
+            })?;
+        }
+        if !sinks.is_empty() {
+            sim.add_sinks(sinks, self.sink_options)?;
+        }
+        if let Some(d) = &self.dust {
+            let fractions = (!two_fluid).then(|| {
+                let ns = d.species();
+                (0..ns).map(|_| vec![eps / ns as f64; n]).collect()
+            });
+            sim.enable_dust(d.clone(), fractions)?;
+        }
         Ok(sim)
     }
 
@@ -345,6 +610,63 @@ impl DiscScene {
                 (0.5 * (a + b), mass[k] / (PI * (b * b - a * a)))
             })
             .collect()
+    }
+
+    /// Σ at the first planet's orbit over its initial value: the mass in the annulus
+    /// |R − R_p| < H(R_p)/2 around the star, leaving out the azimuths within two Hill radii of
+    /// the planet (its own circumplanetary gas), over the set-up's mass there. None without
+    /// planets.
+    pub fn gap_depth(&self, sim: &Simulation<DVec3>) -> Option<f64> {
+        let planet = self.planets.first()?;
+        let sinks = &sim.sinks()?.list;
+        let k = usize::from(self.star_sink);
+        let centre = if self.star_sink {
+            sinks[0].x
+        } else {
+            DVec3::ZERO
+        };
+        let (axis, along) = self.disc_axes();
+        let in_plane = |d: DVec3| {
+            let z = d.dot(axis);
+            let r = d - axis * z;
+            (r.dot(along), r.dot(axis.cross(along)))
+        };
+        let (px, py) = in_plane(sinks.get(k)?.x - centre);
+        let (rp, phi_p) = ((px * px + py * py).sqrt(), py.atan2(px));
+        let half_width = 0.5 * self.scale_height(planet.radius);
+        let wedge = (2.0 * planet.hill_radius() / rp).min(PI);
+        let (a, b) = (rp - half_width, rp + half_width);
+        let p = &sim.particles;
+        let mut mass = 0.0;
+        for i in 0..p.len() {
+            if p.is_dust(i) {
+                continue;
+            }
+            let (x, y) = in_plane(p.x[i] - centre);
+            let r = (x * x + y * y).sqrt();
+            let mut dphi = y.atan2(x) - phi_p;
+            dphi -= (dphi / (2.0 * PI)).round() * 2.0 * PI;
+            if r >= a && r < b && dphi.abs() > wedge {
+                mass += p.m[i] * (1.0 - crate::dust::one_fluid::total_fraction(p, i));
+            }
+        }
+        let (_, cum) = self.mass_table();
+        let norm = self.disc_mass / cum[cum.len() - 1];
+        let steps = 64;
+        let initial: f64 = (0..steps)
+            .map(|j| {
+                let r = a + (j as f64 + 0.5) * (b - a) / steps as f64;
+                2.0 * PI * r * norm * self.sigma_shape(r) * (b - a) / steps as f64
+            })
+            .sum::<f64>()
+            * (1.0 - wedge / PI);
+        Some(mass / initial)
+    }
+
+    /// The disc's axis and a unit vector in its plane (the tilt is about x).
+    fn disc_axes(&self) -> (DVec3, DVec3) {
+        let t = self.tilt.to_radians();
+        (DVec3::new(0.0, -t.sin(), t.cos()), DVec3::X)
     }
 
     /// The mean |Σ/Σ_0 − 1| over annuli between 2.5 R_in and 0.8 R_out (away from the edges:
@@ -376,10 +698,21 @@ impl DiscScene {
 
 impl crate::scenes::Scene for DiscScene {
     fn name(&self) -> &'static str {
-        "disc"
+        match self.kind {
+            DiscKind::Disc => "disc",
+            DiscKind::PlanetDisc => "planet-disc",
+            DiscKind::DustyDisc => "dusty-disc",
+            DiscKind::Warp => "warp",
+        }
     }
     fn dimension(&self) -> usize {
         3
+    }
+    fn dust(&mut self) -> Option<&mut DustOptions> {
+        self.dust.as_mut()
+    }
+    fn sinks(&mut self) -> Option<&mut SinkOptions> {
+        (self.star_sink || !self.planets.is_empty()).then_some(&mut self.sink_options)
     }
     fn visit_setup(&mut self, v: &mut Visitor) {
         v.count("n", &mut self.n, 100, 100_000_000, "gas particles");
@@ -429,11 +762,47 @@ impl crate::scenes::Scene for DiscScene {
             Range::NON_NEGATIVE,
             "Shakura–Sunyaev α: sets the disc viscosity's α_AV = 10 α_SS H/⟨h⟩ (0: [shock] as given)",
         );
+        v.flag(
+            "star_sink",
+            &mut self.star_sink,
+            "the star is a sink (moves, feels the disc, accretes; the EOS follows it) rather \
+             than a fixed point mass",
+        );
+        v.real(
+            "spin",
+            &mut self.spin,
+            Range::ANY,
+            "spin S of the fixed central mass along z (G = c = 1): Lense–Thirring precession \
+             (0: none)",
+        );
+        if self.dust.is_some() {
+            v.real(
+                "dust_to_gas",
+                &mut self.dust_to_gas,
+                Range::open(0.0, 100.0),
+                "dust-to-gas mass ratio of the set-up",
+            );
+        }
+        v.list(
+            "planet",
+            "Planets: sinks on circular orbits in the disc's plane, one [[setup.planet]] each",
+            &mut self.planets,
+        );
     }
     crate::scenes::scene_physics!();
 
     fn default_renders(&self) -> Vec<RenderSpec> {
         let extent = 1.1 * self.r_out;
+        let dust = self.dust.is_some().then(|| {
+            let mut d = RenderSpec::column("dust_face_on");
+            d.kind = crate::output::render_spec::RenderKind::Projection;
+            d.quantity = Quantity::DustDensity;
+            d.plane = Plane::Xy;
+            d.log = true;
+            d.colour_map = "inferno".into();
+            d.extent = Some([-extent, extent, -extent, extent]);
+            d
+        });
         let mut face = RenderSpec::column("face_on");
         face.plane = Plane::Xy;
         face.log = true;
@@ -443,7 +812,7 @@ impl crate::scenes::Scene for DiscScene {
         edge.log = true;
         edge.extent = Some([-extent, extent, -0.4 * extent, 0.4 * extent]);
         edge.pixels = [800, 300];
-        vec![face, edge]
+        [face, edge].into_iter().chain(dust).collect()
     }
 
     fn default_cadence(&self) -> (f64, f64) {
@@ -462,6 +831,12 @@ impl crate::scenes::Scene for DiscScene {
             ("alpha_av".into(), s.hydro.shock.alpha_max),
             ("orbits_at_r0".into(), s.time / self.period()),
         ]
+        .into_iter()
+        .chain(
+            self.gap_depth(s)
+                .map(|g| ("gap_sigma_over_initial".to_string(), g)),
+        )
+        .collect()
     }
 }
 

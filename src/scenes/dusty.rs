@@ -202,7 +202,7 @@ impl DustyGas {
 
 /// Gas and dust particles in one set, for two-fluid dust: the dust's kinds become `Dust` (or
 /// `DustBoundary` where the dust set had boundaries), its thermal energy zero.
-fn combine<V: Vector>(gas: Particles<V>, dust: Particles<V>) -> Particles<V> {
+pub(crate) fn combine<V: Vector>(gas: Particles<V>, dust: Particles<V>) -> Particles<V> {
     let (ng, nd) = (gas.len(), dust.len());
     let cat = |a: &[f64], b: &[f64]| -> Vec<f64> { a.iter().chain(b).copied().collect() };
     let x: Vec<V> = gas.x.iter().chain(&dust.x).copied().collect();

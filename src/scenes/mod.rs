@@ -37,6 +37,10 @@ pub trait Scene: Send + Sync {
     fn dust(&mut self) -> Option<&mut crate::dust::DustOptions> {
         None
     }
+    /// The `[sinks]` options, for scenes with sink particles.
+    fn sinks(&mut self) -> Option<&mut crate::sinks::SinkOptions> {
+        None
+    }
     fn t_end(&self) -> f64;
     fn build(&self) -> Result<AnySimulation, String>;
     /// The renders a scene file of this scene starts with.
@@ -248,6 +252,18 @@ pub const BUILT_IN: &[(&str, &str)] = &[
     (
         "disc",
         "accretion disc around a star: Σ ∝ R^(−p), locally isothermal, α_SS disc viscosity, 3D",
+    ),
+    (
+        "planet-disc",
+        "a Jupiter-mass planet (a sink) opening a gap in a disc around a star that is a sink, 3D",
+    ),
+    (
+        "dusty-disc",
+        "the planet in a disc with one-fluid dust (Epstein drag): dust rings and gaps, 3D",
+    ),
+    (
+        "warp",
+        "a disc tilted by 10° around a spinning black hole: Lense–Thirring precession, 3D",
     ),
     (
         "dustybox",

@@ -1,10 +1,10 @@
 //! The disc set-up (`scenes::disc`): the requested surface density and vertical profile, orbits
-//! in radial balance with gravity and pressure, and a disc that keeps its profile while it
-//! orbits.
+//! in radial balance with gravity and pressure, a disc that keeps its profile over ten orbits,
+//! and a planet above the thermal mass that opens a gap.
 
 use glam::DVec3;
 use phasma::integrate::Simulation;
-use phasma::scenes::disc::DiscScene;
+use phasma::scenes::disc::{DiscScene, Planet};
 
 fn small(n: usize) -> DiscScene {
     DiscScene {
@@ -68,20 +68,33 @@ fn the_disc_setup_has_the_requested_profiles_and_is_in_radial_balance() {
 }
 
 #[test]
-fn a_disc_keeps_its_surface_density_over_an_orbit() {
-    let d = small(10_000);
+fn a_disc_keeps_its_surface_density_over_ten_orbits() {
+    // From 0.5 to 3 (the inner orbits, which set the global step, 2.8 times longer than with
+    // r_in = 0.25). The viscous time at R_0 is R²/ν = 1/(α_SS (H/R)²) = 8·10⁴: over ten orbits
+    // (t = 63) viscosity changes Σ by ~1e-3, so what the measure sees is the method's noise and
+    // any spurious spreading.
+    let d = DiscScene {
+        r_in: 0.5,
+        r_out: 3.0,
+        accretion_radius: 0.45,
+        ..small(10_000)
+    };
     let mut sim: Simulation<DVec3> = d.build_3d().unwrap();
-    sim.run_until(d.period(), |_, _| {});
+    let mut after_one = f64::NAN;
+    sim.run_until(10.0 * d.period(), |s, _| {
+        if after_one.is_nan() && s.time >= d.period() {
+            after_one = d.sigma_deviation(s);
+        }
+    });
     let dev = d.sigma_deviation(&sim);
     let accreted = sim.accreted.count;
     eprintln!(
-        "disc of 10 000 after one orbit at R_0: Σ deviates by {dev:.3e}, {accreted} accreted, {} \
-         steps",
+        "disc of 10 000 over ten orbits at R_0: Σ deviates by {after_one:.3e} after one, \
+         {dev:.3e} after ten; {accreted} accreted, {} steps",
         sim.steps
     );
     // Inside 2.5 R_in the tapered inner edge, a few particles across, drains towards the
-    // accretion radius (Σ down to a fifth within 0.45 after seven inner orbits): the measure
-    // keeps to 2.5 R_in ... 0.8 R_out.
+    // accretion radius: the measure keeps to 2.5 R_in ... 0.8 R_out.
     assert!(dev < 0.05, "Σ deviates by {dev:.3e}");
     // Mass is gas plus accreted.
     let (first, last) = (sim.history[0], *sim.history.last().unwrap());
@@ -121,4 +134,48 @@ fn a_tilted_disc_is_the_same_disc_in_its_own_plane() {
     let l = b.diagnostics().angular_momentum;
     let angle = l.angle_between(DVec3::Z).to_degrees();
     assert!((angle - 60.0).abs() < 1e-2, "L is {angle}° from z");
+}
+
+/// Σ at the planet's orbit over its initial value after four orbits, for a planet of `mass`
+/// (in star masses) at R = 1 in a disc from 0.5 to 1.8 of 10 000 particles, the star a sink.
+fn gap_after_four_orbits(mass: f64) -> f64 {
+    let d = DiscScene {
+        r_in: 0.5,
+        r_out: 1.8,
+        accretion_radius: 0.4,
+        planets: vec![Planet {
+            mass,
+            ..Planet::default()
+        }],
+        ..DiscScene::planet_disc()
+    };
+    let d = DiscScene { n: 10_000, ..d };
+    let mut sim = d.build_3d().unwrap();
+    sim.run_until(4.0 * d.period(), |_, _| {});
+    let planet = &sim.sinks().unwrap().list[1];
+    let gap = d.gap_depth(&sim).unwrap();
+    eprintln!(
+        "planet of {mass:e} M_*: Σ at its orbit {gap:.3} of the initial after four orbits ({} \
+         steps; the planet accreted {} particles, now at R = {:.4})",
+        sim.steps,
+        planet.accreted_count,
+        (planet.x - sim.sinks().unwrap().list[0].x).length()
+    );
+    gap
+}
+
+#[test]
+fn a_planet_above_the_thermal_mass_opens_a_gap() {
+    // The thermal mass (H/R)³ M_* = 1.25e-4 at H/R = 0.05. A planet of 5e-3 M_* (40 thermal
+    // masses) clears its co-orbital region within a few orbits; a planet of 1e-7 (far below it)
+    // leaves Σ where it was, so the measure is the planet's doing. (At 10 000 particles h ~ H,
+    // and the gap stays shallower than the Kanagawa et al. (2015) steady depth, 1/(1 + 0.04 K)
+    // = 0.0016 with K = q² (H/R)⁻⁵ α⁻¹, reached after hundreds of orbits.)
+    let with_planet = gap_after_four_orbits(5e-3);
+    let without = gap_after_four_orbits(1e-7);
+    assert!(
+        with_planet < 0.7,
+        "Σ(R_p)/Σ_0 = {with_planet:.3} after four orbits"
+    );
+    assert!(without > 0.9, "no planet: Σ(R_p)/Σ_0 = {without:.3}");
 }

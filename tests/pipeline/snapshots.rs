@@ -232,6 +232,25 @@ fn a_restart_with_dust_reaches_the_same_state_as_an_uninterrupted_run() {
 }
 
 #[test]
+fn a_restart_with_sinks_reaches_the_same_state_as_an_uninterrupted_run() {
+    // The star and the planet are sinks: their state (and the gas's pull on them) comes back
+    // from /PartType3, and the star accretes the inner edge.
+    restart_matches(
+        "restart-planet-disc",
+        "planet-disc",
+        &[
+            "setup.n=1500",
+            "setup.accretion_radius=0.39",
+            "time.t_end=0.6",
+            "output.dump_every=0.2",
+            "output.render_every=0.2",
+            "output.movie=false",
+        ],
+        1,
+    );
+}
+
+#[test]
 fn a_non_finite_value_stops_the_run_naming_the_particle_quantity_and_step() {
     // A snapshot whose particle 5 has a NaN thermal energy: the first step from it goes wrong.
     let dir = fresh_dir("nan");
