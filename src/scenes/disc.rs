@@ -261,6 +261,9 @@ impl DiscScene {
                 drag: DragLaw::Epstein,
                 grain_size: vec![2e-5],
                 grain_density: 1.0,
+                // Where the gap empties, t_s grows past h/c_s: keep the dust flux bounded there
+                // (Ballabio et al. 2018).
+                flux_limiter: true,
                 ..DustOptions::default()
             }),
             ..DiscScene::planet_disc()
@@ -663,6 +666,52 @@ impl DiscScene {
         Some(mass / initial)
     }
 
+    /// The warp: per annulus of `bins` between R_in and R_out (spherical radius from the star),
+    /// (R, tilt, twist) — the angle of the annulus's angular momentum from z and the longitude
+    /// of its node about z, in degrees.
+    pub fn warp_profile(&self, sim: &Simulation<DVec3>, bins: usize) -> Vec<(f64, f64, f64)> {
+        let dr = (self.r_out - self.r_in) / bins as f64;
+        let mut l = vec![DVec3::ZERO; bins];
+        let p = &sim.particles;
+        for i in 0..p.len() {
+            let k = ((p.x[i].length() - self.r_in) / dr).floor();
+            if k >= 0.0 && (k as usize) < bins {
+                l[k as usize] += p.x[i].cross(p.v[i]) * p.m[i];
+            }
+        }
+        (0..bins)
+            .filter(|&k| l[k] != DVec3::ZERO)
+            .map(|k| {
+                let r = self.r_in + (k as f64 + 0.5) * dr;
+                let tilt = l[k].angle_between(DVec3::Z).to_degrees();
+                // The node's longitude: the direction of ẑ × L.
+                let twist = l[k].x.atan2(-l[k].y).to_degrees();
+                (r, tilt, twist)
+            })
+            .collect()
+    }
+
+    /// With spin: the tilt and twist of the innermost and outermost annuli, and the twist a free
+    /// ring at the inner one would have turned by, 2 S t/R³ (a disc that communicates its warp
+    /// precesses more slowly, near the mean rate of its whole angular momentum).
+    fn warp_errors(&self, sim: &Simulation<DVec3>) -> Vec<(String, f64)> {
+        if self.spin == 0.0 {
+            return Vec::new();
+        }
+        let profile = self.warp_profile(sim, 8);
+        let (Some(inner), Some(outer)) = (profile.first(), profile.last()) else {
+            return Vec::new();
+        };
+        let free = (2.0 * self.spin * sim.time / inner.0.powi(3)).to_degrees();
+        vec![
+            ("inner_tilt_deg".into(), inner.1),
+            ("outer_tilt_deg".into(), outer.1),
+            ("inner_twist_deg".into(), inner.2),
+            ("outer_twist_deg".into(), outer.2),
+            ("free_ring_twist_at_inner_deg".into(), free),
+        ]
+    }
+
     /// The disc's axis and a unit vector in its plane (the tilt is about x).
     fn disc_axes(&self) -> (DVec3, DVec3) {
         let t = self.tilt.to_radians();
@@ -796,10 +845,12 @@ impl crate::scenes::Scene for DiscScene {
         let dust = self.dust.is_some().then(|| {
             let mut d = RenderSpec::column("dust_face_on");
             d.kind = crate::output::render_spec::RenderKind::Projection;
+            // ∫ ρ_d dz: the dust's surface density.
             d.quantity = Quantity::DustDensity;
+            d.weighting = phasma_render::Weighting::ColumnIntegral;
             d.plane = Plane::Xy;
             d.log = true;
-            d.colour_map = "inferno".into();
+            d.colour_map = "magma".into();
             d.extent = Some([-extent, extent, -extent, extent]);
             d
         });
@@ -836,6 +887,7 @@ impl crate::scenes::Scene for DiscScene {
             self.gap_depth(s)
                 .map(|g| ("gap_sigma_over_initial".to_string(), g)),
         )
+        .chain(self.warp_errors(s))
         .collect()
     }
 }
