@@ -11,4 +11,5 @@
 pub mod dusty;
 pub mod kelvin_helmholtz;
 pub mod riemann;
+pub mod ring;
 pub mod sedov;

@@ -114,6 +114,9 @@ pub struct DiscScene {
     pub r0: f64,
     /// Σ ∝ R^(−p).
     pub p: f64,
+    /// Instead of the power law, the spreading ring of Lynden-Bell & Pringle (1974) at
+    /// τ = 12 ν t/R_0² = `ring`, centred on R_0 (0: the power law).
+    pub ring: f64,
     /// c_s ∝ R^(−q).
     pub q: f64,
     /// H/R at R_0.
@@ -157,6 +160,7 @@ impl Default for DiscScene {
             r_out: 2.5,
             r0: 1.0,
             p: 1.0,
+            ring: 0.0,
             q: 0.25,
             h_over_r: 0.05,
             disc_mass: 0.01,
@@ -297,6 +301,9 @@ impl DiscScene {
         if r < self.r_in || r > self.r_out {
             return 0.0;
         }
+        if self.ring > 0.0 {
+            return crate::exact::ring::ring_sigma(r / self.r0, self.ring);
+        }
         let taper = if self.inner_taper {
             (1.0 - (self.r_in / r).sqrt()).max(0.0)
         } else {
@@ -365,16 +372,33 @@ impl DiscScene {
     /// v_φ² at (R, z): gravity's R·g_R and the pressure term (R/ρ) ∂P/∂R = c_s² ∂ln P/∂ln R,
     /// with ln P = −2q ln R + ln Σ − ln H − z²/2H² and H ∝ R^(3/2 − q):
     /// ∂ln P/∂ln R = −2q − p + ½√(R_in/R)/(1 − √(R_in/R)) (the taper) − (3/2 − q)(1 − z²/H²).
-    /// With one-fluid dust (fraction `eps`) the mixture feels (1 − ε) of the pressure term.
-    pub fn v_phi_squared(&self, r: f64, z: f64, eps: f64) -> f64 {
-        let h = self.scale_height(r);
+    /// d ln Σ/d ln R: −p plus the taper's ½√(R_in/R)/(1 − √(R_in/R)), or the ring's (by a
+    /// centred difference).
+    fn dln_sigma(&self, r: f64) -> f64 {
+        if self.ring > 0.0 {
+            let d = 1e-5;
+            let ring = |x: f64| crate::exact::ring::ring_sigma(x, self.ring).ln();
+            let x = r / self.r0;
+            return (ring(x * (1.0 + d)) - ring(x * (1.0 - d))) / (2.0 * d);
+        }
         let taper = if self.inner_taper {
             let s = (self.r_in / r).sqrt();
             0.5 * s / (1.0 - s).max(f64::MIN_POSITIVE)
         } else {
             0.0
         };
-        let dlnp = -2.0 * self.q - self.p + taper - (1.5 - self.q) * (1.0 - z * z / (h * h));
+        -self.p + taper
+    }
+
+    /// The kinematic viscosity α_SS c_s H = α_SS c_s²/Ω at R (constant in R for q = 3/4).
+    pub fn viscosity(&self, r: f64) -> f64 {
+        self.alpha_ss * self.sound_speed(r).powi(2) / (self.gm / r.powi(3)).sqrt()
+    }
+
+    /// With one-fluid dust (fraction `eps`) the mixture feels (1 − ε) of the pressure term.
+    pub fn v_phi_squared(&self, r: f64, z: f64, eps: f64) -> f64 {
+        let h = self.scale_height(r);
+        let dlnp = -2.0 * self.q + self.dln_sigma(r) - (1.5 - self.q) * (1.0 - z * z / (h * h));
         let gravity = self.gm * r * r / (r * r + z * z).powf(1.5);
         (gravity + (1.0 - eps) * self.sound_speed(r).powi(2) * dlnp).max(0.0)
     }
@@ -774,6 +798,13 @@ impl crate::scenes::Scene for DiscScene {
             "reference radius of H/R",
         );
         v.real("p", &mut self.p, Range::ANY, "Σ ∝ R^(−p)");
+        v.real(
+            "ring",
+            &mut self.ring,
+            Range::NON_NEGATIVE,
+            "instead of the power law: the Lynden-Bell & Pringle spreading ring at τ = 12νt/R_0² = \
+             ring, centred on r0 (0: the power law; q = 0.75 makes ν constant)",
+        );
         v.real("q", &mut self.q, Range::ANY, "c_s ∝ R^(−q)");
         v.real(
             "h_over_r",

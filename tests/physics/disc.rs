@@ -179,3 +179,62 @@ fn a_planet_above_the_thermal_mass_opens_a_gap() {
     );
     assert!(without > 0.9, "no planet: Σ(R_p)/Σ_0 = {without:.3}");
 }
+
+#[test]
+fn a_viscous_ring_spreads_as_lynden_bell_and_pringle_predict_for_the_set_alpha() {
+    // q = 3/4 makes ν = α_SS c_s H constant: ν = 0.1 × 0.05² = 2.5e-4 at every radius. The ring
+    // starts as the exact solution at τ₀ = 0.018 (width σ ≈ √(τ/2) = 0.095) and is run until τ
+    // has doubled: t = τ₀/(12 ν) = 6, one orbit.
+    let d = DiscScene {
+        ring: 0.018,
+        r_in: 0.5,
+        r_out: 1.5,
+        q: 0.75,
+        alpha_ss: 0.1,
+        accretion_radius: 0.3,
+        ..small(20_000)
+    };
+    let nu = d.viscosity(1.0);
+    assert!((d.viscosity(0.7) / nu - 1.0).abs() < 1e-12);
+    let mut sim = d.build_3d().unwrap();
+    let t = d.ring / (12.0 * nu);
+    sim.run_until(t, |_, _| {});
+    let bins = 40;
+    let profile = d.surface_density(&sim, bins);
+    // The L1 distance from the ring spread by ν f, relative to the peak, over the bins holding
+    // the ring (Σ above 2% of its peak).
+    let l1 = |f: f64| {
+        let tau = d.ring + 12.0 * nu * f * t;
+        let exact = |r: f64| d.disc_mass * phasma::exact::ring::ring_sigma(r, tau);
+        let peak = exact(1.0);
+        let (mut sum, mut count) = (0.0, 0);
+        for &(r, s) in &profile {
+            if exact(r) > 0.02 * peak {
+                sum += (s - exact(r)).abs() / peak;
+                count += 1;
+            }
+        }
+        sum / count as f64
+    };
+    // The viscosity the ring shows: the best of factors 2^(k/8) of the set ν.
+    let (best, err) = (-24..=24)
+        .map(|k| 2f64.powf(k as f64 / 8.0))
+        .map(|f| (f, l1(f)))
+        .fold((0.0, f64::INFINITY), |a, b| if b.1 < a.1 { b } else { a });
+    eprintln!(
+        "ring after t = {t:.2} ({} steps, α_AV = {:.3}): L1 {:.3e} with the set ν, {:.3e} \
+         without spreading; best fit ν × {best:.3} (L1 {err:.3e})",
+        sim.steps,
+        sim.hydro.shock.alpha_max,
+        l1(1.0),
+        l1(0.0)
+    );
+    assert!(
+        l1(1.0) < 0.5 * l1(0.0),
+        "the ring did not spread as predicted"
+    );
+    assert!(
+        (0.7..1.43).contains(&best),
+        "the ring spreads with ν × {best:.3}"
+    );
+}
