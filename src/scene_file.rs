@@ -128,8 +128,11 @@ impl SceneFile {
             name,
             output: OutputOptions::for_scene(scene.as_ref()),
             renders: scene.default_renders(),
+            timestep: TimestepOptions {
+                timestepping: scene.default_timestepping(),
+                ..TimestepOptions::default()
+            },
             scene,
-            timestep: TimestepOptions::default(),
             threads: 0,
         }
     }

@@ -6,19 +6,21 @@
 //! sink's `softening` radius (exactly Newtonian beyond it: a planet's pull on the disc is
 //! Keplerian outside its softening); between sinks over `[sinks] softening` (0: Newtonian).
 //!
-//! **Integration** (reversible and symplectic, as PHANTOM's `step_extern`): the gas's pull on the
+//! **Integration** (symplectic for a fixed n, as PHANTOM's `step_extern`): the gas's pull on the
 //! sinks is the slow force and goes with the gas's kicks; the sinks' pull on each other and the
 //! central mass's are the fast forces, integrated by `n` leapfrog substeps inside the drift,
-//! `n = ⌈dt / dt_sinks⌉`, dt_sinks = C / √(G (M_i + M_j) g(r_ij)) over pairs (C/Ω for a
-//! point-mass orbit). With n = 1 this is the ordinary kick–drift–kick.
+//! `n = ⌈dt / dt_sinks⌉` from the step's start, dt_sinks = C / √(G (M_i + M_j) g(r_ij)) over pairs
+//! with C `[sinks] timestep_factor` (and the central mass's C/Ω, with its own `timestep_factor`).
+//! With n = 1 this is the ordinary kick–drift–kick.
 //!
 //! **Accretion** happens between the drift and the force evaluation (as PHANTOM does), so each
 //! accreted particle's pair forces were applied to both sides in the opening kick and to neither
 //! in the closing one: mass, linear and angular momentum of gas plus sinks are conserved to
-//! round-off. A particle is accreted by the sink it is most bound to if it lies inside that
-//! sink's accretion radius, is bound to it (½|Δv|² − G(M + m)/|Δx| < 0) and has less specific
-//! angular momentum about it than a circular orbit at the accretion radius (|Δx × Δv|² < G M
-//! r_acc), so gas that would orbit out again is left alone. The sink moves to the pair's centre of
+//! round-off. A particle is accreted by a sink if it lies inside that sink's accretion radius,
+//! is bound to it (½|Δv|² + G(M + m) φ(|Δx|) < 0, φ the softened potential per unit mass) and has
+//! less specific angular momentum about it than a circular orbit at the accretion radius
+//! (|Δx × Δv|² < G M r_acc), so gas that would orbit out again is left alone; of several such
+//! sinks, the one it is most bound to. The sink moves to the pair's centre of
 //! mass with its momentum, and the angular momentum of the particle's motion about it goes into
 //! the sink's spin; the energy the merger dissipates is kept in [`SinkRun::dissipated`] (the
 //! diagnostics add it back, so the total energy is still a check of the integration).
@@ -278,10 +280,10 @@ impl SinkRun {
         }
     }
 
-    /// Adds the sinks' pull to the free particles' accelerations (`sign` −1 takes it away) and
-    /// returns the sinks' accelerations from those particles, and the particles' shortest
-    /// timestep C √(r/|a|) near a sink.
-    pub fn pull_on_gas<V: Vector>(&self, p: &mut Particles<V>, sign: f64) -> (Vec<DVec3>, f64) {
+    /// Adds the sinks' pull to the free particles' accelerations and returns the sinks'
+    /// accelerations from those particles, and the particles' shortest timestep C √(r/|a|) near
+    /// a sink.
+    pub fn pull_on_gas<V: Vector>(&self, p: &mut Particles<V>) -> (Vec<DVec3>, f64) {
         let ns = self.list.len();
         let c = self.options.timestep_factor;
         let list = &self.list;
@@ -312,7 +314,7 @@ impl SinkRun {
                                 dt = dt.min(c * (r2.sqrt() / a_len).sqrt());
                             }
                         }
-                        *a += external::from_dvec3::<V>(acc * sign);
+                        *a += external::from_dvec3::<V>(acc);
                     }
                     (back, dt)
                 })
@@ -328,6 +330,57 @@ impl SinkRun {
         (back, dt)
     }
 
+    /// The sinks' pull on a gas particle at `x`, and its timestep C √(r/|a|) near them (for
+    /// individual timesteps, where each particle is evaluated on its own).
+    pub fn pull_at(&self, x: DVec3) -> (DVec3, f64) {
+        let c = self.options.timestep_factor;
+        let mut acc = DVec3::ZERO;
+        let mut dt = f64::INFINITY;
+        for s in &self.list {
+            let d = x - s.x;
+            let r2 = d.length_squared();
+            let (g, _) = pull(r2, s.softening);
+            let a = d * (-s.m * g);
+            acc += a;
+            let a_len = a.length();
+            if a_len > 0.0 {
+                dt = dt.min(c * (r2.sqrt() / a_len).sqrt());
+            }
+        }
+        (acc, dt)
+    }
+
+    /// The gas's pull on the sinks from the free particles where they are now, summed in fixed
+    /// chunks (for individual timesteps: every substep, with the inactive particles at their
+    /// drifted positions).
+    pub fn gas_pull<V: Vector>(&self, p: &Particles<V>) -> Vec<DVec3> {
+        let ns = self.list.len();
+        let list = &self.list;
+        let chunks: Vec<Vec<DVec3>> = (0..p.len())
+            .collect::<Vec<_>>()
+            .par_chunks(CHUNK)
+            .map(|c| {
+                let mut back = vec![DVec3::ZERO; ns];
+                for &i in c.iter().filter(|&&i| !p.is_fixed(i)) {
+                    let xi = p.x[i].to_dvec3();
+                    for (s, b) in list.iter().zip(back.iter_mut()) {
+                        let d = xi - s.x;
+                        let (g, _) = pull(d.length_squared(), s.softening);
+                        *b += d * (p.m[i] * g);
+                    }
+                }
+                back
+            })
+            .collect();
+        let mut back = vec![DVec3::ZERO; ns];
+        for b in chunks {
+            for (t, b) in back.iter_mut().zip(b) {
+                *t += b;
+            }
+        }
+        back
+    }
+
     /// The force evaluation's part: the sinks' pull added to the gas, the gas's pull on the
     /// sinks kept for their kicks. Returns the gas's timestep near the sinks and the gas step's
     /// limit from the sinks' substeps.
@@ -336,7 +389,7 @@ impl SinkRun {
         p: &mut Particles<V>,
         external: Option<&ExternalForces>,
     ) -> f64 {
-        let (a_gas, dt) = self.pull_on_gas(p, 1.0);
+        let (a_gas, dt) = self.pull_on_gas(p);
         self.a_gas = a_gas;
         let dt_sinks = self.update_timestep(external);
         dt.min(dt_sinks * self.options.max_substeps as f64)
@@ -419,7 +472,9 @@ impl SinkRun {
                         continue;
                     }
                     let dv = vi - s.v;
-                    let energy = 0.5 * dv.length_squared() - (s.m + p.m[i]) / r2.sqrt();
+                    // The pair's energy in the softened potential the particle feels.
+                    let phi = pull(r2, s.softening).1;
+                    let energy = 0.5 * dv.length_squared() + (s.m + p.m[i]) * phi;
                     let j2 = d.cross(dv).length_squared();
                     if energy < 0.0
                         && j2 < s.m * s.accretion_radius

@@ -18,9 +18,18 @@
 //! Tree and neighbour work follow the active set: only leaves with active particles are walked,
 //! and the tree is refitted rather than rebuilt inside the block. Linear momentum is not
 //! conserved exactly (pairs are not kicked together): the diagnostics report by how much.
+//!
+//! External forces and sinks: an active particle's evaluation adds the central mass's and the
+//! sinks' pull (and its step is bounded by C √(r/|a|) of each); Lense–Thirring precession is
+//! taken implicitly in its closing kick, as with the global step. The sinks take every substep:
+//! a kick–drift–kick over the substep's length, their own orbits substepped inside the drift,
+//! the gas's pull on them summed over all gas where it is at the substep (the inactive particles
+//! at their drifted positions). Accretion happens at the block's end, when everyone is
+//! synchronised.
 
 use super::{Simulation, StepReport};
 use crate::dim::Vector;
+use crate::external::ExternalForces;
 use crate::hydro::Active;
 use crate::hydro::force::Limiter;
 use crate::integrate::timestep::particle_dt;
@@ -91,7 +100,10 @@ impl<V: Vector> Simulation<V> {
             let p = &self.particles;
             let dt: Vec<f64> = (0..n)
                 .into_par_iter()
-                .map(|i| particle_dt(p.h[i], p.vsig[i], p.a[i], &self.timestep))
+                .map(|i| {
+                    particle_dt(p.h[i], p.vsig[i], p.a[i], &self.timestep)
+                        .min(self.gravity_timestep(p.x[i].to_dvec3()))
+                })
                 .collect();
             self.particles.dt_next = Some(dt);
         }
@@ -124,9 +136,15 @@ impl<V: Vector> Simulation<V> {
             f64::INFINITY
         };
         let dt_hi = if dt_hi > 0.0 { dt_hi } else { dt_lo };
+        // The sinks' orbits within their most substeps.
+        let sinks_limit = self
+            .sinks
+            .as_ref()
+            .map_or(f64::INFINITY, |s| s.dt * s.options.max_substeps as f64);
         let longest = dt_hi
             .min(opts.dt_max)
             .min(crossing)
+            .min(sinks_limit)
             .min(dt_lo * TICKS as f64)
             .min(f64::MAX);
         // Each particle's step is rounded down to Δ/2^b: with Δ the longest step, a bulk of
@@ -224,11 +242,20 @@ impl<V: Vector> Simulation<V> {
             now = next;
             self.substep(now, dt, unit, &mut report);
         }
-        // Synchronised again: back into the periodic box (forces use nearest images, so this
-        // changes nothing but the stored positions).
+        // Synchronised again: accretion onto the central mass and the sinks (velocities are the
+        // step's end values: nothing to predict), then back into the periodic box (forces use
+        // nearest images, so this changes nothing but the stored positions).
+        self.accrete();
+        self.accrete_into_sinks(0.0);
+        // The sinks' pull from the gas as it now is, for the next block's first kick (a merger
+        // left the mass-weighted estimate there).
+        if let Some(s) = self.sinks.as_mut() {
+            s.a_gas = s.gas_pull(&self.particles);
+        }
         self.wrap_positions();
         self.time += delta;
         self.steps += 1;
+        let n = self.particles.len();
         let p = &self.particles;
         let dt_next = p.dt_next.as_deref().expect("allocated");
         self.dt_next = (0..n)
@@ -282,6 +309,12 @@ impl<V: Vector> Simulation<V> {
                     *u = uh[i] + du[i] * since_mid;
                 });
             }
+        }
+        // The sinks: a kick–drift–kick over this substep, the gas's pull where it is now.
+        if let Some(s) = self.sinks.as_mut() {
+            s.open_and_drift(0.5 * dt, dt, self.external.as_ref());
+            s.a_gas = s.gas_pull(&self.particles);
+            s.close(0.5 * dt);
         }
         self.timings.integrate += t0.elapsed();
         self.evaluate_active(&mut bs, now, unit, report);
@@ -385,6 +418,7 @@ impl<V: Vector> Simulation<V> {
             bound: &b.bound,
         });
         let forces = self.forces(Some(&active), limiter.as_ref());
+        self.add_gravity_of_active(&b.active);
         self.timings.force += t2.elapsed();
         report.force.pairs += forces.pairs;
         report.force.candidates += forces.candidates;
@@ -397,9 +431,27 @@ impl<V: Vector> Simulation<V> {
     fn close_and_open(&mut self, b: &mut BlockState, now: u64, unit: f64, final_tick: bool) {
         let t3 = Instant::now();
         let opts = self.timestep;
+        // Each active particle's step in the central mass's and sinks' field, where it is now.
+        let gravity_dt: Vec<f64> = if self.external.is_some() || self.sinks.is_some() {
+            let p = &self.particles;
+            (0..p.len())
+                .into_par_iter()
+                .map(|i| {
+                    if b.active[i] {
+                        self.gravity_timestep(p.x[i].to_dvec3())
+                    } else {
+                        f64::INFINITY
+                    }
+                })
+                .collect()
+        } else {
+            Vec::new()
+        };
+        let spin = self.external.filter(|e| e.spin.is_some());
         let p = &mut self.particles;
         let dt_next = DisjointSlice::new(p.dt_next.as_mut().expect("allocated"));
-        let (a, h, vsig) = (&p.a, &p.h, &p.vsig);
+        let (h, vsig, x) = (&p.h, &p.vsig, &p.x);
+        let a_out = DisjointSlice::new(&mut p.a);
         let fixed = p.kind.as_deref();
         let is_fixed = |i: usize| fixed.is_some_and(|k| k[i].is_fixed());
         let bin_out = DisjointSlice::new(&mut b.bin);
@@ -413,7 +465,7 @@ impl<V: Vector> Simulation<V> {
         let u_out = p.u.as_deref_mut().map(DisjointSlice::new);
         let du = p.du.as_deref();
         let (active, bound) = (&b.active, &b.bound);
-        (0..a.len()).into_par_iter().for_each(|i| {
+        (0..h.len()).into_par_iter().for_each(|i| {
             if !active[i] {
                 return;
             }
@@ -423,15 +475,28 @@ impl<V: Vector> Simulation<V> {
                     f64::from_bits(bound[i].swap(f64::INFINITY.to_bits(), Ordering::Relaxed));
                 let step_i = step_out.get(i);
                 let moves = !is_fixed(i);
+                let mut a_i = a_out.get(i);
                 if moves {
-                    v_out.write(i, vh_out.get(i) + a[i] * (0.5 * step_i));
+                    let mut v = vh_out.get(i) + a_i * (0.5 * step_i);
+                    if let Some(ext) = &spin {
+                        // Lense–Thirring, implicit in the closing kick; v × Ω_p then joins the
+                        // acceleration of the next opening kick and of the predictions.
+                        let om = ext.precession(x[i].to_dvec3());
+                        let w = om * (0.5 * step_i);
+                        let vd = ExternalForces::implicit_kick(v.to_dvec3(), w);
+                        v = crate::external::from_dvec3(vd);
+                        a_i += crate::external::from_dvec3::<V>(vd.cross(om));
+                        a_out.write(i, a_i);
+                    }
+                    v_out.write(i, v);
                 }
                 if let (Some(u), Some(uh), Some(du)) = (&u_out, &uh_out, du) {
                     u.write(i, uh.get(i) + du[i] * (0.5 * step_i));
                 }
-                let want = particle_dt(h[i], vsig[i], a[i], &opts)
+                let want = particle_dt(h[i], vsig[i], a_i, &opts)
                     .min(2.0 * step_i)
-                    .min(bound_i);
+                    .min(bound_i)
+                    .min(gravity_dt.get(i).copied().unwrap_or(f64::INFINITY));
                 dt_next.write(i, want);
                 evaluated_out.write(i, now);
                 if final_tick {
@@ -451,7 +516,7 @@ impl<V: Vector> Simulation<V> {
                 end_out.write(i, end);
                 step_out.write(i, step);
                 if moves {
-                    vh_out.write(i, v_out.get(i) + a[i] * (0.5 * step));
+                    vh_out.write(i, v_out.get(i) + a_i * (0.5 * step));
                 }
                 if let (Some(u), Some(uh), Some(du)) = (&u_out, &uh_out, du) {
                     uh.write(i, u.get(i) + du[i] * (0.5 * step));

@@ -434,9 +434,6 @@ impl<V: Vector> Simulation<V> {
         if self.initialised {
             return Err("external forces must be set before the first step".into());
         }
-        if self.timestep.timestepping == Timestepping::Individual {
-            return Err(Self::individual_refused("external forces"));
-        }
         self.external = Some(external);
         Ok(())
     }
@@ -453,9 +450,6 @@ impl<V: Vector> Simulation<V> {
         if self.initialised {
             return Err("sinks must be added before the first step".into());
         }
-        if self.timestep.timestepping == Timestepping::Individual {
-            return Err(Self::individual_refused("sink particles"));
-        }
         if self.domain.any_periodic() {
             return Err("sink particles need an open domain (no periodic axis)".into());
         }
@@ -464,12 +458,26 @@ impl<V: Vector> Simulation<V> {
         }
         for (k, s) in list.iter().enumerate() {
             s.validate(k + 1)?;
-            if V::DIM < 3 && (s.x.z != 0.0 || s.v.z != 0.0 || (V::DIM == 1 && s.x.y != 0.0)) {
+            let outside_1d = V::DIM == 1 && (s.x.y != 0.0 || s.v.y != 0.0);
+            if V::DIM < 3 && (s.x.z != 0.0 || s.v.z != 0.0 || outside_1d) {
                 return Err(format!(
                     "sink {}: position and velocity must lie in the scene's {}D space",
                     k + 1,
                     V::DIM
                 ));
+            }
+        }
+        if options.softening == 0.0 {
+            for (a, s) in list.iter().enumerate() {
+                if let Some(b) = list[..a].iter().position(|t| t.x == s.x) {
+                    return Err(format!(
+                        "sinks {} and {} are at the same place {}: with [sinks] softening = 0 \
+                         their pull is infinite",
+                        b + 1,
+                        a + 1,
+                        s.x
+                    ));
+                }
             }
         }
         if let Eos::LocallyIsothermal { sink: Some(k), .. } = self.eos
@@ -505,12 +513,6 @@ impl<V: Vector> Simulation<V> {
                 return Err(Self::individual_refused(
                     "dust (a scene with a [dust] section)",
                 ));
-            }
-            if self.external.is_some() {
-                return Err(Self::individual_refused("external forces"));
-            }
-            if self.sinks.is_some() {
-                return Err(Self::individual_refused("sink particles"));
             }
         }
         self.timestep = options;
@@ -730,15 +732,56 @@ impl<V: Vector> Simulation<V> {
             a.mass += m;
             a.momentum += v * m;
             a.angular_momentum += x.cross(v) * m;
-            a.energy += m * (0.5 * v.length_squared() + u + ext.gravity(x).1);
+            let phi_sinks = self.sinks.as_ref().map_or(0.0, |s| s.potential_at(x));
+            a.energy += m * (0.5 * v.length_squared() + u + ext.gravity(x).1 + phi_sinks);
             a.dust_mass += if p.is_dust(i) { m } else { m * eps };
             a.count += 1;
         }
         self.particles.retain(&keep);
+        // The sinks' pull from the gas that is left (their next opening kick).
+        if let Some(s) = self.sinks.as_mut() {
+            s.a_gas = s.gas_pull(&self.particles);
+        }
         // The tree of the particles as they now are (the next step of two-fluid dust opens
         // with a drag update on it).
         self.rebuild_tree();
         self.tree.refit_hmax(&self.particles.h);
+    }
+
+    /// The step a free particle at `x` may take in the central mass's and the sinks' field
+    /// (C √(r/|a|) for each): what individual timesteps add to each particle's criteria.
+    fn gravity_timestep(&self, x: glam::DVec3) -> f64 {
+        let from_centre = self
+            .external
+            .map_or(f64::INFINITY, |e| e.timestep(x, e.gravity(x).0));
+        let from_sinks = self
+            .sinks
+            .as_ref()
+            .map_or(f64::INFINITY, |s| s.pull_at(x).1);
+        from_centre.min(from_sinks)
+    }
+
+    /// Adds the central mass's and the sinks' pull to the accelerations of the free particles
+    /// flagged in `active` (individual timesteps).
+    fn add_gravity_of_active(&mut self, active: &[bool]) {
+        if self.external.is_none() && self.sinks.is_none() {
+            return;
+        }
+        let (ext, sinks) = (self.external, self.sinks.as_deref());
+        let p = &mut self.particles;
+        let kinds = p.kind.as_deref();
+        let x = &p.x;
+        p.a.par_iter_mut().enumerate().for_each(|(i, a)| {
+            if !active[i] || kinds.is_some_and(|k| k[i].is_fixed()) {
+                return;
+            }
+            let xi = x[i].to_dvec3();
+            let mut g = ext.map_or(glam::DVec3::ZERO, |e| e.gravity(xi).0);
+            if let Some(s) = sinks {
+                g += s.pull_at(xi).0;
+            }
+            *a += external::from_dvec3::<V>(g);
+        });
     }
 
     /// Merges the particles that fell into a sink (between the drift and the force evaluation:
@@ -1049,15 +1092,12 @@ impl<V: Vector> Simulation<V> {
     /// timesteps, one block: every particle takes its own steps until all are synchronised again.
     pub fn step(&mut self, t_stop: f64) -> StepReport {
         if self.timestep.timestepping == Timestepping::Individual {
-            if self.dust.is_none() && self.external.is_none() && self.sinks.is_none() {
+            if self.dust.is_none() {
                 return self.block(t_stop);
             }
             // `set_timestep` refuses this; the field was set directly. Say so, and go on with
             // the global step, which does evolve the physics.
-            tracing::warn!(
-                "individual timesteps do not evolve dust, external forces or sinks yet: the global \
-                 step is used"
-            );
+            tracing::warn!("individual timesteps do not evolve dust yet: the global step is used");
             self.timestep.timestepping = Timestepping::Global;
         }
         self.particles.dt_next = None;
@@ -1167,6 +1207,13 @@ impl<V: Vector> Simulation<V> {
             }
             (None, Some(_)) => {
                 return Err("the scene has sinks, which the stored state lacks".into());
+            }
+            (Some(stored), Some(scene)) if stored.list.len() != scene.list.len() => {
+                return Err(format!(
+                    "the stored state has {} sinks but the scene {}",
+                    stored.list.len(),
+                    scene.list.len()
+                ));
             }
             _ => {}
         }

@@ -5,7 +5,8 @@
 //! (v_φ² = R ∂Φ/∂R + (R/ρ) ∂P/∂R at each particle's R and z). The star is an external point
 //! mass (G M = 1 by default), or a sink that moves and accretes (`star_sink`), with planets as
 //! further sinks on circular orbits (`[[setup.planet]]`); the disc may be tilted for warps,
-//! the star may spin (Lense–Thirring precession), and the gas may carry dust (`[dust]`).
+//! the star may spin (Lense–Thirring precession), and the gas may carry dust (the `[dust]`
+//! section of `dusty-disc`).
 //!
 //! The four built-in discs are this scene with different defaults: `disc` (gas around a star),
 //! `planet-disc` (a Jupiter-mass planet opening a gap), `dusty-disc` (the same planet in a disc
@@ -255,8 +256,8 @@ impl DiscScene {
     }
 
     /// The planet in a dusty disc: one-fluid dust, Epstein drag on grains whose Stokes number
-    /// t_s Ω is ~0.03 at the planet (code units: grain density 1, size 2e-5 against a midplane
-    /// density ~7e-3): the dust drifts into rings at the gap's edges.
+    /// t_s Ω is ~0.05 at the planet (code units: grain density 1, size 2e-5 against Σ(1) ≈ 6.5e-4,
+    /// a midplane density ≈ 5e-3): the dust drifts into rings at the gap's edges.
     pub fn dusty_disc() -> DiscScene {
         DiscScene {
             kind: DiscKind::DustyDisc,
@@ -369,9 +370,6 @@ impl DiscScene {
         sigma_norm * self.sigma_shape(r) / ((2.0 * PI).sqrt() * h) * (-0.5 * z * z / (h * h)).exp()
     }
 
-    /// v_φ² at (R, z): gravity's R·g_R and the pressure term (R/ρ) ∂P/∂R = c_s² ∂ln P/∂ln R,
-    /// with ln P = −2q ln R + ln Σ − ln H − z²/2H² and H ∝ R^(3/2 − q):
-    /// ∂ln P/∂ln R = −2q − p + ½√(R_in/R)/(1 − √(R_in/R)) (the taper) − (3/2 − q)(1 − z²/H²).
     /// d ln Σ/d ln R: −p plus the taper's ½√(R_in/R)/(1 − √(R_in/R)), or the ring's (by a
     /// centred difference).
     fn dln_sigma(&self, r: f64) -> f64 {
@@ -395,7 +393,10 @@ impl DiscScene {
         self.alpha_ss * self.sound_speed(r).powi(2) / (self.gm / r.powi(3)).sqrt()
     }
 
-    /// With one-fluid dust (fraction `eps`) the mixture feels (1 − ε) of the pressure term.
+    /// v_φ² at (R, z): gravity's R·g_R and the pressure term (R/ρ) ∂P/∂R = c_s² ∂ln P/∂ln R,
+    /// with ln P = −2q ln R + ln Σ − ln H − z²/2H² and H ∝ R^(3/2 − q):
+    /// ∂ln P/∂ln R = −2q + d ln Σ/d ln R − (3/2 − q)(1 − z²/H²). With one-fluid dust (fraction
+    /// `eps`) the mixture feels (1 − ε) of the pressure term.
     pub fn v_phi_squared(&self, r: f64, z: f64, eps: f64) -> f64 {
         let h = self.scale_height(r);
         let dlnp = -2.0 * self.q + self.dln_sigma(r) - (1.5 - self.q) * (1.0 - z * z / (h * h));
@@ -422,6 +423,14 @@ impl DiscScene {
         }
         if self.t_end.is_nan() || self.t_end <= 0.0 {
             return Err(format!("time.t_end must be > 0, got {}", self.t_end));
+        }
+        let (_, cum) = self.mass_table();
+        if !(cum[cum.len() - 1] > 0.0 && cum[cum.len() - 1].is_finite()) {
+            return Err(format!(
+                "the surface density holds no mass between setup.r_in = {} and setup.r_out = {} \
+                 (setup.ring = {} centred on setup.r0 = {})",
+                self.r_in, self.r_out, self.ring, self.r0
+            ));
         }
         if self.spin != 0.0 && self.star_sink {
             return Err(
@@ -469,7 +478,13 @@ impl DiscScene {
             let m = planet.mass * self.gm;
             let a = planet.radius;
             let phase = planet.phase.to_radians();
-            let v = ((self.gm + m) / a).sqrt();
+            // A sink star moves about the pair's centre of mass: G(M + m); a fixed one pulls
+            // with G M alone.
+            let v = if self.star_sink {
+                ((self.gm + m) / a).sqrt()
+            } else {
+                (self.gm / a).sqrt()
+            };
             let x = DVec3::new(a * phase.cos(), a * phase.sin(), 0.0);
             let vel = DVec3::new(-v * phase.sin(), v * phase.cos(), 0.0);
             let r_acc = planet.accretion_radius * planet.hill_radius();
@@ -514,21 +529,27 @@ impl DiscScene {
         let mut v = Vec::with_capacity(n);
         let mut h = Vec::with_capacity(n);
         let mut h_over_scale = 0.0;
-        for i in 0..n {
-            // The radius holding a fraction (i + ½)/N of the mass.
+        // Particle i: the radius holding a fraction (i + ½)/N of the mass, azimuth and height
+        // from term `seq` of the R2 sequence.
+        let place = |i: usize, seq: usize| {
             let target = (i as f64 + 0.5) / n as f64 * total;
             let k = cum.partition_point(|&c| c < target).clamp(1, cum.len() - 1);
             let f = (target - cum[k - 1]) / (cum[k] - cum[k - 1]).max(f64::MIN_POSITIVE);
             let r = radii[k - 1] + f * (radii[k] - radii[k - 1]);
-            let u2 = (0.5 + a1 * i as f64).fract();
-            let u3 = (0.5 + a2 * i as f64).fract();
+            let u2 = (0.5 + a1 * seq as f64).fract();
+            let u3 = (0.5 + a2 * seq as f64).fract();
             let phi = 2.0 * PI * u2;
+            let z = self.scale_height(r) * inverse_normal(u3.clamp(1e-12, 1.0 - 1e-12));
+            (r, phi, z)
+        };
+        for i in 0..n {
+            let (r, phi, z) = place(i, i);
             let hz = self.scale_height(r);
-            let z = hz * inverse_normal(u3.clamp(1e-12, 1.0 - 1e-12));
             let pos = DVec3::new(r * phi.cos(), r * phi.sin(), z);
             let vphi = self.v_phi_squared(r, z, eps).sqrt();
             let vel = DVec3::new(-vphi * phi.sin(), vphi * phi.cos(), 0.0);
-            let rho = self.density(r, z, sigma_norm).max(1e-300);
+            // The gas density; the particles' (the mixture's) is ρ_g/(1 − ε).
+            let rho = self.density(r, z, sigma_norm).max(1e-300) / (1.0 - eps);
             let hi = hfact * (m / rho).cbrt();
             h_over_scale += hi / hz;
             x.push(rotate(pos));
@@ -563,22 +584,19 @@ impl DiscScene {
             .as_ref()
             .is_some_and(|d| d.method == DustMethod::TwoFluid);
         if two_fluid {
-            // Dust particles where the gas particles are, on Keplerian orbits (no pressure
-            // support): they will drift inwards.
+            // Dust particles with the gas's radial and vertical distribution (the same radii,
+            // azimuths and heights from the R2 sequence's next N terms, so that no dust particle
+            // sits on a gas particle), on Keplerian orbits without pressure support (they will
+            // drift inwards). ρ_d = (dust-to-gas) ρ_g with masses in the same ratio: the same h.
             let md = self.dust_to_gas * m;
-            let vd: Vec<DVec3> = x
-                .iter()
-                .map(|&xi| {
-                    let r = xi.length();
-                    let l = DVec3::new(0.0, -st, ct); // the disc's axis
-                    l.cross(xi).normalize_or_zero() * (self.gm / r).sqrt()
-                })
-                .collect();
-            let mut dust = Particles::new(
-                x,
-                vec![md; n],
-                h.iter().map(|h| h * self.dust_to_gas.cbrt()).collect(),
-            );
+            let (mut xd, mut vd) = (Vec::with_capacity(n), Vec::with_capacity(n));
+            for i in 0..n {
+                let (r, phi, z) = place(i, n + i);
+                let vk = (self.gm * r * r / (r * r + z * z).powf(1.5)).sqrt();
+                xd.push(rotate(DVec3::new(r * phi.cos(), r * phi.sin(), z)));
+                vd.push(rotate(DVec3::new(-vk * phi.sin(), vk * phi.cos(), 0.0)));
+            }
+            let mut dust = Particles::new(xd, vec![md; n], h.clone());
             dust.v = vd;
             p = crate::scenes::dusty::combine(p, dust);
         }
@@ -613,22 +631,29 @@ impl DiscScene {
         Ok(sim)
     }
 
-    /// The surface density in `bins` annuli between R_in and R_out (in the disc's plane):
-    /// (centre radius, Σ) from the particles.
+    /// The gas's surface density in `bins` annuli between R_in and R_out (in the disc's plane,
+    /// about the star): (centre radius, Σ) from the particles.
     pub fn surface_density(&self, sim: &Simulation<DVec3>, bins: usize) -> Vec<(f64, f64)> {
         let tilt = self.tilt.to_radians();
         let (ct, st) = (tilt.cos(), tilt.sin());
         let dr = (self.r_out - self.r_in) / bins as f64;
         let mut mass = vec![0.0; bins];
         let p = &sim.particles;
+        let centre = match sim.sinks() {
+            Some(s) if self.star_sink => s.list[0].x,
+            _ => DVec3::ZERO,
+        };
         for i in 0..p.len() {
-            // Undo the tilt.
-            let x = p.x[i];
+            if p.is_dust(i) {
+                continue;
+            }
+            // About the star, the tilt undone.
+            let x = p.x[i] - centre;
             let (y, _) = (ct * x.y + st * x.z, -st * x.y + ct * x.z);
             let r = (x.x * x.x + y * y).sqrt();
             let k = ((r - self.r_in) / dr).floor();
             if k >= 0.0 && (k as usize) < bins {
-                mass[k as usize] += p.m[i];
+                mass[k as usize] += p.m[i] * (1.0 - crate::dust::one_fluid::total_fraction(p, i));
             }
         }
         (0..bins)
@@ -726,7 +751,9 @@ impl DiscScene {
         let (Some(inner), Some(outer)) = (profile.first(), profile.last()) else {
             return Vec::new();
         };
-        let free = (2.0 * self.spin * sim.time / inner.0.powi(3)).to_degrees();
+        // Wrapped as the measured twists are, to (−180°, 180°].
+        let turn = 2.0 * self.spin * sim.time / inner.0.powi(3);
+        let free = (turn.sin().atan2(turn.cos())).to_degrees();
         vec![
             ("inner_tilt_deg".into(), inner.1),
             ("outer_tilt_deg".into(), outer.1),
@@ -783,6 +810,16 @@ impl crate::scenes::Scene for DiscScene {
     }
     fn dust(&mut self) -> Option<&mut DustOptions> {
         self.dust.as_mut()
+    }
+    /// Individual timesteps: the inner disc's short orbits do not hold the outer disc back (four
+    /// to five times fewer particle updates for the same result: BENCHMARKS.md). Dust takes the
+    /// global step.
+    fn default_timestepping(&self) -> crate::integrate::Timestepping {
+        if self.dust.is_some() {
+            crate::integrate::Timestepping::Global
+        } else {
+            crate::integrate::Timestepping::Individual
+        }
     }
     fn sinks(&mut self) -> Option<&mut SinkOptions> {
         (self.star_sink || !self.planets.is_empty()).then_some(&mut self.sink_options)

@@ -37,6 +37,10 @@ pub trait Scene: Send + Sync {
     fn dust(&mut self) -> Option<&mut crate::dust::DustOptions> {
         None
     }
+    /// The `[time] timestepping` a scene file of this scene starts with.
+    fn default_timestepping(&self) -> crate::integrate::Timestepping {
+        crate::integrate::Timestepping::Global
+    }
     /// The `[sinks]` options, for scenes with sink particles.
     fn sinks(&mut self) -> Option<&mut crate::sinks::SinkOptions> {
         None

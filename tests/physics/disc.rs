@@ -6,6 +6,14 @@ use glam::DVec3;
 use phasma::integrate::Simulation;
 use phasma::scenes::disc::{DiscScene, Planet};
 
+/// Individual timesteps, as the disc scenes run by default.
+fn individual() -> phasma::integrate::TimestepOptions {
+    phasma::integrate::TimestepOptions {
+        timestepping: phasma::integrate::Timestepping::Individual,
+        ..Default::default()
+    }
+}
+
 fn small(n: usize) -> DiscScene {
     DiscScene {
         n,
@@ -70,7 +78,7 @@ fn the_disc_setup_has_the_requested_profiles_and_is_in_radial_balance() {
 #[test]
 fn a_disc_keeps_its_surface_density_over_ten_orbits() {
     // From 0.5 to 3 (the inner orbits, which set the global step, 2.8 times longer than with
-    // r_in = 0.25). The viscous time at R_0 is R²/ν = 1/(α_SS (H/R)²) = 8·10⁴: over ten orbits
+    // r_in = 0.25; with individual timesteps the deviation after ten orbits is 4.7e-2). The viscous time at R_0 is R²/ν = 1/(α_SS (H/R)²) = 8·10⁴: over ten orbits
     // (t = 63) viscosity changes Σ by ~1e-3, so what the measure sees is the method's noise and
     // any spurious spreading.
     let d = DiscScene {
@@ -137,7 +145,8 @@ fn a_tilted_disc_is_the_same_disc_in_its_own_plane() {
 }
 
 /// Σ at the planet's orbit over its initial value after four orbits, for a planet of `mass`
-/// (in star masses) at R = 1 in a disc from 0.5 to 1.8 of 10 000 particles, the star a sink.
+/// (in star masses) at R = 1 in a disc from 0.5 to 1.8 of 10 000 particles, the star a sink,
+/// individual timesteps.
 fn gap_after_four_orbits(mass: f64) -> f64 {
     let d = DiscScene {
         r_in: 0.5,
@@ -151,6 +160,7 @@ fn gap_after_four_orbits(mass: f64) -> f64 {
     };
     let d = DiscScene { n: 10_000, ..d };
     let mut sim = d.build_3d().unwrap();
+    sim.set_timestep(individual()).unwrap();
     sim.run_until(4.0 * d.period(), |_, _| {});
     let planet = &sim.sinks().unwrap().list[1];
     let gap = d.gap_depth(&sim).unwrap();
@@ -237,4 +247,47 @@ fn a_viscous_ring_spreads_as_lynden_bell_and_pringle_predict_for_the_set_alpha()
         (0.7..1.43).contains(&best),
         "the ring spreads with ν × {best:.3}"
     );
+}
+
+#[test]
+fn individual_timesteps_give_the_planet_disc_of_the_global_step_for_fewer_updates() {
+    use phasma::integrate::{TimestepOptions, Timestepping};
+    let d = DiscScene {
+        n: 8_000,
+        ..DiscScene::planet_disc()
+    };
+    let run = |timestepping| {
+        let mut sim = d.build_3d().unwrap();
+        sim.set_timestep(TimestepOptions {
+            timestepping,
+            ..TimestepOptions::default()
+        })
+        .unwrap();
+        let mut updates = 0u64;
+        sim.run_until(d.period(), |_, r| updates += r.updates);
+        (sim, updates)
+    };
+    let (global, global_updates) = run(Timestepping::Global);
+    let (individual, individual_updates) = run(Timestepping::Individual);
+    let planet = |s: &Simulation<DVec3>| s.sinks().unwrap().list[1].x;
+    let (gap_g, gap_i) = (
+        d.gap_depth(&global).unwrap(),
+        d.gap_depth(&individual).unwrap(),
+    );
+    let (dev_g, dev_i) = (d.sigma_deviation(&global), d.sigma_deviation(&individual));
+    let apart = (planet(&global) - planet(&individual)).length();
+    let (first, last) = (individual.history[0], *individual.history.last().unwrap());
+    let dm = (last.mass - first.mass).abs() / first.mass;
+    eprintln!(
+        "planet-disc, one orbit, 8000 particles: global {global_updates} updates (gap {gap_g:.3}, \
+         Σ {dev_g:.3e}), individual {individual_updates} (gap {gap_i:.3}, Σ {dev_i:.3e}); the \
+         planets {apart:.1e} apart; mass {dm:.1e}"
+    );
+    assert!(individual_updates * 3 < global_updates);
+    assert!((gap_g - gap_i).abs() < 0.03 && (dev_g - dev_i).abs() < 0.01);
+    // (Accretion onto the planet happens every step with the global step and at the ends of
+    // blocks with individual ones; each accreted particle, 1e-3 of the planet's mass, nudges it.)
+    assert!(apart < 1e-2, "the planets are {apart} apart");
+    // Gas and sinks together keep their mass through accretion.
+    assert!(dm < 1e-13, "{dm:e}");
 }

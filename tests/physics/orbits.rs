@@ -175,3 +175,60 @@ fn a_tilted_orbit_precesses_at_the_lense_thirring_rate() {
     still.run_until(period, |_, _| {});
     assert!((angles(&still).0 - phi0).abs() < 1e-10);
 }
+
+#[test]
+fn with_individual_timesteps_orbits_keep_their_energy_and_precess_at_the_lense_thirring_rate() {
+    use phasma::integrate::{TimestepOptions, Timestepping};
+    let individual = TimestepOptions {
+        timestepping: Timestepping::Individual,
+        ..TimestepOptions::default()
+    };
+    // Circular at r = 1, 100 orbits: the particle's step is its own C √(r/|a|).
+    let ext = ExternalForces {
+        timestep_factor: 0.01,
+        ..ExternalForces::default()
+    };
+    let mut sim = test_particle(DVec3::X, DVec3::Y, ext);
+    sim.set_timestep(individual).unwrap();
+    sim.run_until(200.0 * std::f64::consts::PI, |_, _| {});
+    let (first, last) = (sim.history[0], *sim.history.last().unwrap());
+    let de = ((last.total_energy - first.total_energy) / first.total_energy).abs();
+    let r = sim.particles.x[0].length();
+    eprintln!(
+        "individual, circular: {} blocks, energy {de:.2e}, r − 1 = {:.1e}",
+        sim.steps,
+        r - 1.0
+    );
+    assert!(de < 1e-6 && (r - 1.0).abs() < 1e-4, "{de:e} {r}");
+    // Lense–Thirring at R = 100, S = 1, tilted by 30°: the node turns at 2S/R³ (within 2%,
+    // measured over 20 orbits against the analytic turn; closer in the spin term's radial part
+    // slows the node, see above).
+    let r = 100.0;
+    let tilt = 30f64.to_radians();
+    let ext = ExternalForces {
+        spin: Some(DVec3::Z),
+        timestep_factor: 0.01,
+        ..ExternalForces::default()
+    };
+    let x = DVec3::new(r, 0.0, 0.0);
+    let v = DVec3::new(0.0, tilt.cos(), tilt.sin()) * r.powf(-0.5);
+    let mut sim = test_particle(x, v, ext);
+    sim.set_timestep(individual).unwrap();
+    let period = 2.0 * std::f64::consts::PI * r.powf(1.5);
+    // Sampled once per orbit, at the same phase: the nodding within an orbit cancels.
+    let node = |s: &Simulation<DVec3>| {
+        let l = s.particles.x[0].cross(s.particles.v[0]);
+        l.y.atan2(l.x)
+    };
+    let start = node(&sim);
+    sim.run_until(20.0 * period, |_, _| {});
+    let turned = node(&sim) - start;
+    let want = 2.0 / (r * r * r) * 20.0 * period;
+    eprintln!(
+        "individual, Lense–Thirring at R = {r}: node turned {turned:.5} rad, 2S/R³ t = {want:.5}"
+    );
+    assert!(
+        (turned / want - 1.0).abs() < 0.02,
+        "{turned} against {want}"
+    );
+}

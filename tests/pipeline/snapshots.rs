@@ -234,20 +234,27 @@ fn a_restart_with_dust_reaches_the_same_state_as_an_uninterrupted_run() {
 #[test]
 fn a_restart_with_sinks_reaches_the_same_state_as_an_uninterrupted_run() {
     // The star and the planet are sinks: their state (and the gas's pull on them) comes back
-    // from /PartType3, and the star accretes the inner edge.
-    restart_matches(
-        "restart-planet-disc",
-        "planet-disc",
-        &[
-            "setup.n=1500",
-            "setup.accretion_radius=0.39",
-            "time.t_end=0.6",
-            "output.dump_every=0.2",
-            "output.render_every=0.2",
-            "output.movie=false",
-        ],
-        1,
-    );
+    // from /PartType3, and the star accretes the inner edge. The scene's individual timesteps,
+    // and the global step.
+    for (label, timestepping) in [
+        ("restart-planet-disc", "individual"),
+        ("restart-planet-disc-global", "global"),
+    ] {
+        restart_matches(
+            label,
+            "planet-disc",
+            &[
+                "setup.n=1500",
+                "setup.accretion_radius=0.39",
+                &format!("time.timestepping=\"{timestepping}\""),
+                "time.t_end=0.6",
+                "output.dump_every=0.2",
+                "output.render_every=0.2",
+                "output.movie=false",
+            ],
+            1,
+        );
+    }
 }
 
 #[test]
