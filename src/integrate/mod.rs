@@ -508,12 +508,10 @@ impl<V: Vector> Simulation<V> {
     /// Sets the timestep options, refusing combinations this run's physics cannot take.
     pub fn set_timestep(&mut self, options: TimestepOptions) -> Result<(), String> {
         options.validate()?;
-        if options.timestepping == Timestepping::Individual {
-            if self.dust.is_some() {
-                return Err(Self::individual_refused(
-                    "dust (a scene with a [dust] section)",
-                ));
-            }
+        if options.timestepping == Timestepping::Individual && self.dust.is_some() {
+            return Err(Self::individual_refused(
+                "dust (a scene with a [dust] section)",
+            ));
         }
         self.timestep = options;
         Ok(())
