@@ -25,7 +25,7 @@ enum Command {
     /// snapshots, NAME.ev and summary.json under out/NAME.
     Run {
         /// Built-in scene (see `phasma scenes`) or scene file.
-        #[arg(default_value = "kelvin-helmholtz")]
+        #[arg(default_value = "planet-disc")]
         scene: String,
         /// Override any key of the scene file, e.g. --set time.t_end=0.1 --set setup.dimension=3.
         #[arg(long = "set", value_name = "KEY=VALUE")]
@@ -257,7 +257,7 @@ fn main() -> ExitCode {
     init_logging(cli.quiet);
     // `phasma` alone runs the default scene (the README's first command).
     let command = cli.command.unwrap_or(Command::Run {
-        scene: "kelvin-helmholtz".into(),
+        scene: "planet-disc".into(),
         sets: Vec::new(),
         out: None,
         restart: None,

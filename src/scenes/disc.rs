@@ -238,19 +238,23 @@ fn inverse_normal(p: f64) -> f64 {
 }
 
 impl DiscScene {
-    /// A Jupiter-mass planet (M_p/M_* = 1e-3, eight thermal masses (H/R)³ M_* at H/R = 0.05) at
-    /// R = 1 in a disc from 0.4 to 2.5 around a star that is a sink: it opens a gap in a few
-    /// orbits.
+    /// A planet of three Jupiter masses (M_p/M_* = 3e-3, 24 thermal masses (H/R)³ M_* at
+    /// H/R = 0.05) at R = 1 in a disc of 50 000 particles from 0.4 to 2.5 around a star that is a
+    /// sink, for five orbits: its wake winds into spirals and it starts to clear its gap (Σ at its
+    /// orbit 0.6 of the initial). The README's first run (~90 s on two cores).
     pub fn planet_disc() -> DiscScene {
         DiscScene {
             kind: DiscKind::PlanetDisc,
-            n: 200_000,
+            n: 50_000,
             r_in: 0.4,
             accretion_radius: 0.3,
             star_sink: true,
-            planets: vec![Planet::default()],
-            // Ten orbits of the planet.
-            t_end: 20.0 * PI,
+            planets: vec![Planet {
+                mass: 3e-3,
+                ..Planet::default()
+            }],
+            // Five orbits of the planet.
+            t_end: 10.0 * PI,
             ..DiscScene::default()
         }
     }
