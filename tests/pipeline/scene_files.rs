@@ -49,6 +49,10 @@ fn every_built_in_scene_runs_from_its_written_file() {
         ("sod", &["setup.nx_left=24", "time.t_end=0.01"]),
         ("sedov", &["setup.nx=16", "time.t_end=0.002"]),
         ("kelvin-helmholtz", &["setup.n=32", "time.t_end=0.01"]),
+        // The discs' files hold a [[setup.planet]] list and a [sinks] section.
+        ("planet-disc", &["setup.n=1000", "time.t_end=0.05"]),
+        ("dusty-disc", &["setup.n=1000", "time.t_end=0.05"]),
+        ("warp", &["setup.n=1000", "time.t_end=2.0"]),
     ];
     for (name, sets) in small {
         let dir = crate::common::fresh_dir(&format!("written-{name}"));
