@@ -284,49 +284,21 @@ impl SinkRun {
     /// accelerations from those particles, and the particles' shortest timestep C √(r/|a|) near
     /// a sink.
     pub fn pull_on_gas<V: Vector>(&self, p: &mut Particles<V>) -> (Vec<DVec3>, f64) {
-        let ns = self.list.len();
-        let c = self.options.timestep_factor;
-        let list = &self.list;
+        let back = self.gas_pull(p);
         let kinds = p.kind.as_deref();
-        let (x, m) = (&p.x, &p.m);
-        let chunks: Vec<(Vec<DVec3>, f64)> =
-            p.a.par_chunks_mut(CHUNK)
+        let x = &p.x;
+        let dt =
+            p.a.par_iter_mut()
                 .enumerate()
-                .map(|(ch, a)| {
-                    let mut back = vec![DVec3::ZERO; ns];
-                    let mut dt = f64::INFINITY;
-                    for (k, a) in a.iter_mut().enumerate() {
-                        let i = ch * CHUNK + k;
-                        if kinds.is_some_and(|k| k[i].is_fixed()) {
-                            continue;
-                        }
-                        let xi = x[i].to_dvec3();
-                        let mut acc = DVec3::ZERO;
-                        for (s, b) in list.iter().zip(back.iter_mut()) {
-                            let d = xi - s.x;
-                            let r2 = d.length_squared();
-                            let (g, _) = pull(r2, s.softening);
-                            let ai = d * (-s.m * g);
-                            acc += ai;
-                            *b += d * (m[i] * g);
-                            let a_len = ai.length();
-                            if a_len > 0.0 {
-                                dt = dt.min(c * (r2.sqrt() / a_len).sqrt());
-                            }
-                        }
-                        *a += external::from_dvec3::<V>(acc);
+                .map(|(i, a)| {
+                    if kinds.is_some_and(|k| k[i].is_fixed()) {
+                        return f64::INFINITY;
                     }
-                    (back, dt)
+                    let (acc, dt) = self.pull_at(x[i].to_dvec3());
+                    *a += external::from_dvec3::<V>(acc);
+                    dt
                 })
-                .collect();
-        let mut back = vec![DVec3::ZERO; ns];
-        let mut dt = f64::INFINITY;
-        for (b, d) in chunks {
-            for (t, b) in back.iter_mut().zip(b) {
-                *t += b;
-            }
-            dt = dt.min(d);
-        }
+                .reduce(|| f64::INFINITY, f64::min);
         (back, dt)
     }
 

@@ -20,3 +20,32 @@ pub fn simpson(f: impl Fn(f64) -> f64, a: f64, b: f64, n: usize) -> f64 {
     }
     s * h / 3.0
 }
+
+/// One particle of negligible mass (alone, so no hydro force acts on it) at `x` moving at `v`,
+/// in an open 3D domain with a cold isothermal gas: a test particle for the external forces and
+/// sinks to act on.
+pub fn test_particle(x: glam::DVec3, v: glam::DVec3) -> phasma::integrate::Simulation<glam::DVec3> {
+    let mut p = phasma::particles::Particles::new(vec![x], vec![1e-12], vec![0.01]);
+    p.v = vec![v];
+    phasma::integrate::Simulation::new(
+        p,
+        phasma::boundary::Domain::open(),
+        phasma::hydro::HydroOptions::new(phasma_render::Kernel::CubicM4),
+        phasma::eos::Eos::Isothermal { cs: 1e-6 },
+    )
+    .unwrap()
+}
+
+/// The largest relative changes of total energy and angular momentum over a run's history.
+pub fn drifts(sim: &phasma::integrate::Simulation<glam::DVec3>) -> (f64, f64) {
+    let first = sim.history[0];
+    let (mut de, mut dl) = (0.0f64, 0.0f64);
+    for d in &sim.history {
+        de = de.max(((d.total_energy - first.total_energy) / first.total_energy).abs());
+        dl = dl.max(
+            (d.angular_momentum - first.angular_momentum).length()
+                / first.angular_momentum.length(),
+        );
+    }
+    (de, dl)
+}

@@ -3,25 +3,12 @@
 //! with the mass spinning, a tilted orbit's node precesses at the Lense–Thirring rate 2|S|/R³.
 
 use glam::DVec3;
-use phasma::boundary::Domain;
-use phasma::eos::Eos;
 use phasma::external::ExternalForces;
-use phasma::hydro::HydroOptions;
 use phasma::integrate::Simulation;
-use phasma::particles::Particles;
-use phasma_render::Kernel;
 
-/// One particle (far from any other, so no hydro force) at `x` moving at `v`.
+/// A test particle at `x` moving at `v` around the central mass.
 fn test_particle(x: DVec3, v: DVec3, external: ExternalForces) -> Simulation<DVec3> {
-    let mut p = Particles::new(vec![x], vec![1e-12], vec![0.01]);
-    p.v = vec![v];
-    let mut sim = Simulation::new(
-        p,
-        Domain::open(),
-        HydroOptions::new(Kernel::CubicM4),
-        Eos::Isothermal { cs: 1e-6 },
-    )
-    .unwrap();
+    let mut sim = crate::common::test_particle(x, v);
     sim.set_external(external).unwrap();
     sim
 }
@@ -46,15 +33,7 @@ fn kepler(x: DVec3, v: DVec3, period: f64, orbits: f64, fixed_dt: Option<f64>) -
     sim.initialise();
     let a0 = runge_lenz(x, v);
     sim.run_until(orbits * period, |_, _| {});
-    let first = sim.history[0];
-    let (mut de, mut dl) = (0.0f64, 0.0f64);
-    for d in &sim.history {
-        de = de.max(((d.total_energy - first.total_energy) / first.total_energy).abs());
-        dl = dl.max(
-            (d.angular_momentum - first.angular_momentum).length()
-                / first.angular_momentum.length(),
-        );
-    }
+    let (de, dl) = crate::common::drifts(&sim);
     let p = &sim.particles;
     let a1 = runge_lenz(p.x[0], p.v[0]);
     let turn = if a0.length() > 1e-6 {

@@ -15,32 +15,12 @@ use phasma_render::Kernel;
 
 /// One gas particle of negligible mass at `x` moving at `v`, and the given sinks.
 fn with_sinks(x: DVec3, v: DVec3, sinks: Vec<Sink>, options: SinkOptions) -> Simulation<DVec3> {
-    let mut p = Particles::new(vec![x], vec![1e-12], vec![0.01]);
-    p.v = vec![v];
-    let mut sim = Simulation::new(
-        p,
-        Domain::open(),
-        HydroOptions::new(Kernel::CubicM4),
-        Eos::Isothermal { cs: 1e-6 },
-    )
-    .unwrap();
+    let mut sim = crate::common::test_particle(x, v);
     sim.add_sinks(sinks, options).unwrap();
     sim
 }
 
-/// The largest relative changes of total energy and angular momentum over the history.
-fn drifts(sim: &Simulation<DVec3>) -> (f64, f64) {
-    let first = sim.history[0];
-    let (mut de, mut dl) = (0.0f64, 0.0f64);
-    for d in &sim.history {
-        de = de.max(((d.total_energy - first.total_energy) / first.total_energy).abs());
-        dl = dl.max(
-            (d.angular_momentum - first.angular_momentum).length()
-                / first.angular_momentum.length(),
-        );
-    }
-    (de, dl)
-}
+use crate::common::drifts;
 
 #[test]
 fn a_test_particle_orbiting_a_sink_keeps_energy_and_angular_momentum_over_100_orbits() {
