@@ -136,7 +136,11 @@ impl<V: Vector> Simulation<V> {
             f64::INFINITY
         };
         let dt_hi = if dt_hi > 0.0 { dt_hi } else { dt_lo };
-        // The sinks' orbits within their most substeps.
+        // The sinks' orbits within their most substeps (their own step from their state now).
+        let external = self.external;
+        if let Some(s) = self.sinks.as_mut() {
+            s.update_timestep(external.as_ref());
+        }
         let sinks_limit = self
             .sinks
             .as_ref()
@@ -251,6 +255,7 @@ impl<V: Vector> Simulation<V> {
         // left the mass-weighted estimate there).
         if let Some(s) = self.sinks.as_mut() {
             s.a_gas = s.gas_pull(&self.particles);
+            s.update_timestep(external.as_ref());
         }
         self.wrap_positions();
         self.time += delta;
@@ -310,11 +315,10 @@ impl<V: Vector> Simulation<V> {
                 });
             }
         }
-        // The sinks: a kick–drift–kick over this substep, the gas's pull where it is now.
+        // The sinks: a kick–drift–kick over this substep (closed below, with the gas's pull
+        // where it is after the woken particles are moved back).
         if let Some(s) = self.sinks.as_mut() {
             s.open_and_drift(0.5 * dt, dt, self.external.as_ref());
-            s.a_gas = s.gas_pull(&self.particles);
-            s.close(0.5 * dt);
         }
         self.timings.integrate += t0.elapsed();
         self.evaluate_active(&mut bs, now, unit, report);
@@ -329,6 +333,10 @@ impl<V: Vector> Simulation<V> {
             // acceleration left an error floor of 2e-3.)
             self.evaluate_active(&mut bs, now, unit, report);
             self.close_and_open(&mut bs, now, unit, false);
+        }
+        if let Some(s) = self.sinks.as_mut() {
+            s.a_gas = s.gas_pull(&self.particles);
+            s.close(0.5 * dt);
         }
         self.block_state = bs;
     }
@@ -493,6 +501,8 @@ impl<V: Vector> Simulation<V> {
                 if let (Some(u), Some(uh), Some(du)) = (&u_out, &uh_out, du) {
                     u.write(i, uh.get(i) + du[i] * (0.5 * step_i));
                 }
+                // The force criterion sees gravity too (a includes it): C_force √(h/|a|), shorter
+                // than gravity's own C √(r/|a|) where h < r.
                 let want = particle_dt(h[i], vsig[i], a_i, &opts)
                     .min(2.0 * step_i)
                     .min(bound_i)
