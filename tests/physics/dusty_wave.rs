@@ -1,5 +1,5 @@
 //! The exact linear dusty wave (`exact::dusty::DustyWave`) against an independent code: PHANTOM's
-//! own two-fluid run of its `dustywave` test (../shared/phantom-dumps/dustywave_00010, t = 0.1;
+//! own two-fluid run of its `dustywave` test (tests/data/phantom-dumps/dustywave_00010, t = 0.1;
 //! 9216 gas and 9216 dust particles, K = 1000, c_s = 1, ρ_g = ρ_d = 1, amplitude 1e-4, the
 //! seed sin k(x − x_min) = −sin kx on x in [−0.5, 0.5]). The sin and cos parts of both phases'
 //! velocities and densities agree to 2e-3 of the amplitude (PHANTOM's own numerical error at its
@@ -23,7 +23,7 @@ fn parts(x: &[f64], f: &[f64], w: &[f64], k: f64) -> (f64, f64) {
 #[test]
 fn the_exact_dusty_wave_matches_phantoms_two_fluid_run() {
     let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../shared/phantom-dumps/dustywave_00010");
+        .join("tests/data/phantom-dumps/dustywave_00010");
     let d = Dump::read(&path).unwrap();
     let t = d.time().unwrap();
     let (x, vx, itype) = (

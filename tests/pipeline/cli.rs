@@ -131,7 +131,7 @@ fn streaming_to_a_viewer_that_is_not_there_is_an_error_not_a_hang() {
 #[test]
 fn render_list_prints_the_header_and_the_arrays_of_a_dump() {
     let dump = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../shared/phantom-dumps/sod_nx32_00020");
+        .join("tests/data/phantom-dumps/sod_nx32_00020");
     let o = phasma(&["render", "--list", dump.to_str().unwrap()]);
     assert!(o.status.success(), "{}", stderr(&o));
     let text = stdout(&o);
@@ -153,7 +153,7 @@ fn render_list_prints_the_header_and_the_arrays_of_a_dump() {
 #[test]
 fn render_backends_fall_back_or_fail_without_a_gpu() {
     let dump = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../shared/phantom-dumps/sedov_n10560_00000");
+        .join("tests/data/phantom-dumps/sedov_n10560_00000");
     let out = fresh_dir("cli-backend");
     let run = |backend: &str| {
         Command::new(env!("CARGO_BIN_EXE_phasma"))
@@ -196,7 +196,7 @@ fn render_backends_fall_back_or_fail_without_a_gpu() {
 #[test]
 fn render_on_the_gpu_names_its_adapter() {
     let dump = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../shared/phantom-dumps/sedov_n10560_00000");
+        .join("tests/data/phantom-dumps/sedov_n10560_00000");
     let out = fresh_dir("cli-gpu");
     let o = Command::new(env!("CARGO_BIN_EXE_phasma"))
         .args([

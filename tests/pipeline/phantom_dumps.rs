@@ -1,4 +1,4 @@
-//! The PHANTOM dump reader against the real dumps in ../shared/phantom-dumps (values from its
+//! The PHANTOM dump reader against the real dumps in tests/data/phantom-dumps (values from its
 //! README), and its errors on damaged files.
 
 use phasma::input::phantom::Dump;
@@ -6,7 +6,7 @@ use std::path::{Path, PathBuf};
 
 fn dump_path(name: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../shared/phantom-dumps")
+        .join("tests/data/phantom-dumps")
         .join(name)
 }
 

@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 
 fn dump(name: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../shared/phantom-dumps")
+        .join("tests/data/phantom-dumps")
         .join(name)
 }
 
