@@ -2,6 +2,7 @@
 //! shaders, see `gpu`), chosen per call by [`RenderOptions::backend`](crate::RenderOptions).
 
 use crate::error::{RenderError, Result};
+use crate::job::Job;
 use crate::particles::{Particles, RenderOptions};
 use crate::tables::Profile;
 use crate::view::View;
@@ -103,20 +104,6 @@ fn auto_reason(e: &RenderError) -> String {
         RenderError::NoGpu(why) => why.clone(),
         other => format!("the GPU failed: {other}"),
     }
-}
-
-/// What a render asks the GPU for: the channels of `gpu`'s deposit.
-#[derive(Clone, Copy, Debug)]
-#[cfg_attr(not(feature = "gpu"), allow(dead_code))] // read by the GPU backend only
-pub(crate) struct Job {
-    /// A cross section (3D data: the plane integral of the slice through each particle).
-    pub slice: bool,
-    /// Weights divided by ρ (the volume element m/ρ).
-    pub volume: bool,
-    /// Channel 0 multiplied by the quantity.
-    pub quantity: bool,
-    /// Two channels (numerator, denominator), divided after the deposit.
-    pub two: bool,
 }
 
 /// Who draws a render: as `opts.backend` says, or a given GPU renderer.

@@ -522,8 +522,27 @@ struct LevelImage<const C: usize> {
     nx: usize,
 }
 
-/// The multi-level fast-mode deposit (see the module docs) of `splats` onto the image `g`.
+/// Deposit every splat into a fresh nx × ny image of C channels (row-major, row 0 at the bottom).
+///
+/// In fast mode with `h_min` given, particles whose smoothing length spans at least 2·`h_min`
+/// pixels are drawn on coarser grids and interpolated back (see `levels`); exact mode, and fast
+/// mode with `h_min` = None, draw every particle on the image.
 pub(crate) fn deposit<const C: usize>(
+    splats: &[Splat<C>],
+    prof: &Profile,
+    g: &Geom,
+    mode: Mode,
+    tile: usize,
+    h_min: Option<f64>,
+) -> Vec<[f64; C]> {
+    match (mode, h_min) {
+        (Mode::Fast, Some(h)) => deposit_levels(splats, prof, g, tile, h),
+        _ => deposit_grid(splats, prof, g, mode, tile),
+    }
+}
+
+/// The multi-level fast-mode deposit (see the module docs) of `splats` onto the image `g`.
+fn deposit_levels<const C: usize>(
     splats: &[Splat<C>],
     prof: &Profile,
     g: &Geom,

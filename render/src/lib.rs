@@ -17,6 +17,7 @@ pub mod error;
 #[cfg(feature = "gpu")]
 pub mod gpu;
 pub mod grid;
+mod job;
 pub mod kernel;
 mod levels;
 pub mod output;

@@ -1,12 +1,13 @@
 //! Projections: column density and line-of-sight averages of any quantity (3D data), or direct
 //! renders of 2D data (the same sums with the 2D kernel in place of the projected one).
 
-use crate::backend::{Job, Target, on_gpu};
+use crate::backend::{Target, on_gpu};
 use crate::error::{RenderError, Result};
 use crate::grid::Grid;
+use crate::job::Job;
+use crate::levels::deposit;
 use crate::particles::{Particles, RenderOptions, make_splats};
 use crate::tables::{Profile, ProfileKind};
-use crate::tiles::deposit;
 use crate::view::View;
 
 /// How a projected quantity A is weighted along the line of sight.
@@ -146,4 +147,30 @@ pub(crate) fn ratio(img: Vec<[f64; 2]>) -> Vec<f64> {
 
 pub(crate) fn grid_for(view: &View, data: Vec<f64>) -> Grid {
     grid(view, data)
+}
+
+/// The projections on a given GPU renderer (whatever `opts.backend` says).
+#[cfg(feature = "gpu")]
+impl crate::gpu::GpuRenderer {
+    /// [`column_density`](crate::column_density) on this renderer (whatever `opts.backend`).
+    pub fn column_density(
+        &mut self,
+        p: &Particles,
+        view: &View,
+        opts: &RenderOptions,
+    ) -> Result<Grid> {
+        column_density_on(Target::Renderer(self), p, view, opts)
+    }
+
+    /// [`project`](crate::project()) on this renderer.
+    pub fn project(
+        &mut self,
+        p: &Particles,
+        a: &[f64],
+        weighting: Weighting,
+        view: &View,
+        opts: &RenderOptions,
+    ) -> Result<Grid> {
+        project_on(Target::Renderer(self), p, a, weighting, view, opts)
+    }
 }

@@ -2,13 +2,14 @@
 //! optionally normalised by Σ m/ρ W. For 2D data the plane is the data's own (the same sums with
 //! the 2D kernel).
 
-use crate::backend::{Job, Target, on_gpu};
+use crate::backend::{Target, on_gpu};
 use crate::error::{RenderError, Result};
 use crate::grid::Grid;
+use crate::job::Job;
+use crate::levels::deposit;
 use crate::particles::{Particles, RenderOptions, make_splats};
 use crate::project::{grid_for, ratio};
 use crate::tables::{Profile, ProfileKind};
-use crate::tiles::deposit;
 use crate::view::View;
 
 fn profile_for(p: &Particles, opts: &RenderOptions) -> Result<&'static Profile> {
@@ -119,4 +120,30 @@ pub(crate) fn slice_on(
             .collect()
     };
     Ok(grid_for(view, data))
+}
+
+/// The cross sections on a given GPU renderer (whatever `opts.backend` says).
+#[cfg(feature = "gpu")]
+impl crate::gpu::GpuRenderer {
+    /// [`slice_density`](crate::slice_density) on this renderer.
+    pub fn slice_density(
+        &mut self,
+        p: &Particles,
+        view: &View,
+        opts: &RenderOptions,
+    ) -> Result<Grid> {
+        slice_density_on(Target::Renderer(self), p, view, opts)
+    }
+
+    /// [`slice`](crate::slice()) on this renderer.
+    pub fn slice(
+        &mut self,
+        p: &Particles,
+        a: &[f64],
+        normalise: bool,
+        view: &View,
+        opts: &RenderOptions,
+    ) -> Result<Grid> {
+        slice_on(Target::Renderer(self), p, a, normalise, view, opts)
+    }
 }

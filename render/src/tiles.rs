@@ -8,7 +8,6 @@
 //! the image is bit-for-bit the same for any number of threads. In fast mode, particles whose h
 //! spans many pixels are first sent to coarser grids (`levels`), each deposited the same way.
 
-use crate::levels;
 use crate::rows::{Spans, spans};
 use crate::splat::{Mode, Rect, Scratch, Splat, weights};
 use crate::tables::Profile;
@@ -124,25 +123,6 @@ unsafe fn add_spans_impl<const C: usize>(
                 d[c] += factor[c] * w as f64;
             }
         }
-    }
-}
-
-/// Deposit every splat into a fresh nx × ny image of C channels (row-major, row 0 at the bottom).
-///
-/// In fast mode with `h_min` given, particles whose smoothing length spans at least 2·`h_min`
-/// pixels are drawn on coarser grids and interpolated back (see `levels`); exact mode, and fast
-/// mode with `h_min` = None, draw every particle on the image.
-pub(crate) fn deposit<const C: usize>(
-    splats: &[Splat<C>],
-    prof: &Profile,
-    g: &Geom,
-    mode: Mode,
-    tile: usize,
-    h_min: Option<f64>,
-) -> Vec<[f64; C]> {
-    match (mode, h_min) {
-        (Mode::Fast, Some(h)) => levels::deposit(splats, prof, g, tile, h),
-        _ => deposit_grid(splats, prof, g, mode, tile),
     }
 }
 

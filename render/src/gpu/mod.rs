@@ -21,12 +21,10 @@
 
 mod store;
 
-use crate::backend::{Job, Target};
 use crate::error::{RenderError, Result};
-use crate::grid::Grid;
+use crate::job::Job;
 use crate::kernel::Kernel;
 use crate::particles::{Particles, RenderOptions};
-use crate::project::Weighting;
 use crate::splat::Mode;
 use crate::tables::{Profile, ProfileKind, TABLE_SIZE};
 use crate::view::View;
@@ -357,50 +355,6 @@ impl GpuRenderer {
 
     pub fn stats(&self) -> GpuStats {
         self.stats
-    }
-
-    /// [`column_density`](crate::column_density) on this renderer (whatever `opts.backend`).
-    pub fn column_density(
-        &mut self,
-        p: &Particles,
-        view: &View,
-        opts: &RenderOptions,
-    ) -> Result<Grid> {
-        crate::project::column_density_on(Target::Renderer(self), p, view, opts)
-    }
-
-    /// [`project`](crate::project()) on this renderer.
-    pub fn project(
-        &mut self,
-        p: &Particles,
-        a: &[f64],
-        weighting: Weighting,
-        view: &View,
-        opts: &RenderOptions,
-    ) -> Result<Grid> {
-        crate::project::project_on(Target::Renderer(self), p, a, weighting, view, opts)
-    }
-
-    /// [`slice_density`](crate::slice_density) on this renderer.
-    pub fn slice_density(
-        &mut self,
-        p: &Particles,
-        view: &View,
-        opts: &RenderOptions,
-    ) -> Result<Grid> {
-        crate::slice::slice_density_on(Target::Renderer(self), p, view, opts)
-    }
-
-    /// [`slice`](crate::slice()) on this renderer.
-    pub fn slice(
-        &mut self,
-        p: &Particles,
-        a: &[f64],
-        normalise: bool,
-        view: &View,
-        opts: &RenderOptions,
-    ) -> Result<Grid> {
-        crate::slice::slice_on(Target::Renderer(self), p, a, normalise, view, opts)
     }
 
     fn table(&mut self, kernel: Kernel, prof: &Profile) -> &TableBuffer {
