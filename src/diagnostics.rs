@@ -1,11 +1,11 @@
 //! Global diagnostics of a state: mass, energies, momenta, the timestep and the largest α.
 //!
-//! Sums run sequentially in particle order so that they are identical for any thread count.
+//! Sums run sequentially in particle order so that they are identical for any thread count. The
+//! simulation fills the header fields, adds the particles here, then what each physics module
+//! holds beyond them (`Simulation::diagnostics`).
 
 use crate::dim::Vector;
-use crate::dust::one_fluid;
-use crate::hydro::switch;
-use crate::integrate::Simulation;
+use crate::particles::Particles;
 use glam::DVec3;
 
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -36,35 +36,30 @@ pub struct Diagnostics {
 }
 
 impl Diagnostics {
-    pub fn measure<V: Vector>(sim: &Simulation<V>) -> Diagnostics {
-        let p = &sim.particles;
-        let mut d = Diagnostics {
-            time: sim.time,
-            step: sim.steps,
-            dt: sim.dt_next,
-            max_alpha: switch::max_alpha(&sim.hydro.shock, p.alpha.as_deref()),
-            mean_h_iterations: sim.last.density.mean_iterations(),
-            mean_neighbours: sim.last.density.mean_neighbours(),
-            ..Default::default()
-        };
-        let external = sim.external();
-        let sinks = sim.sinks();
+    /// Adds the particles' mass, energies and momenta. `potential(x, k)` is the potential per
+    /// unit mass at `x` of the k-th field of point masses (None past the last): each is summed
+    /// on its own, in order.
+    pub fn add_particles<V: Vector>(
+        &mut self,
+        p: &Particles<V>,
+        potential: impl Fn(DVec3, usize) -> Option<f64>,
+    ) {
+        let d = self;
         for i in 0..p.len() {
             let m = p.m[i];
             let v = p.v[i];
             if !p.is_fixed(i) {
                 let x = p.x[i].to_dvec3();
-                if let Some(ext) = external {
-                    d.potential += m * ext.gravity(x).1;
-                }
-                if let Some(s) = sinks {
-                    d.potential += m * s.potential_at(x);
+                let mut k = 0;
+                while let Some(phi) = potential(x, k) {
+                    d.potential += m * phi;
+                    k += 1;
                 }
             }
             d.mass += m;
             d.kinetic += 0.5 * m * v.length_squared();
             // Only the gas holds thermal energy: a fraction 1 − ε of a one-fluid particle.
-            let eps = one_fluid::total_fraction(p, i);
+            let eps = p.dust_fraction(i);
             // One-fluid: the particle's dust share; two-fluid: a dust particle is all dust.
             d.dust_mass += if p.is_dust(i) { m } else { m * eps };
             if let Some(u) = &p.u {
@@ -74,29 +69,6 @@ impl Diagnostics {
             d.momentum_scale += m * v.length();
             d.angular_momentum += p.x[i].cross3(v) * m;
         }
-        // What the central mass accreted still counts.
-        let acc = sim.accreted;
-        d.mass += acc.mass;
-        d.dust_mass += acc.dust_mass;
-        d.momentum += acc.momentum;
-        d.angular_momentum += acc.angular_momentum;
-        // The sinks are part of the system: their mass, momenta (spin included) and energies, and
-        // the energy their mergers dissipated.
-        let mut dissipated = 0.0;
-        if let Some(s) = sinks {
-            for k in &s.list {
-                d.mass += k.m;
-                d.kinetic += 0.5 * k.m * k.v.length_squared();
-                d.momentum += k.v * k.m;
-                d.momentum_scale += k.m * k.v.length();
-                d.angular_momentum += k.x.cross(k.v) * k.m + k.spin;
-                d.dust_mass += k.accreted_dust_mass;
-            }
-            d.potential += s.own_potential(external);
-            dissipated = s.dissipated;
-        }
-        d.total_energy = d.kinetic + d.thermal + d.potential + acc.energy + dissipated;
-        d
     }
 
     /// Column names for [`Diagnostics::row`].

@@ -238,3 +238,13 @@ impl Dimension {
         }
     }
 }
+
+/// A Vector from the first components of a DVec3 (the point-mass forces are computed in 3D).
+#[inline(always)]
+pub fn from_dvec3<V: Vector>(d: glam::DVec3) -> V {
+    let mut v = V::ZERO;
+    for k in 0..V::DIM {
+        v[k] = d[k];
+    }
+    v
+}

@@ -84,6 +84,42 @@ impl Eos {
     }
 }
 
+/// P and c_s of every particle from its gas density `rho_gas(p, i)` (ρ for pure gas; a dusty
+/// mixture's gas share) and u, with the distance measured from `centre`. Two-fluid dust particles
+/// are pressureless.
+pub fn apply<V: crate::dim::Vector>(
+    eos: &Eos,
+    p: &mut crate::particles::Particles<V>,
+    centre: glam::DVec3,
+    rho_gas: impl Fn(&crate::particles::Particles<V>, usize) -> f64 + Sync,
+) {
+    use rayon::prelude::*;
+    let mut pressure = std::mem::take(&mut p.p);
+    let mut cs = std::mem::take(&mut p.cs);
+    {
+        let p = &*p;
+        let u = p.u.as_deref();
+        let kinds = p.kind.as_deref();
+        pressure
+            .par_iter_mut()
+            .zip(cs.par_iter_mut())
+            .enumerate()
+            .for_each(|(i, (pi, ci))| {
+                if kinds.is_some_and(|k| k[i].is_dust()) {
+                    (*pi, *ci) = (0.0, 0.0);
+                    return;
+                }
+                (*pi, *ci) = eos.pressure_sound_speed(
+                    rho_gas(p, i),
+                    u.map_or(0.0, |u| u[i]),
+                    p.x[i].to_dvec3() - centre,
+                );
+            });
+    }
+    p.p = pressure;
+    p.cs = cs;
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

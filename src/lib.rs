@@ -5,10 +5,8 @@
 //! [`diagnostics`] and the [`pipeline`] read the state: renders, snapshots, time series. See ARCHITECTURE.md.
 
 pub mod bench;
-pub mod bench_dust;
-pub mod bench_matrix;
-pub mod bench_render;
 pub mod boundary;
+pub mod commands;
 pub mod diagnostics;
 pub mod dim;
 pub mod dust;
@@ -19,15 +17,18 @@ pub mod hydro;
 pub mod input;
 pub mod integrate;
 pub mod lattice;
+pub mod memory;
 pub mod options;
 pub mod output;
 pub mod parallel;
 pub mod particles;
+pub mod physics;
 pub mod pipeline;
 pub mod render_files;
 pub mod scene_file;
 pub mod scenes;
 pub mod sinks;
+pub mod timestep;
 pub mod tree;
 
 pub use phasma_render::kernel::{self, Kernel};

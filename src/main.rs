@@ -1,7 +1,8 @@
 //! The `phasma` command: the CLI only (parse, dispatch).
 
 use clap::{Parser, Subcommand};
-use phasma::pipeline::{Ending, RunRequest};
+use phasma::commands;
+use phasma::pipeline::RunRequest;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -191,70 +192,9 @@ enum BenchCommand {
     },
 }
 
-fn init_logging(quiet: bool) {
-    let default = if quiet { "warn" } else { "info" };
-    let filter = tracing_subscriber::EnvFilter::try_from_default_env()
-        .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new(default));
-    tracing_subscriber::fmt()
-        .with_env_filter(filter)
-        .with_writer(std::io::stderr)
-        .with_target(false)
-        .without_time()
-        .init();
-}
-
-fn run(req: RunRequest) -> Result<ExitCode, String> {
-    let stop = phasma::pipeline::install_interrupt_handler()?;
-    let summary = phasma::pipeline::run(&req, stop)?;
-    let j = &summary.json;
-    println!(
-        "{} in {}D: {} particles, {} steps to t = {:.6}, {:.2} s ({:.0} ns per particle update, {} threads)",
-        j["name"].as_str().unwrap_or("?"),
-        j["dimension"],
-        j["particles"],
-        j["steps"],
-        j["time"].as_f64().unwrap_or(f64::NAN),
-        j["wall_seconds"].as_f64().unwrap_or(f64::NAN),
-        j["ns_per_particle_update"].as_f64().unwrap_or(f64::NAN),
-        j["threads"]
-    );
-    let c = &j["conservation"];
-    println!(
-        "conservation: energy {:.3e}, momentum {:.3e} (relative)",
-        c["energy_relative_error"].as_f64().unwrap_or(f64::NAN),
-        c["momentum_error_over_sum_m_abs_v"]
-            .as_f64()
-            .unwrap_or(f64::NAN)
-    );
-    if let Some(errors) = j["against_analytic"].as_object() {
-        for (k, v) in errors {
-            println!("{k}: {v}");
-        }
-    }
-    println!(
-        "wrote {} frames, {} snapshots, {} movies and summary.json in {}",
-        summary.frames,
-        j["outputs"]["snapshots"],
-        summary.movies.len(),
-        summary.out_dir.display()
-    );
-    Ok(match summary.ending {
-        Ending::Finished => ExitCode::SUCCESS,
-        Ending::Interrupted => {
-            eprintln!(
-                "phasma: interrupted; final snapshot {}",
-                summary
-                    .last_snapshot
-                    .map_or("(none)".into(), |p| p.display().to_string())
-            );
-            ExitCode::from(130)
-        }
-    })
-}
-
 fn main() -> ExitCode {
     let cli = Cli::parse();
-    init_logging(cli.quiet);
+    commands::init_logging(cli.quiet);
     // `phasma` alone runs the default scene (the README's first command).
     let command = cli.command.unwrap_or(Command::Run {
         scene: "planet-disc".into(),
@@ -276,7 +216,7 @@ fn main() -> ExitCode {
             rerun,
             rerun_connect,
             backend,
-        } => run(RunRequest {
+        } => commands::run(RunRequest {
             scene,
             sets,
             out,
@@ -287,7 +227,7 @@ fn main() -> ExitCode {
             rerun_connect: rerun_connect.map(|a| if a.is_empty() { None } else { Some(a) }),
             render_backend: backend,
         }),
-        Command::Scenes { write, out } => scenes(write, out).map(|()| ExitCode::SUCCESS),
+        Command::Scenes { write, out } => commands::scenes(write, out).map(|()| ExitCode::SUCCESS),
         Command::Render {
             files,
             sets,
@@ -299,7 +239,7 @@ fn main() -> ExitCode {
             list,
             threads,
             backend,
-        } => render(
+        } => commands::render(
             phasma::render_files::RenderRequest {
                 files,
                 sets,
@@ -315,7 +255,7 @@ fn main() -> ExitCode {
         )
         .map(|()| ExitCode::SUCCESS),
         Command::Movie { frames, fps, apng } => {
-            movie(&frames, fps, apng).map(|()| ExitCode::SUCCESS)
+            commands::movie(&frames, fps, apng).map(|()| ExitCode::SUCCESS)
         }
         Command::Bench { what } => match what {
             BenchCommand::Solver {
@@ -323,22 +263,22 @@ fn main() -> ExitCode {
                 case,
                 threads,
             } => match case {
-                Some(name) => phasma::bench::run_case(&name, threads, quick),
-                None => phasma::bench::run_all(quick),
+                Some(name) => phasma::bench::solver::run_case(&name, threads, quick),
+                None => phasma::bench::solver::run_all(quick),
             },
             BenchCommand::Pipeline {
                 scene,
                 sets,
                 runs,
                 threads,
-            } => phasma::bench::pipeline_overhead(&scene, &sets, runs, threads),
+            } => phasma::bench::runs::pipeline_overhead(&scene, &sets, runs, threads),
             BenchCommand::Matrix {
                 quick,
                 out,
                 threads,
                 from,
                 benchmarks,
-            } => phasma::bench_matrix::run(
+            } => phasma::bench::matrix::run(
                 quick,
                 threads,
                 &out,
@@ -350,17 +290,17 @@ fn main() -> ExitCode {
                 sets,
                 runs,
                 threads,
-            } => phasma::bench::timesteps(&scene, &sets, runs, threads),
+            } => phasma::bench::runs::timesteps(&scene, &sets, runs, threads),
             BenchCommand::Render {
                 quick,
                 runs,
                 threads,
-            } => phasma::bench_render::render_backends(quick, runs, threads),
+            } => phasma::bench::render::render_backends(quick, runs, threads),
             BenchCommand::Dust {
                 quick,
                 out,
                 threads,
-            } => phasma::bench_dust::run(quick, threads, &out),
+            } => phasma::bench::dust::run(quick, threads, &out),
         }
         .map(|()| ExitCode::SUCCESS),
     };
@@ -371,70 +311,4 @@ fn main() -> ExitCode {
             ExitCode::FAILURE
         }
     }
-}
-
-fn scenes(write: Option<String>, out: Option<PathBuf>) -> Result<(), String> {
-    match write {
-        None => {
-            for (name, what) in phasma::scenes::BUILT_IN {
-                println!("{name:18} {what}");
-            }
-            Ok(())
-        }
-        Some(name) => {
-            let mut file = phasma::scene_file::SceneFile::built_in(&name)?;
-            let text = file.to_toml();
-            match out {
-                Some(path) => phasma::output::write_text_atomic(&path, &text),
-                None => {
-                    print!("{text}");
-                    Ok(())
-                }
-            }
-        }
-    }
-}
-
-fn render(
-    req: phasma::render_files::RenderRequest,
-    list: bool,
-    threads: Option<usize>,
-) -> Result<(), String> {
-    if list {
-        for f in &req.files {
-            print!("{}", phasma::render_files::list(f)?);
-        }
-        return Ok(());
-    }
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(threads.unwrap_or(0))
-        .build()
-        .map_err(|e| format!("cannot start the threads: {e}"))?;
-    let done = pool.install(|| phasma::render_files::run(&req))?;
-    println!(
-        "wrote {} frames in {}",
-        done.frames.len(),
-        req.out.display()
-    );
-    for m in done.movies {
-        println!("{} ({} frames, {})", m.path.display(), m.frames, m.format);
-    }
-    Ok(())
-}
-
-fn movie(frames: &std::path::Path, fps: usize, apng: bool) -> Result<(), String> {
-    let dir = frames
-        .parent()
-        .filter(|p| !p.as_os_str().is_empty())
-        .unwrap_or(std::path::Path::new("."));
-    let prefix = frames
-        .file_name()
-        .ok_or_else(|| format!("{}: expected DIR/NAME", frames.display()))?
-        .to_string_lossy();
-    if !(1..=120).contains(&fps) {
-        return Err(format!("--fps {fps}: must be 1 to 120"));
-    }
-    let m = phasma::output::movie::make(dir, &prefix, fps, !apng, usize::MAX)?;
-    println!("{} ({} frames, {})", m.path.display(), m.frames, m.format);
-    Ok(())
 }

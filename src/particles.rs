@@ -6,6 +6,17 @@
 use crate::dim::Vector;
 use rayon::prelude::*;
 
+/// One-fluid dust fractions are kept below this, so that the gas never vanishes from a particle.
+pub const MAX_DUST_FRACTION: f64 = 1.0 - 1e-9;
+
+/// Total dust fraction ε = Σ s_k²/ρ of one particle's one-fluid dust values s_k = √(ε_k ρ), kept
+/// below 1.
+#[inline(always)]
+pub fn dust_fraction_of(s: &[f64], rho: f64) -> f64 {
+    let e: f64 = s.iter().map(|x| x * x).sum();
+    (e / rho).min(MAX_DUST_FRACTION)
+}
+
 /// What a particle is. Stored only when a scene has more than one kind.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 #[repr(u8)]
@@ -215,6 +226,17 @@ impl<V: Vector> Particles<V> {
         match &self.kind {
             Some(k) => k[i].is_dust(),
             None => false,
+        }
+    }
+
+    /// One-fluid dust's total dust fraction ε at particle `i` (0 without one-fluid dust): the
+    /// particle's gas is a fraction 1 − ε of its mass, and only the gas holds thermal energy.
+    #[inline(always)]
+    pub fn dust_fraction(&self, i: usize) -> f64 {
+        let ns = self.dust_species;
+        match &self.dust_s {
+            Some(s) => dust_fraction_of(&s[i * ns..(i + 1) * ns], self.rho[i]),
+            None => 0.0,
         }
     }
 

@@ -740,7 +740,7 @@ fn summary_json(
         "ending": match driven.ending { Ending::Finished => "finished", Ending::Interrupted => "interrupted" },
         "restarted_from": req.restart.as_ref().map(|p| p.display().to_string()),
         "threads": threads,
-        "peak_memory_bytes": crate::bench::peak_rss_bytes(),
+        "peak_memory_bytes": crate::memory::peak_rss_bytes(),
         "wall_seconds": seconds,
         "particle_updates": driven.updates,
         "particle_updates_per_second": if seconds > 0.0 { updates / seconds } else { 0.0 },

@@ -5,7 +5,8 @@
 //! - [`one_fluid`]: the mixture as one set of particles carrying √(ε ρ) per grain species, in the
 //!   terminal-velocity approximation (Price & Laibe 2015; multigrain as Hutchison et al. 2018;
 //!   the flux limiter of Ballabio et al. 2018);
-//! - [`advice`]: each method's validity criterion checked on the live particles.
+//! - [`advice`]: each method's validity criterion checked on the live particles;
+//! - [`plugin`]: dust's part in a run ([`plugin::DustRun`]).
 //!
 //! Both methods' ranges meet at one number, t_s c_s / h: one-fluid needs the stopping time
 //! shorter than the sound-crossing time of a kernel, t_s < h/c_s (then the dust reaches its
@@ -15,6 +16,7 @@
 pub mod advice;
 pub mod drag;
 pub mod one_fluid;
+pub mod plugin;
 pub mod two_fluid;
 
 use crate::options::{Range, Visitor};

@@ -17,12 +17,11 @@
 use crate::dim::Vector;
 use crate::dust::drag::DragState;
 use crate::dust::{DustOptions, MAX_SPECIES};
+use crate::hydro::force::Neighbour;
+use crate::hydro::terms::{Pair, PairTerms};
 use crate::parallel::DisjointSlice;
 use crate::particles::Particles;
 use rayon::prelude::*;
-
-/// Dust fractions are kept below this, so that the gas never vanishes from a particle.
-pub const MAX_DUST_FRACTION: f64 = 1.0 - 1e-9;
 
 /// What the force pass reads of every particle, rebuilt each evaluation after the EOS.
 #[derive(Clone, Debug, Default)]
@@ -64,23 +63,6 @@ pub fn fractions<V: Vector>(p: &Particles<V>, i: usize, out: &mut [f64]) {
     }
 }
 
-/// Total dust fraction ε = Σ s_k²/ρ of one particle's s values, kept below 1.
-#[inline(always)]
-pub fn fraction_of(s: &[f64], rho: f64) -> f64 {
-    let e: f64 = s.iter().map(|x| x * x).sum();
-    (e / rho).min(MAX_DUST_FRACTION)
-}
-
-/// Total dust fraction ε at particle `i` (0 without one-fluid dust).
-#[inline(always)]
-pub fn total_fraction<V: Vector>(p: &Particles<V>, i: usize) -> f64 {
-    let ns = p.dust_species;
-    match &p.dust_s {
-        Some(s) => fraction_of(&s[i * ns..(i + 1) * ns], p.rho[i]),
-        None => 0.0,
-    }
-}
-
 /// Fills `work` from the particles after the density pass and the EOS: the pair loop's s and D,
 /// 1/(1 − ε), the diffusion timestep and the validity counts.
 pub fn prepare<V: Vector>(
@@ -104,7 +86,7 @@ pub fn prepare<V: Vector>(
         .map(|(i, (sd, gas_inv))| {
             let (cs, h) = (p.cs[i], p.h[i]);
             let si = &s[i * ns..(i + 1) * ns];
-            let eps = total_fraction(p, i);
+            let eps = p.dust_fraction(i);
             let rho_gas = (1.0 - eps) * p.rho[i];
             *gas_inv = 1.0 / (1.0 - eps);
             let mut ts = [0.0; MAX_SPECIES];
@@ -145,7 +127,7 @@ fn stopping_times<V: Vector>(
     let mut eps = [0.0; MAX_SPECIES];
     fractions(p, i, &mut eps);
     let (rho, cs) = (p.rho[i], p.cs[i]);
-    let rho_gas = (1.0 - total_fraction(p, i)) * rho;
+    let rho_gas = (1.0 - p.dust_fraction(i)) * rho;
     let crossing = p.h[i] / cs;
     let (mut t_mean, mut too_long) = (0.0, false);
     for k in 0..p.dust_species {
@@ -228,6 +210,49 @@ impl DustSums {
     }
 }
 
+/// One-fluid dust's terms in the force pass: ds/dt and the dust heating.
+impl PairTerms for OneFluidPass<'_> {
+    type Sums = DustSums;
+
+    #[inline(always)]
+    fn start(&self) -> DustSums {
+        DustSums::new()
+    }
+
+    #[inline(always)]
+    fn add<V: Vector>(&self, sums: &mut DustSums, pair: &Pair<'_, V>) {
+        let (me, nb) = (pair.me, pair.nb);
+        let w = nb.m / nb.rho * (me.p - nb.p) * 0.5 * (pair.fa + pair.fb) * pair.rinv;
+        sums.add(self.work, pair.i, pair.j, w, me.u - nb.u);
+    }
+
+    #[inline(always)]
+    unsafe fn finish<V: Vector>(
+        &self,
+        sums: &DustSums,
+        i: usize,
+        me: &Neighbour<V>,
+        divv: f64,
+        _acc: &mut V,
+        dudt: &mut f64,
+    ) {
+        // SAFETY: the caller owns i.
+        let heat = unsafe { sums.finish(self, i, me.rho, divv) };
+        // Only the gas holds thermal energy: the hydro terms heat a fraction 1 − ε of the
+        // particle's mass.
+        *dudt = *dudt * self.work.gas_inv[i] + heat;
+    }
+
+    #[inline(always)]
+    unsafe fn fixed(&self, i: usize) {
+        let ns = self.work.species;
+        for k in 0..ns {
+            // SAFETY: the caller owns i.
+            unsafe { self.ds.write(i * ns + k, 0.0) };
+        }
+    }
+}
+
 impl Default for DustSums {
     fn default() -> Self {
         Self::new()
@@ -248,7 +273,7 @@ pub fn phase_velocities<V: Vector>(
     let ns = p.dust_species;
     let mut eps = [0.0; MAX_SPECIES];
     fractions(p, i, &mut eps);
-    let eps_total = total_fraction(p, i);
+    let eps_total = p.dust_fraction(i);
     let mut ts = [0.0; MAX_SPECIES];
     let (t_mean, _) = stopping_times(p, opts, gamma, i, &mut ts);
     // ∇P/ρ_g = −a ρ/ρ_g.

@@ -8,9 +8,14 @@
 //! v = v_half + ½dt (a_rest + v × Ω_p) is solved for v exactly, which keeps the step
 //! time-reversible and the energy unchanged by the spin term. The opening kick uses the
 //! previous step's v × Ω_p, which the closing kick leaves in the acceleration.
+//!
+//! [`plugin`] is its part in a run ([`ExternalRun`]): the pull on the gas, the timestep, the
+//! precession, and accretion onto the mass.
 
-use crate::dim::Vector;
+pub mod plugin;
+
 use glam::DVec3;
+pub use plugin::{Accreted, ExternalRun};
 
 /// The external forces of a run.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -38,16 +43,6 @@ impl Default for ExternalForces {
             accretion_radius: 0.0,
         }
     }
-}
-
-/// A Vector from the first components of a DVec3.
-#[inline(always)]
-pub fn from_dvec3<V: Vector>(d: DVec3) -> V {
-    let mut v = V::ZERO;
-    for k in 0..V::DIM {
-        v[k] = d[k];
-    }
-    v
 }
 
 impl ExternalForces {
@@ -97,13 +92,6 @@ impl ExternalForces {
         s * (2.0 * inv_r3) - r * (6.0 * s.dot(r) * inv_r3 * inv_r * inv_r)
     }
 
-    /// The closing kick with the spin term implicit: the v that solves v = b + v × w, with
-    /// b = v_half + ½dt a_rest and w = ½dt Ω_p: v = (b + b × w + (b·w) w) / (1 + |w|²).
-    #[inline]
-    pub fn implicit_kick(b: DVec3, w: DVec3) -> DVec3 {
-        (b + b.cross(w) + w * b.dot(w)) / (1.0 + w.length_squared())
-    }
-
     /// The stable step at `x` for acceleration `a_ext`.
     #[inline]
     pub fn timestep(&self, x: DVec3, a_ext: DVec3) -> f64 {
@@ -120,19 +108,6 @@ impl ExternalForces {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn the_implicit_kick_solves_its_equation_and_keeps_the_speed_of_a_pure_rotation() {
-        let b = DVec3::new(0.3, -1.2, 0.7);
-        let w = DVec3::new(0.05, 0.4, -0.2);
-        let v = ExternalForces::implicit_kick(b, w);
-        assert!((v - (b + v.cross(w))).length() < 1e-15);
-        // With v = b + (v + v_old) × w/2... a pure rotation: from v0, b = v0 + v0 × w, the kick
-        // gives the Crank–Nicolson rotation, which keeps |v|.
-        let v0 = DVec3::new(1.0, 2.0, -0.5);
-        let v1 = ExternalForces::implicit_kick(v0 + v0.cross(w), w);
-        assert!((v1.length() - v0.length()).abs() < 1e-14);
-    }
 
     #[test]
     fn precession_vector_is_the_lense_thirring_field() {

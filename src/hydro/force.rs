@@ -11,11 +11,11 @@
 
 use crate::boundary::Domain;
 use crate::dim::{Vector, pow_dim};
-use crate::dust::one_fluid::{DustSums, OneFluidPass};
+use crate::hydro::terms::{Pair, PairTerms};
 use crate::hydro::{Active, ShockCapturing};
-use crate::integrate::timestep::{TimestepOptions, particle_dt};
 use crate::parallel::{DisjointSlice, PerThread, with_wide_vectors};
 use crate::particles::Particles;
+use crate::timestep::{TimestepOptions, particle_dt};
 use crate::tree::{Candidates, Tree};
 use phasma_render::KernelShape;
 use rayon::prelude::*;
@@ -39,22 +39,22 @@ pub struct ForceScratch<V: Vector> {
 /// the tree order is fixed, so it is never permuted.
 #[derive(Clone, Copy, Debug, Default)]
 pub struct Neighbour<V: Vector> {
-    v: V,
-    m: f64,
+    pub v: V,
+    pub m: f64,
     /// (R h)²: the neighbour's own kernel reach.
-    reach2: f64,
-    inv_h: f64,
+    pub reach2: f64,
+    pub inv_h: f64,
     /// σ_d / h^(d+1): F = that × df/dq.
-    grad_norm: f64,
+    pub grad_norm: f64,
     /// P / (ρ² Ω).
-    pro2: f64,
+    pub pro2: f64,
     /// 1 / (ρ Ω).
-    inv_rho_omega: f64,
-    rho: f64,
-    p: f64,
-    cs: f64,
-    alpha: f64,
-    u: f64,
+    pub inv_rho_omega: f64,
+    pub rho: f64,
+    pub p: f64,
+    pub cs: f64,
+    pub alpha: f64,
+    pub u: f64,
 }
 
 /// Per-particle records for the pair loop, reused from step to step.
@@ -96,9 +96,12 @@ pub struct Limiter<'a> {
 /// Computes a, du/dt (when u is evolved) and the Courant signal speed of every free particle (or
 /// of the `active` ones). Needs ρ, Ω, P, c_s from the density pass and the tree's hmax refitted
 /// to the current h. `pair_courant` (individual timesteps) makes the Courant signal speed take
-/// the pair's faster sound speed. `DUST` adds one-fluid dust's terms (`dust` must then be given).
+/// the pair's faster sound speed. `terms` are the modules' pair terms ([`NoTerms`] for the hydro
+/// alone); `separate_kinds` keeps the pairs to one particle kind (two-fluid dust).
+///
+/// [`NoTerms`]: crate::hydro::terms::NoTerms
 #[allow(clippy::too_many_arguments)]
-pub fn compute<V: Vector, K: KernelShape, const DUST: bool>(
+pub fn compute<V: Vector, K: KernelShape, T: PairTerms>(
     p: &mut Particles<V>,
     tree: &Tree<V>,
     domain: &Domain<V>,
@@ -108,10 +111,9 @@ pub fn compute<V: Vector, K: KernelShape, const DUST: bool>(
     active: Option<&Active>,
     limiter: Option<&Limiter>,
     pair_courant: bool,
-    dust: Option<&OneFluidPass>,
-    two_fluid: bool,
+    terms: &T,
+    separate_kinds: bool,
 ) -> ForceStats {
-    assert_eq!(DUST, dust.is_some(), "DUST and the dust pass go together");
     let norm = K::NORM[V::DIM - 1];
     let r2k = K::RADIUS * K::RADIUS;
     let alpha_fixed = shock.alpha_max;
@@ -142,7 +144,11 @@ pub fn compute<V: Vector, K: KernelShape, const DUST: bool>(
     }
     let fixed_kinds = p.kind.as_deref();
     // Two-fluid dust: the hydro pairs are gas–gas and dust–dust only (drag is a pass of its own).
-    let phases = if two_fluid { p.kind.as_deref() } else { None };
+    let phases = if separate_kinds {
+        p.kind.as_deref()
+    } else {
+        None
+    };
     let evolves_u = p.u.is_some();
     let Particles {
         x,
@@ -203,11 +209,7 @@ pub fn compute<V: Vector, K: KernelShape, const DUST: bool>(
                                         du.write(i, 0.0);
                                     }
                                     vsig_out.write(i, me.cs);
-                                    if let Some(d) = dust {
-                                        for k in 0..d.work.species {
-                                            d.ds.write(i * d.work.species + k, 0.0);
-                                        }
-                                    }
+                                    terms.fixed(i);
                                 }
                                 continue;
                             }
@@ -217,7 +219,7 @@ pub fn compute<V: Vector, K: KernelShape, const DUST: bool>(
                             let mut acc = V::ZERO;
                             let mut dudt = 0.0;
                             let mut vsig_max = ci;
-                            let mut dust_sums = DustSums::new();
+                            let mut sums = terms.start();
                             s.cand.distances_squared(xi, &mut s.r2);
                             // Compact the interacting candidates first (branch-free), so that the pair
                             // loop below has no unpredictable branch.
@@ -280,12 +282,20 @@ pub fn compute<V: Vector, K: KernelShape, const DUST: bool>(
                                 let ga = (me.pro2 - 0.5 * vsig_a * wa * me.inv_rho_omega) * fa;
                                 let gb = (nb.pro2 - 0.5 * vsig_b * wb * nb.inv_rho_omega) * fb;
                                 acc -= dx * (nb.m * (ga + gb) * rinv);
-                                if DUST {
-                                    let d = dust.expect("checked above");
-                                    let w = nb.m / nb.rho * (me.p - nb.p) * 0.5 * (fa + fb) * rinv;
-                                    let j = s.cand.index[k] as usize;
-                                    dust_sums.add(d.work, i, j, w, me.u - nb.u);
-                                }
+                                terms.add(
+                                    &mut sums,
+                                    &Pair {
+                                        i,
+                                        j: s.cand.index[k] as usize,
+                                        dx,
+                                        rinv,
+                                        fa,
+                                        fb,
+                                        proj,
+                                        me,
+                                        nb,
+                                    },
+                                );
                                 if evolves_u {
                                     dudt += nb.m * ga * proj;
                                     if alpha_u > 0.0 {
@@ -306,14 +316,8 @@ pub fn compute<V: Vector, K: KernelShape, const DUST: bool>(
                                 acc = V::ZERO;
                                 dudt = 0.0;
                             }
-                            if DUST {
-                                let d = dust.expect("checked above");
-                                // SAFETY: this leaf owns i.
-                                let heat = unsafe { dust_sums.finish(d, i, me.rho, divv[i]) };
-                                // Only the gas holds thermal energy: the hydro terms heat a
-                                // fraction 1 − ε of the particle's mass.
-                                dudt = dudt * d.work.gas_inv[i] + heat;
-                            }
+                            // SAFETY: this leaf owns i.
+                            unsafe { terms.finish(&sums, i, me, divv[i], &mut acc, &mut dudt) };
                             unsafe {
                                 a_out.write(i, acc);
                                 if let Some(du) = &du_out {

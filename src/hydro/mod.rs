@@ -2,11 +2,13 @@
 //!
 //! - [`density`]: ρ and h solved together, Ω, and the SPH velocity gradient (∇·v, |∇×v|);
 //! - [`switch`]: the Cullen & Dehnen (2010) shock switch for the viscosity parameter α;
-//! - [`force`]: the momentum and energy equations with artificial viscosity and conductivity.
+//! - [`force`]: the momentum and energy equations with artificial viscosity and conductivity;
+//! - [`terms`]: what physics modules add to the force pass's pair loop.
 
 pub mod density;
 pub mod force;
 pub mod switch;
+pub mod terms;
 
 use phasma_render::Kernel;
 

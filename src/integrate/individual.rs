@@ -28,13 +28,12 @@
 //! synchronised.
 
 use super::{Simulation, StepReport};
-use crate::dim::Vector;
-use crate::external::ExternalForces;
+use crate::dim::{Vector, from_dvec3};
 use crate::hydro::Active;
 use crate::hydro::force::Limiter;
-use crate::integrate::timestep::particle_dt;
 use crate::parallel::DisjointSlice;
-use phasma_render::with_kernel;
+use crate::physics::implicit_rotation;
+use crate::timestep::particle_dt;
 use rayon::prelude::*;
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::time::Instant;
@@ -102,7 +101,7 @@ impl<V: Vector> Simulation<V> {
                 .into_par_iter()
                 .map(|i| {
                     particle_dt(p.h[i], p.vsig[i], p.a[i], &self.timestep)
-                        .min(self.gravity_timestep(p.x[i].to_dvec3()))
+                        .min(self.physics.timestep_at(p.x[i].to_dvec3()))
                 })
                 .collect();
             self.particles.dt_next = Some(dt);
@@ -136,19 +135,16 @@ impl<V: Vector> Simulation<V> {
             f64::INFINITY
         };
         let dt_hi = if dt_hi > 0.0 { dt_hi } else { dt_lo };
-        // The sinks' orbits within their most substeps (their own step from their state now).
-        let external = self.external;
-        if let Some(s) = self.sinks.as_mut() {
-            s.update_timestep(external.as_ref());
-        }
-        let sinks_limit = self
-            .sinks
-            .as_ref()
-            .map_or(f64::INFINITY, |s| s.dt * s.options.max_substeps as f64);
+        // The modules' bounds (the sinks' orbits within their most substeps, from their own step
+        // as it is now).
+        let mut modules_limit = f64::INFINITY;
+        self.each_module(|m, s| modules_limit = modules_limit.min(m.begin_block(s)));
+        let p = &self.particles;
+        let dt_next = p.dt_next.as_deref().expect("allocated above");
         let longest = dt_hi
             .min(opts.dt_max)
             .min(crossing)
-            .min(sinks_limit)
+            .min(modules_limit)
             .min(dt_lo * TICKS as f64)
             .min(f64::MAX);
         // Each particle's step is rounded down to Δ/2^b: with Δ the longest step, a bulk of
@@ -246,17 +242,16 @@ impl<V: Vector> Simulation<V> {
             now = next;
             self.substep(now, dt, unit, &mut report);
         }
-        // Synchronised again: accretion onto the central mass and the sinks (velocities are the
-        // step's end values: nothing to predict), then back into the periodic box (forces use
-        // nearest images, so this changes nothing but the stored positions).
-        self.accrete();
-        self.accrete_into_sinks(0.0);
-        // The sinks' pull from the gas as it now is, for the next block's first kick (a merger
-        // left the mass-weighted estimate there).
-        if let Some(s) = self.sinks.as_mut() {
-            s.a_gas = s.gas_pull(&self.particles);
-            s.update_timestep(external.as_ref());
-        }
+        // Synchronised again: the modules' removals — accretion onto the central mass, then
+        // onto the sinks (velocities are the step's end values: nothing to predict) — and what
+        // the modules keep of the gas refreshed for the next block (a merger left the sinks'
+        // mass-weighted estimate there); then back into the periodic box (forces use nearest
+        // images, so this changes nothing but the stored positions).
+        self.end_step();
+        self.each_module(|m, s| {
+            m.accrete(s, 0.0);
+        });
+        self.each_module(|m, s| m.gas_moved(s));
         self.wrap_positions();
         self.time += delta;
         self.steps += 1;
@@ -315,11 +310,9 @@ impl<V: Vector> Simulation<V> {
                 });
             }
         }
-        // The sinks: a kick–drift–kick over this substep (closed below, with the gas's pull
-        // where it is after the woken particles are moved back).
-        if let Some(s) = self.sinks.as_mut() {
-            s.open_and_drift(0.5 * dt, dt, self.external.as_ref());
-        }
+        // The modules' bodies (the sinks): a kick–drift–kick over this substep (closed below,
+        // with the gas's pull where it is after the woken particles are moved back).
+        self.each_module(|m, s| m.drift(s, 0.5 * dt, dt));
         self.timings.integrate += t0.elapsed();
         self.evaluate_active(&mut bs, now, unit, report);
         let final_tick = now == TICKS;
@@ -334,10 +327,10 @@ impl<V: Vector> Simulation<V> {
             self.evaluate_active(&mut bs, now, unit, report);
             self.close_and_open(&mut bs, now, unit, false);
         }
-        if let Some(s) = self.sinks.as_mut() {
-            s.a_gas = s.gas_pull(&self.particles);
-            s.close(0.5 * dt);
-        }
+        self.each_module(|m, s| {
+            m.gas_moved(s);
+            m.close(s, 0.5 * dt);
+        });
         self.block_state = bs;
     }
 
@@ -384,19 +377,11 @@ impl<V: Vector> Simulation<V> {
         }
         self.tree.refit(&self.particles.x, &self.particles.h);
         self.density_scratch.ensure();
-        let from_acceleration = self.particles.divv_rate.is_some();
         let active = Active {
             leaves: &b.active_leaves,
             flag: &b.active,
         };
-        let p = &mut self.particles;
-        let (hfact, tol) = (self.hydro.hfact, self.hydro.h_tolerance);
-        let (tree, dom, scratch) = (&self.tree, &self.domain, &self.density_scratch);
-        let dens = with_kernel!(self.hydro.kernel, K => if from_acceleration {
-            crate::hydro::density::compute::<V, K, true>(p, tree, dom, hfact, tol, scratch, Some(&active), false)
-        } else {
-            crate::hydro::density::compute::<V, K, false>(p, tree, dom, hfact, tol, scratch, Some(&active), false)
-        });
+        let dens = self.density_pass(Some(&active));
         {
             let p = &self.particles;
             let active = &b.active;
@@ -426,7 +411,7 @@ impl<V: Vector> Simulation<V> {
             bound: &b.bound,
         });
         let forces = self.forces(Some(&active), limiter.as_ref());
-        self.add_gravity_of_active(&b.active);
+        self.add_field_of_active(&b.active);
         self.timings.force += t2.elapsed();
         report.force.pairs += forces.pairs;
         report.force.candidates += forces.candidates;
@@ -439,14 +424,15 @@ impl<V: Vector> Simulation<V> {
     fn close_and_open(&mut self, b: &mut BlockState, now: u64, unit: f64, final_tick: bool) {
         let t3 = Instant::now();
         let opts = self.timestep;
-        // Each active particle's step in the central mass's and sinks' field, where it is now.
-        let gravity_dt: Vec<f64> = if self.external.is_some() || self.sinks.is_some() {
+        // Each active particle's step in the modules' fields (the central mass's, the sinks'),
+        // where it is now.
+        let gravity_dt: Vec<f64> = if self.physics.any_field() {
             let p = &self.particles;
             (0..p.len())
                 .into_par_iter()
                 .map(|i| {
                     if b.active[i] {
-                        self.gravity_timestep(p.x[i].to_dvec3())
+                        self.physics.timestep_at(p.x[i].to_dvec3())
                     } else {
                         f64::INFINITY
                     }
@@ -455,7 +441,8 @@ impl<V: Vector> Simulation<V> {
         } else {
             Vec::new()
         };
-        let spin = self.external.filter(|e| e.spin.is_some());
+        let rotating = self.physics.any_precession();
+        let physics = &self.physics;
         let p = &mut self.particles;
         let dt_next = DisjointSlice::new(p.dt_next.as_mut().expect("allocated"));
         let (h, vsig, x) = (&p.h, &p.vsig, &p.x);
@@ -486,14 +473,14 @@ impl<V: Vector> Simulation<V> {
                 let mut a_i = a_out.get(i);
                 if moves {
                     let mut v = vh_out.get(i) + a_i * (0.5 * step_i);
-                    if let Some(ext) = &spin {
+                    if rotating {
                         // Lense–Thirring, implicit in the closing kick; v × Ω_p then joins the
                         // acceleration of the next opening kick and of the predictions.
-                        let om = ext.precession(x[i].to_dvec3());
+                        let om = physics.precession_at(x[i].to_dvec3()).expect("rotating");
                         let w = om * (0.5 * step_i);
-                        let vd = ExternalForces::implicit_kick(v.to_dvec3(), w);
-                        v = crate::external::from_dvec3(vd);
-                        a_i += crate::external::from_dvec3::<V>(vd.cross(om));
+                        let vd = implicit_rotation(v.to_dvec3(), w);
+                        v = from_dvec3(vd);
+                        a_i += from_dvec3::<V>(vd.cross(om));
                         a_out.write(i, a_i);
                     }
                     v_out.write(i, v);
@@ -534,6 +521,26 @@ impl<V: Vector> Simulation<V> {
             }
         });
         self.timings.integrate += t3.elapsed();
+    }
+
+    /// Adds the modules' fields (the central mass's and the sinks' pull) to the accelerations of
+    /// the free particles flagged in `active`.
+    fn add_field_of_active(&mut self, active: &[bool]) {
+        if !self.physics.any_field() {
+            return;
+        }
+        let physics = &self.physics;
+        let p = &mut self.particles;
+        let kinds = p.kind.as_deref();
+        let x = &p.x;
+        p.a.par_iter_mut().enumerate().for_each(|(i, a)| {
+            if !active[i] || kinds.is_some_and(|k| k[i].is_fixed()) {
+                return;
+            }
+            if let Some(g) = physics.acceleration_at(x[i].to_dvec3()) {
+                *a += from_dvec3::<V>(g);
+            }
+        });
     }
 
     /// The limiter's wake-up (Saitoh & Makino 2009): a particle whose bound from its neighbours is

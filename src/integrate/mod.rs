@@ -1,36 +1,37 @@
 //! Time integration: the kick–drift–kick leapfrog (Price et al. 2018 §2.3.1) with a global
-//! timestep from the Courant and force criteria.
+//! timestep from the Courant and force criteria ([`global`]), or individual timesteps
+//! ([`individual`]); the evaluation both share ([`evaluate`]: density, EOS, switch, forces).
 //!
-//! Per step: v ← v + ½dt a; x ← x + dt v; rebuild the tree; predict v* = v + ½dt a (and u*);
-//! density, switch, forces at (x, v*); v ← v + ½dt a_new (optionally re-evaluating the forces
-//! while v_new differs from v* by more than a tolerance, as PHANTOM does; off by default for
-//! hydrodynamics, see [`TimestepOptions::velocity_tolerance`]). Every particle's step state sits in
-//! [`Simulation`]: individual time bins will add a per-particle bin array here, allocated only
-//! when the scene asks for individual timesteps.
+//! Per global step: v ← v + ½dt a; x ← x + dt v; rebuild the tree; predict v* = v + ½dt a (and
+//! u*); density, switch, forces at (x, v*); v ← v + ½dt a_new (optionally re-evaluating the
+//! forces while v_new differs from v* by more than a tolerance, as PHANTOM does; off by default
+//! for hydrodynamics, see [`TimestepOptions::velocity_tolerance`]). The physics modules a scene
+//! added (dust, external forces, sinks: see [`crate::physics`]) join through their hooks at fixed
+//! points of the step; the integrators name none of them.
 
+pub mod evaluate;
+pub mod global;
 pub mod individual;
-pub mod timestep;
 
 use crate::boundary::Domain;
 use crate::diagnostics::Diagnostics;
 use crate::dim::Vector;
-use crate::dust::advice::{Advice, AdviceLog};
-use crate::dust::one_fluid::{self, OneFluidWork};
-use crate::dust::two_fluid::{self, TwoFluidWork};
-use crate::dust::{DustMethod, DustOptions};
+use crate::dust::DustOptions;
+use crate::dust::advice::Advice;
+use crate::dust::plugin::DustRun;
 use crate::eos::Eos;
-use crate::external::{self, ExternalForces};
-use crate::hydro::density::{self, DensityScratch, DensityStats};
-use crate::hydro::force::{self, ForceScratch, ForceStats, ForceWork};
+use crate::external::{Accreted, ExternalForces, ExternalRun};
+use crate::hydro::density::{DensityScratch, DensityStats};
+use crate::hydro::force::{ForceScratch, ForceStats, ForceWork};
 use crate::hydro::{DivvRate, HydroOptions, switch};
-use crate::parallel::{DisjointSlice, PerThread};
-use crate::particles::{ParticleKind, Particles, PermuteScratch};
-use crate::sinks::{Sink, SinkOptions, SinkRun};
+use crate::parallel::PerThread;
+use crate::particles::{Particles, PermuteScratch};
+use crate::physics::{Modules, Physics, Stage};
+use crate::sinks::SinkRun;
+pub use crate::timestep::{TimestepOptions, Timestepping};
 use crate::tree::Tree;
-use phasma_render::with_kernel;
 use rayon::prelude::*;
 use std::time::{Duration, Instant};
-pub use timestep::{TimestepOptions, Timestepping};
 
 /// Particles per tree leaf: the walk is done once per leaf, so larger leaves mean fewer walks but
 /// more candidates per particle. With the candidate distances in SIMD, 32 was fastest for both
@@ -86,20 +87,6 @@ pub struct StepState {
     pub sinks: Option<SinkRun>,
 }
 
-/// Mass, momentum, angular momentum and energy (kinetic, thermal and potential) that particles
-/// carried into the central mass's accretion radius: the diagnostics add them back, so that
-/// the totals are still conserved.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct Accreted {
-    pub mass: f64,
-    pub momentum: glam::DVec3,
-    pub angular_momentum: glam::DVec3,
-    pub energy: f64,
-    /// The part of `mass` that was dust.
-    pub dust_mass: f64,
-    pub count: u64,
-}
-
 /// A running simulation: particles, domain, physics options and the integrator's state.
 pub struct Simulation<V: Vector> {
     pub particles: Particles<V>,
@@ -133,78 +120,9 @@ pub struct Simulation<V: Vector> {
     kick_chunks: Vec<(f64, f64, usize)>,
     /// The per-particle step state of individual timesteps (empty with a global step).
     block_state: individual::BlockState,
-    /// Dust, when the scene has it (see [`Simulation::enable_dust`]).
-    dust: Option<Box<DustRun<V>>>,
-    /// A central point mass (and its spin), when the scene has one (see
-    /// [`Simulation::set_external`]).
-    external: Option<ExternalForces>,
-    /// What it has accreted.
-    pub accreted: Accreted,
-    /// Sink particles, when the scene has them (see [`Simulation::add_sinks`]).
-    sinks: Option<Box<SinkRun>>,
+    /// The physics modules the scene added, in order (see [`Simulation::add_physics`]).
+    physics: Modules<V>,
     initialised: bool,
-}
-
-/// The dust state of a run: options, the force pass's records, the half-step s, the advice.
-struct DustRun<V: Vector> {
-    options: DustOptions,
-    /// The set-up's dust fractions, until the first density pass turns them into s.
-    initial_fractions: Option<Vec<Vec<f64>>>,
-    /// One-fluid: the force pass's records.
-    work: OneFluidWork,
-    /// Two-fluid: the drag's rates and buffers.
-    drag: TwoFluidWork<V>,
-    s_half: Vec<f64>,
-    log: AdviceLog,
-    last: Advice,
-}
-
-impl<V: Vector> DustRun<V> {
-    fn new(options: DustOptions, initial_fractions: Option<Vec<Vec<f64>>>) -> Self {
-        DustRun {
-            last: Advice {
-                method: options.method,
-                ..Advice::default()
-            },
-            options,
-            initial_fractions,
-            work: OneFluidWork::default(),
-            drag: TwoFluidWork::default(),
-            s_half: Vec::new(),
-            log: AdviceLog::default(),
-        }
-    }
-
-    /// Two-fluid: the drag rates and partners of the particles as they are.
-    fn drag_rates(
-        &mut self,
-        kernel: phasma_render::Kernel,
-        p: &mut Particles<V>,
-        tree: &Tree<V>,
-        domain: &Domain<V>,
-        gamma: f64,
-    ) {
-        with_kernel!(kernel, K => two_fluid::rates::<V, K>(
-            p,
-            tree,
-            domain,
-            &self.options,
-            gamma,
-            &mut self.drag,
-        ));
-    }
-
-    /// Keeps the method's validity check and logs the warning when one is due.
-    fn record_advice(&mut self, outside: usize, counted: usize, time: f64) {
-        self.last = Advice {
-            method: self.options.method,
-            outside,
-            counted,
-        };
-        if let Some(warning) = self.log.record(self.last) {
-            tracing::warn!("t = {time:.6}: {warning}");
-        }
-    }
 }
 
 impl<V: Vector> Simulation<V> {
@@ -301,201 +219,87 @@ impl<V: Vector> Simulation<V> {
             u_half: Vec::new(),
             kick_chunks: Vec::new(),
             block_state: individual::BlockState::default(),
-            dust: None,
-            external: None,
-            accreted: Accreted::default(),
-            sinks: None,
+            physics: Modules::default(),
             initialised: false,
         })
     }
 
-    /// Turns dust on, before the first step. One-fluid dust takes the dust fraction ε_k of
-    /// every species on every particle (`fractions[k][i]`, in the particles' set-up order);
-    /// s = √(ε ρ) is formed at the first density pass, so that the run starts with exactly
-    /// these fractions. Two-fluid dust takes no fractions: the scene made dust particles
-    /// (`ParticleKind::Dust`).
-    pub fn enable_dust(
-        &mut self,
-        options: DustOptions,
-        fractions: Option<Vec<Vec<f64>>>,
-    ) -> Result<(), String> {
-        options.validate()?;
+    /// Adds a physics module (dust, external forces, sinks, …), before the first step. It
+    /// checks itself against the run and allocates its arrays; its hooks then run in every step,
+    /// after those of the modules added before it.
+    pub fn add_physics(&mut self, mut module: Box<dyn Physics<V>>) -> Result<(), String> {
         if self.initialised {
-            return Err("dust must be enabled before the first step".into());
-        }
-        if self.timestep.timestepping == Timestepping::Individual {
-            return Err(Self::individual_refused(
-                "dust (a scene with a [dust] section)",
-            ));
-        }
-        if options.method == DustMethod::TwoFluid {
-            return self.enable_two_fluid(options);
-        }
-        let fractions =
-            fractions.ok_or("one-fluid dust needs the dust fraction of each species")?;
-        let n = self.particles.len();
-        let ns = options.species();
-        if fractions.len() != ns || fractions.iter().any(|f| f.len() != n) {
             return Err(format!(
-                "one-fluid dust with {ns} species (the length of the drag law's list) needs the \
-                 dust fraction of each species on every particle; the scene gave {} species",
-                fractions.len()
+                "{} must be added before the first step",
+                module.name()
             ));
         }
-        for i in 0..n {
-            let total: f64 = fractions.iter().map(|f| f[i]).sum();
-            let bad = |x: f64| x.is_nan() || x < 0.0;
-            if fractions.iter().any(|f| bad(f[i])) || total.is_nan() || total >= 1.0 {
-                return Err(format!(
-                    "particle {i} has dust fractions {:?}: each must be ≥ 0 and their sum < 1",
-                    fractions.iter().map(|f| f[i]).collect::<Vec<_>>()
-                ));
-            }
-        }
-        let p = &mut self.particles;
-        p.dust_species = ns;
-        p.dust_s = Some(vec![0.0; n * ns]);
-        p.dust_ds = Some(vec![0.0; n * ns]);
-        self.dust = Some(Box::new(DustRun::new(options, Some(fractions))));
-        Ok(())
-    }
-
-    fn enable_two_fluid(&mut self, options: DustOptions) -> Result<(), String> {
-        let p = &mut self.particles;
-        let kinds = p.kind.as_deref().unwrap_or(&[]);
-        let dust = kinds.iter().filter(|k| **k == ParticleKind::Dust).count();
-        let gas = kinds.iter().filter(|k| **k == ParticleKind::Gas).count();
-        if dust == 0 || gas == 0 {
-            return Err(format!(
-                "two-fluid dust needs gas and dust particles; the scene made {gas} gas and {dust} \
-                 dust particles"
-            ));
-        }
-        // Dust holds no thermal energy.
-        if let Some(u) = p.u.as_mut() {
-            for (u, k) in u.iter_mut().zip(kinds) {
-                if k.is_dust() {
-                    *u = 0.0;
-                }
-            }
-        }
-        self.dust = Some(Box::new(DustRun::new(options, None)));
-        Ok(())
-    }
-
-    /// True for a run with two-fluid dust.
-    fn two_fluid(&self) -> bool {
-        self.dust
-            .as_ref()
-            .is_some_and(|d| d.options.method == DustMethod::TwoFluid)
-    }
-
-    /// Two-fluid dust: the drag for `dt`, with the rates of the last evaluation.
-    fn drag_kick(&mut self, dt: f64) {
-        let Some(d) = self
-            .dust
-            .as_mut()
-            .filter(|d| d.options.method == DustMethod::TwoFluid)
-        else {
-            return;
-        };
-        let t0 = Instant::now();
-        let gamma = self.eos.gamma();
-        // The rates from the state as it is now (a restart can rebuild exactly that), then
-        // the kick and the heat.
-        d.drag_rates(
-            self.hydro.kernel,
-            &mut self.particles,
-            &self.tree,
-            &self.domain,
-            gamma,
-        );
-        two_fluid::kick(&mut self.particles, &self.tree, dt, &mut d.drag);
-        d.record_advice(d.drag.outside, d.drag.counted, self.time);
-        if d.options.drag_courant > 0.0 {
-            self.dt_next = self.dt_next.min(d.options.drag_courant * d.drag.t_s_min);
-        }
-        self.timings.force += t0.elapsed();
-    }
-
-    /// The dust options, when the run has dust.
-    pub fn dust_options(&self) -> Option<&DustOptions> {
-        self.dust.as_ref().map(|d| &d.options)
-    }
-
-    /// The dust method's validity check at the last evaluation and the worst over the run.
-    pub fn dust_advice(&self) -> Option<(Advice, Advice)> {
-        self.dust.as_ref().map(|d| (d.last, d.log.worst))
-    }
-
-    /// Adds external forces (a central point mass, optionally spinning), before the first step.
-    pub fn set_external(&mut self, external: ExternalForces) -> Result<(), String> {
-        external.validate(V::DIM)?;
-        if self.initialised {
-            return Err("external forces must be set before the first step".into());
-        }
-        self.external = Some(external);
-        Ok(())
-    }
-
-    /// The external forces, if any.
-    pub fn external(&self) -> Option<&ExternalForces> {
-        self.external.as_ref()
-    }
-
-    /// Adds sink particles, before the first step. A locally isothermal EOS centred on a sink
-    /// must name one of them.
-    pub fn add_sinks(&mut self, list: Vec<Sink>, options: SinkOptions) -> Result<(), String> {
-        options.validate()?;
-        if self.initialised {
-            return Err("sinks must be added before the first step".into());
-        }
-        if self.domain.any_periodic() {
-            return Err("sink particles need an open domain (no periodic axis)".into());
-        }
-        if list.is_empty() {
-            return Err("a [sinks] list needs at least one sink".into());
-        }
-        for (k, s) in list.iter().enumerate() {
-            s.validate(k + 1)?;
-            let outside_1d = V::DIM == 1 && (s.x.y != 0.0 || s.v.y != 0.0);
-            if V::DIM < 3 && (s.x.z != 0.0 || s.v.z != 0.0 || outside_1d) {
-                return Err(format!(
-                    "sink {}: position and velocity must lie in the scene's {}D space",
-                    k + 1,
-                    V::DIM
-                ));
-            }
-        }
-        if options.softening == 0.0 {
-            for (a, s) in list.iter().enumerate() {
-                if let Some(b) = list[..a].iter().position(|t| t.x == s.x) {
-                    return Err(format!(
-                        "sinks {} and {} are at the same place {}: with [sinks] softening = 0 \
-                         their pull is infinite",
-                        b + 1,
-                        a + 1,
-                        s.x
-                    ));
-                }
-            }
-        }
-        if let Eos::LocallyIsothermal { sink: Some(k), .. } = self.eos
-            && k >= list.len()
+        if self.timestep.timestepping == Timestepping::Individual
+            && let Err(what) = module.individual_timesteps()
         {
-            return Err(format!(
-                "the locally isothermal EOS is centred on sink {}, but there are {} sinks",
-                k + 1,
-                list.len()
-            ));
+            return Err(Self::individual_refused(what));
         }
-        self.sinks = Some(Box::new(SinkRun::new(list, options)));
+        let mut stage = Stage {
+            particles: &mut self.particles,
+            tree: &self.tree,
+            domain: &self.domain,
+            hydro: &self.hydro,
+            eos: &self.eos,
+            time: self.time,
+            dt_next: &mut self.dt_next,
+            initialised: self.initialised,
+            others: self.physics.all(),
+        };
+        module.attach(&mut stage)?;
+        self.physics.push(module);
         Ok(())
     }
 
-    /// The sinks, if any.
-    pub fn sinks(&self) -> Option<&SinkRun> {
-        self.sinks.as_deref()
+    /// The run's module of type `T`, if the scene added one.
+    pub fn module<T: Physics<V>>(&self) -> Option<&T> {
+        self.physics.get::<T>()
+    }
+
+    /// The run's physics modules.
+    pub fn physics(&self) -> &Modules<V> {
+        &self.physics
+    }
+
+    /// Calls `f` on every module with the run as a [`Stage`], in the modules' order.
+    fn each_module(&mut self, mut f: impl FnMut(&mut dyn Physics<V>, &mut Stage<'_, V>)) {
+        if self.physics.is_empty() {
+            return;
+        }
+        let mut modules = std::mem::take(&mut self.physics);
+        modules.each_mut(|m, others| {
+            let mut stage = Stage {
+                particles: &mut self.particles,
+                tree: &self.tree,
+                domain: &self.domain,
+                hydro: &self.hydro,
+                eos: &self.eos,
+                time: self.time,
+                dt_next: &mut self.dt_next,
+                initialised: self.initialised,
+                others,
+            };
+            f(m, &mut stage);
+        });
+        self.physics = modules;
+    }
+
+    /// At a synchronised time (a global step's end, a block's end): the modules' removals
+    /// (accretion onto the central mass), then the others told and the tree rebuilt.
+    fn end_step(&mut self) {
+        let mut removed = false;
+        self.each_module(|m, s| removed |= m.end_step(s));
+        if removed {
+            self.each_module(|m, s| m.gas_moved(s));
+            // The tree of the particles as they now are (the next step of two-fluid dust opens
+            // with a drag update on it).
+            self.rebuild_tree();
+            self.tree.refit_hmax(&self.particles.h);
+        }
     }
 
     fn individual_refused(what: &str) -> String {
@@ -508,13 +312,20 @@ impl<V: Vector> Simulation<V> {
     /// Sets the timestep options, refusing combinations this run's physics cannot take.
     pub fn set_timestep(&mut self, options: TimestepOptions) -> Result<(), String> {
         options.validate()?;
-        if options.timestepping == Timestepping::Individual && self.dust.is_some() {
-            return Err(Self::individual_refused(
-                "dust (a scene with a [dust] section)",
-            ));
+        if options.timestepping == Timestepping::Individual
+            && let Some(what) = self.refuses_individual()
+        {
+            return Err(Self::individual_refused(what));
         }
         self.timestep = options;
         Ok(())
+    }
+
+    /// What of this run individual timesteps cannot evolve, if anything.
+    fn refuses_individual(&self) -> Option<&'static str> {
+        self.physics
+            .iter()
+            .find_map(|m| m.individual_timesteps().err())
     }
 
     pub fn set_leaf_size(&mut self, leaf_size: usize) {
@@ -535,424 +346,6 @@ impl<V: Vector> Simulation<V> {
             .build_canonical(&self.particles.x, Some(&self.particles.id));
         self.particles.permute(order, &mut self.permute_scratch);
         self.timings.tree += t0.elapsed();
-    }
-
-    /// v ← v_half + ½dt a (and u likewise) for the free particles. Returns the largest change of
-    /// velocity from the prediction the forces used, relative to the rms velocity (PHANTOM's
-    /// measure). The rms is summed in fixed chunks, in order, so it does not depend on the
-    /// thread count.
-    fn final_kick(&mut self, half: f64) -> f64 {
-        const CHUNK: usize = 4096;
-        let p = &mut self.particles;
-        let kinds = p.kind.as_deref();
-        let (a, vh, x) = (&p.a, &self.v_half, &p.x);
-        // Lense–Thirring: the spin term taken implicitly (see `external`).
-        let spin = self.external.filter(|e| e.spin.is_some());
-        p.v.par_chunks_mut(CHUNK)
-            .enumerate()
-            .map(|(c, chunk)| {
-                let (mut max_dv2, mut sum_v2, mut count) = (0.0f64, 0.0, 0usize);
-                for (k, v) in chunk.iter_mut().enumerate() {
-                    let i = c * CHUNK + k;
-                    if kinds.is_some_and(|k| k[i].is_fixed()) {
-                        continue;
-                    }
-                    let mut new = vh[i] + a[i] * half;
-                    if let Some(ext) = &spin {
-                        let w = ext.precession(x[i].to_dvec3()) * half;
-                        new =
-                            external::from_dvec3(ExternalForces::implicit_kick(new.to_dvec3(), w));
-                    }
-                    max_dv2 = max_dv2.max((new - *v).length_squared());
-                    sum_v2 += new.length_squared();
-                    count += 1;
-                    *v = new;
-                }
-                (max_dv2, sum_v2, count)
-            })
-            .collect_into_vec(&mut self.kick_chunks);
-        let (max_dv2, sum_v2, count) = self
-            .kick_chunks
-            .iter()
-            .fold((0.0f64, 0.0, 0usize), |acc, c| {
-                (acc.0.max(c.0), acc.1 + c.1, acc.2 + c.2)
-            });
-        if let (Some(u), Some(du)) = (p.u.as_mut(), p.du.as_ref()) {
-            let uh = &self.u_half;
-            u.par_iter_mut()
-                .enumerate()
-                .for_each(|(i, u)| *u = uh[i] + du[i] * half);
-        }
-        if let (Some(d), Some(s), Some(ds)) = (&self.dust, p.dust_s.as_mut(), p.dust_ds.as_ref()) {
-            kick_dust(s, &d.s_half, ds, half);
-        }
-        self.add_precession();
-        let v_mean2 = sum_v2 / count.max(1) as f64;
-        if v_mean2 > 0.0 {
-            (max_dv2 / v_mean2).sqrt()
-        } else {
-            0.0
-        }
-    }
-
-    /// Density, EOS, switch, forces and the next timestep at the current positions and velocities.
-    fn evaluate(&mut self) -> StepReport {
-        self.density_scratch.ensure();
-        let t0 = Instant::now();
-        let kernel = self.hydro.kernel;
-        let from_acceleration = self.particles.divv_rate.is_some();
-        let dens = with_kernel!(kernel, K => if from_acceleration {
-            self.density_pass::<K, true>()
-        } else {
-            self.density_pass::<K, false>()
-        });
-        self.start_dust();
-        // The EOS runs once here: the switch needs c_s and the forces P and c_s.
-        self.apply_eos();
-        self.update_switch(self.dt_switch, None);
-        self.tree.refit_hmax(&self.particles.h);
-        self.timings.density += t0.elapsed();
-        self.density_totals = self.density_totals.merge(dens);
-        let forces = self.force_pass();
-        StepReport {
-            dt: self.dt_next,
-            density: dens,
-            force: forces,
-            ..StepReport::default()
-        }
-    }
-
-    /// The switch after a density pass: `dt` since the previous evaluation (global step), or
-    /// each particle's time since its own and which were evaluated (individual timesteps).
-    fn update_switch(&mut self, dt: Option<f64>, individual: Option<(&[f64], &[bool])>) {
-        if !self.hydro.shock.switch {
-            return;
-        }
-        let p = &mut self.particles;
-        switch::update(
-            &self.hydro.shock,
-            p.alpha.as_mut().expect("switch allocates alpha"),
-            match (p.divv_prev.as_deref_mut(), p.divv_rate.as_deref()) {
-                (Some(prev), _) => switch::Rate::Successive(prev),
-                (None, Some(rate)) => switch::Rate::Given(rate),
-                (None, None) => unreachable!("the switch allocates one of them"),
-            },
-            &p.divv,
-            &p.curlv,
-            &p.h,
-            &p.cs,
-            dt,
-            individual,
-        );
-    }
-
-    /// The density pass with the kernel `K`; `RATE` adds the switch's d(∇·v)/dt from ∇·a.
-    fn density_pass<K: phasma_render::KernelShape, const RATE: bool>(&mut self) -> DensityStats {
-        let two_fluid = self.two_fluid();
-        density::compute::<V, K, RATE>(
-            &mut self.particles,
-            &self.tree,
-            &self.domain,
-            self.hydro.hfact,
-            self.hydro.h_tolerance,
-            &self.density_scratch,
-            None,
-            two_fluid,
-        )
-    }
-
-    /// Forces and the next timestep with the current density and pressures: also the
-    /// re-evaluation with a corrected velocity, which needs no new density.
-    fn force_pass(&mut self) -> ForceStats {
-        let t0 = Instant::now();
-        let forces = self.forces(None, None);
-        self.dt_next = timestep::global_dt(&self.particles, &self.timestep);
-        if let Some(ext) = self.external {
-            self.dt_next = self.dt_next.min(self.add_external_gravity(&ext));
-        }
-        if let Some(s) = self.sinks.as_mut() {
-            let dt = s.gravity(&mut self.particles, self.external.as_ref());
-            self.dt_next = self.dt_next.min(dt);
-        }
-        if let Some(d) = &self.dust {
-            self.dt_next = match d.options.method {
-                DustMethod::OneFluid => self.dt_next.min(d.work.dt),
-                DustMethod::TwoFluid if d.options.drag_courant > 0.0 => {
-                    self.dt_next.min(d.options.drag_courant * d.drag.t_s_min)
-                }
-                DustMethod::TwoFluid => self.dt_next,
-            };
-        }
-        self.timings.force += t0.elapsed();
-        forces
-    }
-
-    /// Adds the point mass's pull to every free particle's acceleration; returns the shortest
-    /// external-force timestep.
-    fn add_external_gravity(&mut self, ext: &ExternalForces) -> f64 {
-        let p = &mut self.particles;
-        let kinds = p.kind.as_deref();
-        let x = &p.x;
-        p.a.par_iter_mut()
-            .enumerate()
-            .map(|(i, a)| {
-                if kinds.is_some_and(|k| k[i].is_fixed()) {
-                    return f64::INFINITY;
-                }
-                let xi = x[i].to_dvec3();
-                let (g, _) = ext.gravity(xi);
-                *a += external::from_dvec3::<V>(g);
-                ext.timestep(xi, g)
-            })
-            .reduce(|| f64::INFINITY, f64::min)
-    }
-
-    /// Removes the free particles inside the central mass's accretion radius, adding what they
-    /// carried to [`Simulation::accreted`].
-    fn accrete(&mut self) {
-        let Some(ext) = self.external.filter(|e| e.accretion_radius > 0.0) else {
-            return;
-        };
-        let r2 = ext.accretion_radius * ext.accretion_radius;
-        let p = &self.particles;
-        let outside =
-            |i: usize| p.is_fixed(i) || (p.x[i].to_dvec3() - ext.centre).length_squared() >= r2;
-        // Most steps accrete nothing: look before allocating.
-        if (0..p.len()).into_par_iter().all(outside) {
-            return;
-        }
-        let keep: Vec<bool> = (0..p.len()).into_par_iter().map(outside).collect();
-        let a = &mut self.accreted;
-        for i in (0..p.len()).filter(|&i| !keep[i]) {
-            let (m, x, v) = (p.m[i], p.x[i].to_dvec3(), p.v[i].to_dvec3());
-            let eps = one_fluid::total_fraction(p, i);
-            let u = p.u.as_ref().map_or(0.0, |u| u[i]) * (1.0 - eps);
-            a.mass += m;
-            a.momentum += v * m;
-            a.angular_momentum += x.cross(v) * m;
-            let phi_sinks = self.sinks.as_ref().map_or(0.0, |s| s.potential_at(x));
-            a.energy += m * (0.5 * v.length_squared() + u + ext.gravity(x).1 + phi_sinks);
-            a.dust_mass += if p.is_dust(i) { m } else { m * eps };
-            a.count += 1;
-        }
-        self.particles.retain(&keep);
-        // The sinks' pull from the gas that is left (their next opening kick).
-        if let Some(s) = self.sinks.as_mut() {
-            s.a_gas = s.gas_pull(&self.particles);
-        }
-        // The tree of the particles as they now are (the next step of two-fluid dust opens
-        // with a drag update on it).
-        self.rebuild_tree();
-        self.tree.refit_hmax(&self.particles.h);
-    }
-
-    /// The step a free particle at `x` may take in the central mass's and the sinks' field
-    /// (C √(r/|a|) for each): what individual timesteps add to each particle's criteria.
-    fn gravity_timestep(&self, x: glam::DVec3) -> f64 {
-        let from_centre = self
-            .external
-            .map_or(f64::INFINITY, |e| e.timestep(x, e.gravity(x).0));
-        let from_sinks = self
-            .sinks
-            .as_ref()
-            .map_or(f64::INFINITY, |s| s.pull_at(x).1);
-        from_centre.min(from_sinks)
-    }
-
-    /// Adds the central mass's and the sinks' pull to the accelerations of the free particles
-    /// flagged in `active` (individual timesteps).
-    fn add_gravity_of_active(&mut self, active: &[bool]) {
-        if self.external.is_none() && self.sinks.is_none() {
-            return;
-        }
-        let (ext, sinks) = (self.external, self.sinks.as_deref());
-        let p = &mut self.particles;
-        let kinds = p.kind.as_deref();
-        let x = &p.x;
-        p.a.par_iter_mut().enumerate().for_each(|(i, a)| {
-            if !active[i] || kinds.is_some_and(|k| k[i].is_fixed()) {
-                return;
-            }
-            let xi = x[i].to_dvec3();
-            let mut g = ext.map_or(glam::DVec3::ZERO, |e| e.gravity(xi).0);
-            if let Some(s) = sinks {
-                g += s.pull_at(xi).0;
-            }
-            *a += external::from_dvec3::<V>(g);
-        });
-    }
-
-    /// Merges the particles that fell into a sink (between the drift and the force evaluation:
-    /// see [`crate::sinks`]), keeping the energy the mergers dissipate.
-    fn accrete_into_sinks(&mut self, half: f64) {
-        let Some(sinks) = self.sinks.as_mut() else {
-            return;
-        };
-        let found = sinks.candidates(&self.particles);
-        if found.is_empty() {
-            return;
-        }
-        let external = self.external.as_ref();
-        let before = sinks.energy(&self.particles, external, half);
-        let mut keep = vec![true; self.particles.len()];
-        for &(i, k) in &found {
-            sinks.merge(&self.particles, i, k);
-            keep[i] = false;
-        }
-        self.particles.retain(&keep);
-        sinks.dissipated += before - sinks.energy(&self.particles, external, half);
-    }
-
-    /// With a spinning mass, adds v × Ω_p at the current velocities to the accelerations (for
-    /// the next opening kick).
-    fn add_precession(&mut self) {
-        let Some(ext) = self.external.filter(|e| e.spin.is_some()) else {
-            return;
-        };
-        let p = &mut self.particles;
-        let kinds = p.kind.as_deref();
-        let (x, v) = (&p.x, &p.v);
-        p.a.par_iter_mut().enumerate().for_each(|(i, a)| {
-            if !kinds.is_some_and(|k| k[i].is_fixed()) {
-                let om = ext.precession(x[i].to_dvec3());
-                *a += external::from_dvec3::<V>(v[i].to_dvec3().cross(om));
-            }
-        });
-    }
-
-    /// At the first density pass: s = √(ε ρ) from the set-up's dust fractions.
-    fn start_dust(&mut self) {
-        let Some(eps) = self.dust.as_mut().and_then(|d| d.initial_fractions.take()) else {
-            return;
-        };
-        let p = &mut self.particles;
-        let ns = p.dust_species;
-        let (rho, id) = (&p.rho, &p.id);
-        if let Some(s) = p.dust_s.as_mut() {
-            s.par_chunks_mut(ns).enumerate().for_each(|(i, s)| {
-                for (k, s) in s.iter_mut().enumerate() {
-                    *s = (eps[k][id[i] as usize] * rho[i]).sqrt();
-                }
-            });
-        }
-    }
-
-    /// The dust records the force pass reads, and the method's validity check (logged as a
-    /// warning when particles fall outside it).
-    fn prepare_dust(&mut self) {
-        let Some(d) = self.dust.as_mut() else {
-            return;
-        };
-        let gamma = self.eos.gamma();
-        let (outside, counted) = match d.options.method {
-            DustMethod::OneFluid => {
-                one_fluid::prepare(&self.particles, &d.options, gamma, &mut d.work);
-                (d.work.outside, d.work.counted)
-            }
-            // Each drag update computes its own rates and checks the criterion; the first
-            // evaluation does it here, for the first step and the first advice.
-            DustMethod::TwoFluid if self.initialised => return,
-            DustMethod::TwoFluid => {
-                d.drag_rates(
-                    self.hydro.kernel,
-                    &mut self.particles,
-                    &self.tree,
-                    &self.domain,
-                    gamma,
-                );
-                (d.drag.outside, d.drag.counted)
-            }
-        };
-        d.record_advice(outside, counted, self.time);
-    }
-
-    /// The force pass over every particle or the `active` ones, with the limiter's bounds when
-    /// given (individual timesteps).
-    fn forces(
-        &mut self,
-        active: Option<&crate::hydro::Active>,
-        limiter: Option<&force::Limiter>,
-    ) -> ForceStats {
-        self.force_scratch.ensure();
-        // Also for the evaluations before the first block, whose signal speeds set its bins.
-        let pair_courant = self.timestep.timestepping == Timestepping::Individual;
-        self.prepare_dust();
-        let two_fluid = self.two_fluid();
-        let p = &mut self.particles;
-        // ds/dt is written through the pass, so it is lent out of the particles meanwhile.
-        let mut ds = p.dust_ds.take();
-        let dust = match (&self.dust, ds.as_mut()) {
-            (Some(d), Some(ds)) => Some(one_fluid::OneFluidPass {
-                work: &d.work,
-                ds: DisjointSlice::new(ds),
-            }),
-            _ => None,
-        };
-        macro_rules! pass {
-            ($dust:literal) => {
-                with_kernel!(self.hydro.kernel, K => force::compute::<V, K, $dust>(
-                    p,
-                    &self.tree,
-                    &self.domain,
-                    &self.hydro.shock,
-                    &mut self.force_work,
-                    &self.force_scratch,
-                    active,
-                    limiter,
-                    pair_courant,
-                    dust.as_ref(),
-                    two_fluid,
-                ))
-            };
-        }
-        let stats = if dust.is_some() {
-            pass!(true)
-        } else {
-            pass!(false)
-        };
-        self.particles.dust_ds = ds;
-        stats
-    }
-
-    fn apply_eos(&mut self) {
-        let eos = self.eos;
-        // The centre a locally isothermal EOS measures from (a sink that moves, or the origin).
-        let centre = match (eos, self.sinks.as_deref()) {
-            (Eos::LocallyIsothermal { sink: Some(k), .. }, Some(s)) => {
-                s.list.get(k).map_or(glam::DVec3::ZERO, |s| s.x)
-            }
-            _ => glam::DVec3::ZERO,
-        };
-        let p = &mut self.particles;
-        let u = p.u.as_deref();
-        let (rho, x) = (&p.rho, &p.x);
-        // With one-fluid dust the pressure is the gas's, at ρ_g = (1 − ε) ρ.
-        let (dust_s, ns) = (p.dust_s.as_deref(), p.dust_species);
-        let kinds = p.kind.as_deref();
-        p.p.par_iter_mut()
-            .zip(p.cs.par_iter_mut())
-            .enumerate()
-            .for_each(|(i, (pi, ci))| {
-                // Two-fluid dust is pressureless.
-                if kinds.is_some_and(|k| k[i].is_dust()) {
-                    (*pi, *ci) = (0.0, 0.0);
-                    return;
-                }
-                let rho_gas = match dust_s {
-                    Some(s) => {
-                        let eps = one_fluid::fraction_of(&s[i * ns..(i + 1) * ns], rho[i]);
-                        (1.0 - eps) * rho[i]
-                    }
-                    None => rho[i],
-                };
-                let (pr, c) = eos.pressure_sound_speed(
-                    rho_gas,
-                    u.map_or(0.0, |u| u[i]),
-                    x[i].to_dvec3() - centre,
-                );
-                *pi = pr;
-                *ci = c;
-            });
     }
 
     /// Computes densities and forces of the initial state (called by the first step if needed).
@@ -978,139 +371,6 @@ impl<V: Vector> Simulation<V> {
         }
     }
 
-    /// One kick–drift–kick step of length `dt` (at most the stable dt; see [`Simulation::step`]).
-    pub fn step_with(&mut self, dt: f64) -> StepReport {
-        self.initialise();
-        let half = 0.5 * dt;
-        // Two-fluid drag: half a step on each side of the hydro (Strang splitting).
-        self.drag_kick(half);
-        let t0 = Instant::now();
-        let domain = self.domain;
-        {
-            let p = &mut self.particles;
-            let kinds = p.kind.as_deref();
-            let fixed = |i: usize| kinds.is_some_and(|k| k[i].is_fixed());
-            // Kick and drift the free particles.
-            let a = &p.a;
-            p.v.par_iter_mut()
-                .zip(p.x.par_iter_mut())
-                .enumerate()
-                .for_each(|(i, (v, x))| {
-                    if !fixed(i) {
-                        *v += a[i] * half;
-                        *x = domain.wrap(*x + *v * dt);
-                    }
-                });
-            if let (Some(u), Some(du)) = (p.u.as_mut(), p.du.as_ref()) {
-                u.par_iter_mut()
-                    .zip(du.par_iter())
-                    .for_each(|(u, du)| *u += du * half);
-            }
-            if let (Some(s), Some(ds)) = (p.dust_s.as_mut(), p.dust_ds.as_ref()) {
-                s.par_iter_mut()
-                    .zip(ds.par_iter())
-                    .for_each(|(s, &d)| *s = non_negative(*s + d * half));
-            }
-            // Predict h from ∇·v: d ln h/dt = (∇·v)/d.
-            let d = V::DIM as f64;
-            let divv = &p.divv;
-            p.h.par_iter_mut().enumerate().for_each(|(i, h)| {
-                *h *= (dt * divv[i] / d).clamp(-0.5, 0.5).exp();
-            });
-        }
-        if let Some(s) = self.sinks.as_mut() {
-            s.open_and_drift(half, dt, self.external.as_ref());
-            self.accrete_into_sinks(half);
-        }
-        self.timings.integrate += t0.elapsed();
-        self.rebuild_tree();
-        let t1 = Instant::now();
-        {
-            // Keep the half-step state, then predict the end-of-step values the forces need.
-            let p = &mut self.particles;
-            self.v_half.clear();
-            self.v_half.extend_from_slice(&p.v);
-            let a = &p.a;
-            p.v.par_iter_mut()
-                .enumerate()
-                .for_each(|(i, v)| *v += a[i] * half);
-            if let (Some(u), Some(du)) = (p.u.as_mut(), p.du.as_ref()) {
-                self.u_half.clear();
-                self.u_half.extend_from_slice(u);
-                u.par_iter_mut()
-                    .zip(du.par_iter())
-                    .for_each(|(u, du)| *u += du * half);
-            }
-            if let (Some(d), Some(s), Some(ds)) =
-                (self.dust.as_mut(), p.dust_s.as_mut(), p.dust_ds.as_ref())
-            {
-                d.s_half.clear();
-                d.s_half.extend_from_slice(s);
-                kick_dust(s, &d.s_half, ds, half);
-            }
-        }
-        self.timings.integrate += t1.elapsed();
-        self.dt_switch = Some(dt);
-        let mut report = self.evaluate();
-        // The viscosity depends on the velocity, so the forces were computed with a predicted one.
-        // Where the kick shows the prediction was off by more than the tolerance, evaluate again
-        // with the corrected velocity (PHANTOM's leapfrog does the same).
-        let mut iterations = 0;
-        loop {
-            let t2 = Instant::now();
-            let error = self.final_kick(half);
-            self.timings.integrate += t2.elapsed();
-            iterations += 1;
-            if error <= self.timestep.velocity_tolerance
-                || iterations >= self.timestep.max_velocity_iterations
-            {
-                break;
-            }
-            // u changed with the velocity: pressures first, then the forces again.
-            self.apply_eos();
-            report.force = self.force_pass();
-            report.dt = self.dt_next;
-        }
-        report.velocity_iterations = iterations;
-        if let Some(s) = self.sinks.as_mut() {
-            s.close(half);
-        }
-        self.drag_kick(half);
-        self.accrete();
-        self.time += dt;
-        self.steps += 1;
-        report.substeps = 1;
-        report.updates = self.particles.len() as u64;
-        self.last = StepReport { dt, ..report };
-        self.history.push(self.diagnostics());
-        self.last
-    }
-
-    /// One step with the stable timestep, shortened so as not to pass `t_stop`. With individual
-    /// timesteps, one block: every particle takes its own steps until all are synchronised again.
-    pub fn step(&mut self, t_stop: f64) -> StepReport {
-        if self.timestep.timestepping == Timestepping::Individual {
-            if self.dust.is_none() {
-                return self.block(t_stop);
-            }
-            // `set_timestep` refuses this; the field was set directly. Say so, and go on with
-            // the global step, which does evolve the physics.
-            tracing::warn!("individual timesteps do not evolve dust yet: the global step is used");
-            self.timestep.timestepping = Timestepping::Global;
-        }
-        self.particles.dt_next = None;
-        self.initialise();
-        let mut dt = self.dt_next.min(self.timestep.dt_max);
-        let remaining = t_stop - self.time;
-        if remaining < dt * (1.0 + 1e-12) {
-            dt = remaining;
-        } else if remaining < 2.0 * dt {
-            // Two equal steps instead of one full and one sliver.
-            dt = 0.5 * remaining;
-        }
-        self.step_with(dt)
-    }
-
     /// Steps until `t_end`, calling `each_step` after every step.
     pub fn run_until(
         &mut self,
@@ -1130,8 +390,8 @@ impl<V: Vector> Simulation<V> {
             steps: self.steps,
             dt_next: self.dt_next,
             dt_switch: self.dt_switch,
-            accreted: self.accreted,
-            sinks: self.sinks.as_deref().cloned(),
+            accreted: self.accreted(),
+            sinks: self.sinks().cloned(),
         }
     }
 
@@ -1158,17 +418,6 @@ impl<V: Vector> Simulation<V> {
             particles.dust_s.is_some() && particles.dust_ds.is_some(),
             p.dust_s.is_some(),
         )?;
-        if self.two_fluid() {
-            let kinds = particles.kind.as_deref().unwrap_or(&[]);
-            let dust = kinds.iter().filter(|k| **k == ParticleKind::Dust).count();
-            let gas = kinds.iter().filter(|k| **k == ParticleKind::Gas).count();
-            if dust == 0 || gas == 0 {
-                return Err(format!(
-                    "the scene has two-fluid dust but the stored state has {gas} gas and {dust} \
-                     dust particles"
-                ));
-            }
-        }
         if particles.dust_species != p.dust_species {
             return Err(format!(
                 "the stored state has {} dust species but the scene's options {}",
@@ -1199,7 +448,7 @@ impl<V: Vector> Simulation<V> {
                 "the stored state's arrays do not all hold {n} particles"
             ));
         }
-        match (&state.sinks, &self.sinks) {
+        match (&state.sinks, self.sinks()) {
             (Some(_), None) => {
                 return Err("the stored state has sinks but the scene has none".into());
             }
@@ -1215,19 +464,27 @@ impl<V: Vector> Simulation<V> {
             }
             _ => {}
         }
+        if state.accreted != Accreted::default() && self.module::<ExternalRun>().is_none() {
+            return Err(
+                "the stored state has mass accreted by a central mass, but the scene has none"
+                    .into(),
+            );
+        }
         if !(state.dt_next > 0.0 && state.time.is_finite()) {
             return Err(format!(
                 "the stored state has time {} and next timestep {}",
                 state.time, state.dt_next
             ));
         }
+        let mut checked = Ok(());
+        self.physics.each_mut(|m, _| {
+            if checked.is_ok() {
+                checked = m.restore(&particles);
+            }
+        });
+        checked?;
         self.particles = particles;
-        if let Some(d) = self.dust.as_mut() {
-            d.initial_fractions = None;
-        }
-        if self.two_fluid() {
-            // The step begins with a drag update on the tree of the stored positions: the same
-            // tree as the interrupted run's (the build depends only on positions and ids).
+        if self.physics.iter().any(|m| m.opens_with_tree()) {
             self.rebuild_tree();
             self.tree.refit_hmax(&self.particles.h);
         }
@@ -1235,34 +492,71 @@ impl<V: Vector> Simulation<V> {
         self.steps = state.steps;
         self.dt_next = state.dt_next;
         self.dt_switch = state.dt_switch;
-        self.accreted = state.accreted;
-        self.sinks = state.sinks.map(|stored| {
-            let options = self.sinks.as_ref().expect("checked above").options;
-            Box::new(SinkRun { options, ..stored })
-        });
+        if let Some(e) = self.physics.get_mut::<ExternalRun>() {
+            e.accreted = state.accreted;
+        }
+        if let (Some(stored), Some(sinks)) = (state.sinks, self.physics.get_mut::<SinkRun>()) {
+            *sinks = SinkRun {
+                options: sinks.options,
+                ..stored
+            };
+        }
         self.initialised = true;
         self.history.clear();
         self.history.push(self.diagnostics());
         Ok(())
     }
 
-    /// Conserved quantities and other global figures of the current state.
+    /// Conserved quantities and other global figures of the current state: the particles', then
+    /// what each module holds beyond them.
     pub fn diagnostics(&self) -> Diagnostics {
-        Diagnostics::measure(self)
+        let p = &self.particles;
+        let mut d = Diagnostics {
+            time: self.time,
+            step: self.steps,
+            dt: self.dt_next,
+            max_alpha: switch::max_alpha(&self.hydro.shock, p.alpha.as_deref()),
+            mean_h_iterations: self.last.density.mean_iterations(),
+            mean_neighbours: self.last.density.mean_neighbours(),
+            ..Default::default()
+        };
+        let fields: Vec<&dyn Physics<V>> = self.physics.iter().filter(|m| m.has_field()).collect();
+        d.add_particles(p, |x, k| fields.get(k).map(|m| m.potential_at(x)));
+        self.physics
+            .each(|m, others| m.diagnostics(&mut d, &others));
+        d.total_energy = d.kinetic + d.thermal + d.potential;
+        for m in self.physics.iter() {
+            d.total_energy += m.kept_energy();
+        }
+        d
     }
 }
 
-/// s ← s_from + dt ds/dt, kept ≥ 0 (s = √(ε ρ) has no meaning below zero; a step that would take
-/// it there has emptied the particle of that species).
-fn kick_dust(s: &mut [f64], from: &[f64], ds: &[f64], dt: f64) {
-    s.par_iter_mut()
-        .zip(from.par_iter().zip(ds.par_iter()))
-        .for_each(|(s, (&s0, &d))| *s = non_negative(s0 + d * dt));
-}
+/// Queries of the built-in modules, for the outputs (snapshots, frames, the summary).
+impl<V: Vector> Simulation<V> {
+    /// The external forces, if any.
+    pub fn external(&self) -> Option<&ExternalForces> {
+        self.module::<ExternalRun>().map(|e| &e.forces)
+    }
 
-/// x, or 0 where x < 0; NaN stays NaN (so that the run's check of non-finite values sees it,
-/// which `f64::max` would hide).
-#[inline(always)]
-fn non_negative(x: f64) -> f64 {
-    if x < 0.0 { 0.0 } else { x }
+    /// What the central mass has accreted (nothing without one).
+    pub fn accreted(&self) -> Accreted {
+        self.module::<ExternalRun>()
+            .map_or(Accreted::default(), |e| e.accreted)
+    }
+
+    /// The sinks, if any.
+    pub fn sinks(&self) -> Option<&SinkRun> {
+        self.module::<SinkRun>()
+    }
+
+    /// The dust options, when the run has dust.
+    pub fn dust_options(&self) -> Option<&DustOptions> {
+        self.module::<DustRun<V>>().map(|d| &d.options)
+    }
+
+    /// The dust method's validity check at the last evaluation and the worst over the run.
+    pub fn dust_advice(&self) -> Option<(Advice, Advice)> {
+        self.module::<DustRun<V>>().map(|d| d.advice())
+    }
 }

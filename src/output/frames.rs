@@ -8,12 +8,14 @@ use crate::output::render_spec::{
     FrameStyle, Plane, ProfileAxis, Quantity, RenderKind, RenderSpec,
 };
 use crate::particles::{ParticleKind, Particles as SphParticles};
-use crate::scenes::ExactProfile;
 use glam::{DQuat, DVec3};
 use phasma_render::{
     Annotation, ColourScale, Kernel, Limits, LinePlot, Particles, RenderOptions, Style1D, View,
 };
 use std::path::{Path, PathBuf};
+
+/// An analytic profile q(x, t), made once per run and shared with the render thread.
+pub type ExactProfile = std::sync::Arc<dyn Fn(f64, f64) -> f64 + Send + Sync>;
 
 /// The gas particles' arrays at one time, copied out of the simulation.
 #[derive(Clone, Debug, Default)]
@@ -100,9 +102,9 @@ fn value<V: Vector>(p: &SphParticles<V>, alpha_max: f64, q: Quantity, i: usize) 
         Quantity::Alpha => p.alpha.as_ref().map_or(alpha_max, |a| a[i]),
         Quantity::DivV => p.divv[i],
         Quantity::SoundSpeed => p.cs[i],
-        Quantity::DustFraction => crate::dust::one_fluid::total_fraction(p, i),
-        Quantity::DustDensity => crate::dust::one_fluid::total_fraction(p, i) * p.rho[i],
-        Quantity::GasDensity => (1.0 - crate::dust::one_fluid::total_fraction(p, i)) * p.rho[i],
+        Quantity::DustFraction => p.dust_fraction(i),
+        Quantity::DustDensity => p.dust_fraction(i) * p.rho[i],
+        Quantity::GasDensity => (1.0 - p.dust_fraction(i)) * p.rho[i],
     }
 }
 

@@ -558,7 +558,7 @@ pub fn read_header(path: &Path) -> Result<SnapshotHeader, String> {
                     v.len()
                 ));
             }
-            crate::integrate::Accreted {
+            crate::external::Accreted {
                 mass: v[0],
                 momentum: glam::DVec3::new(v[1], v[2], v[3]),
                 angular_momentum: glam::DVec3::new(v[4], v[5], v[6]),
@@ -567,7 +567,7 @@ pub fn read_header(path: &Path) -> Result<SnapshotHeader, String> {
                 dust_mass: v[9],
             }
         }
-        Err(_) => crate::integrate::Accreted::default(),
+        Err(_) => crate::external::Accreted::default(),
     };
     Ok(SnapshotHeader {
         dimension: int("Dimension")? as usize,

@@ -22,16 +22,17 @@
 //! is logged; `alpha_ss = 0` keeps `[shock]` as given.
 
 use crate::boundary::Domain;
+use crate::dust::plugin::DustRun;
 use crate::dust::{DragLaw, DustMethod, DustOptions};
 use crate::eos::Eos;
-use crate::external::ExternalForces;
+use crate::external::{ExternalForces, ExternalRun};
 use crate::hydro::ShockCapturing;
 use crate::integrate::Simulation;
 use crate::options::{Options, Range, Visitor};
 use crate::output::render_spec::{Plane, Quantity, RenderSpec};
 use crate::particles::Particles;
 use crate::scenes::AnySimulation;
-use crate::sinks::{Sink, SinkOptions};
+use crate::sinks::{Sink, SinkOptions, SinkRun};
 use glam::DVec3;
 use phasma_render::Kernel;
 use std::f64::consts::PI;
@@ -615,22 +616,22 @@ impl DiscScene {
         let hydro = crate::scenes::hydro_options(self.kernel, self.hfact, shock);
         let mut sim = Simulation::new(p, Domain::open(), hydro, self.eos())?;
         if !self.star_sink {
-            sim.set_external(ExternalForces {
+            sim.add_physics(Box::new(ExternalRun::new(ExternalForces {
                 gm: self.gm,
                 accretion_radius: self.accretion_radius,
                 spin: (self.spin != 0.0).then_some(DVec3::new(0.0, 0.0, self.spin)),
                 ..ExternalForces::default()
-            })?;
+            })))?;
         }
         if !sinks.is_empty() {
-            sim.add_sinks(sinks, self.sink_options)?;
+            sim.add_physics(Box::new(SinkRun::new(sinks, self.sink_options)))?;
         }
         if let Some(d) = &self.dust {
             let fractions = (!two_fluid).then(|| {
                 let ns = d.species();
                 (0..ns).map(|_| vec![eps / ns as f64; n]).collect()
             });
-            sim.enable_dust(d.clone(), fractions)?;
+            sim.add_physics(Box::new(DustRun::new(d.clone(), fractions)))?;
         }
         Ok(sim)
     }
@@ -657,7 +658,7 @@ impl DiscScene {
             let r = (x.x * x.x + y * y).sqrt();
             let k = ((r - self.r_in) / dr).floor();
             if k >= 0.0 && (k as usize) < bins {
-                mass[k as usize] += p.m[i] * (1.0 - crate::dust::one_fluid::total_fraction(p, i));
+                mass[k as usize] += p.m[i] * (1.0 - p.dust_fraction(i));
             }
         }
         (0..bins)
@@ -703,7 +704,7 @@ impl DiscScene {
             let mut dphi = y.atan2(x) - phi_p;
             dphi -= (dphi / (2.0 * PI)).round() * 2.0 * PI;
             if r >= a && r < b && dphi.abs() > wedge {
-                mass += p.m[i] * (1.0 - crate::dust::one_fluid::total_fraction(p, i));
+                mass += p.m[i] * (1.0 - p.dust_fraction(i));
             }
         }
         let (_, cum) = self.mass_table();

@@ -14,6 +14,7 @@
 
 use crate::boundary::Domain;
 use crate::dim::{V1, Vector};
+use crate::dust::plugin::DustRun;
 use crate::dust::{DragLaw, DustMethod, DustOptions, drag::DragState, one_fluid};
 use crate::eos::Eos;
 use crate::exact::dusty::{DustyBox, DustyShock, MultigrainState, MultigrainWave, WaveGas};
@@ -195,7 +196,7 @@ impl DustyGas {
         let mut sim = Simulation::new(particles, domain, self.hydro(), self.eos())?;
         let fractions =
             (!self.two_fluid()).then(|| self.fractions().iter().map(|&e| vec![e; n]).collect());
-        sim.enable_dust(self.dust.clone(), fractions)?;
+        sim.add_physics(Box::new(DustRun::new(self.dust.clone(), fractions)))?;
         Ok(sim)
     }
 }
@@ -649,7 +650,7 @@ impl DustyWaveScene {
                 continue;
             }
             one_fluid::fractions(p, i, &mut eps);
-            let eps_total = one_fluid::total_fraction(p, i);
+            let eps_total = p.dust_fraction(i);
             let vg = one_fluid::phase_velocities(p, opts, gamma, i, &mut vd);
             samples.push((0, i, (1.0 - eps_total) * p.rho[i], vg[0]));
             for k in 0..ns {
@@ -909,7 +910,7 @@ impl DustyShockScene {
                     n_gas += 1;
                 }
             } else {
-                let eps = one_fluid::total_fraction(p, i);
+                let eps = p.dust_fraction(i);
                 e.rho_gas += ((1.0 - eps) * p.rho[i] - s.rho_gas).abs();
                 e.rho_dust += (eps * p.rho[i] - s.rho_dust).abs();
                 n_gas += 1;

@@ -65,8 +65,7 @@ pub trait Scene: Send + Sync {
     }
 }
 
-/// An analytic profile q(x, t), made once per run and shared with the render thread.
-pub type ExactProfile = std::sync::Arc<dyn Fn(f64, f64) -> f64 + Send + Sync>;
+pub use crate::output::frames::ExactProfile;
 
 /// The choices of a dimension allowed by a scene, as a visitor check.
 pub(crate) fn check_dimension(v: &mut Visitor, scene: &str, dim: usize, allowed: &[usize]) {

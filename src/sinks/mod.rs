@@ -24,10 +24,13 @@
 //! mass with its momentum, and the angular momentum of the particle's motion about it goes into
 //! the sink's spin; the energy the merger dissipates is kept in [`SinkRun::dissipated`] (the
 //! diagnostics add it back, so the total energy is still a check of the integration).
+//!
+//! [`plugin`] is the sinks' part in a run: where in the step each of these happens.
 
-use crate::dim::Vector;
-use crate::dust::one_fluid;
-use crate::external::{self, ExternalForces};
+pub mod plugin;
+
+use crate::dim::{Vector, from_dvec3};
+use crate::external::ExternalForces;
 use crate::particles::Particles;
 use glam::DVec3;
 use rayon::prelude::*;
@@ -295,7 +298,7 @@ impl SinkRun {
                         return f64::INFINITY;
                     }
                     let (acc, dt) = self.pull_at(x[i].to_dvec3());
-                    *a += external::from_dvec3::<V>(acc);
+                    *a += from_dvec3::<V>(acc);
                     dt
                 })
                 .reduce(|| f64::INFINITY, f64::min);
@@ -478,7 +481,7 @@ impl SinkRun {
         s.accreted_dust_mass += if p.is_dust(i) {
             m
         } else {
-            m * one_fluid::total_fraction(p, i)
+            m * p.dust_fraction(i)
         };
         s.accreted_count += 1;
     }
@@ -493,7 +496,7 @@ fn particle_energy<V: Vector>(
     half: f64,
 ) -> f64 {
     let x = p.x[i].to_dvec3();
-    let eps = one_fluid::total_fraction(p, i);
+    let eps = p.dust_fraction(i);
     let u = p.u.as_ref().map_or(0.0, |u| u[i]) * (1.0 - eps);
     let phi: f64 = sinks
         .iter()

@@ -95,7 +95,7 @@ fn a_disc_keeps_its_surface_density_over_ten_orbits() {
         }
     });
     let dev = d.sigma_deviation(&sim);
-    let accreted = sim.accreted.count;
+    let accreted = sim.accreted().count;
     eprintln!(
         "disc of 10 000 over ten orbits at R_0: Σ deviates by {after_one:.3e} after one, \
          {dev:.3e} after ten; {accreted} accreted, {} steps",

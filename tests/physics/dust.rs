@@ -149,7 +149,7 @@ fn one_fluid_dustybox_is_the_terminal_velocity_limit() {
         // The mixture stays uniform and moves at the barycentric velocity.
         let p = &sim.particles;
         for i in 0..p.len() {
-            let eps = phasma::dust::one_fluid::total_fraction(p, i);
+            let eps = p.dust_fraction(i);
             assert!((eps - 0.5).abs() < 1e-12, "ε = {eps}");
             assert!((p.v[i].0 - 0.5).abs() < 1e-12);
         }
@@ -322,7 +322,7 @@ fn the_flux_limiter_caps_the_stopping_time_at_h_over_cs() {
     assert!(a.steps < 500, "{} steps", a.steps);
     for i in 0..a.particles.len() {
         assert_eq!(a.particles.v[i], b.particles.v[i]);
-        let eps = phasma::dust::one_fluid::total_fraction(&a.particles, i);
+        let eps = a.particles.dust_fraction(i);
         assert!((0.0..1.0).contains(&eps));
     }
     // Without it the step shrinks to the diffusion limit.

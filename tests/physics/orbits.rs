@@ -3,13 +3,14 @@
 //! with the mass spinning, a tilted orbit's node precesses at the Lense–Thirring rate 2|S|/R³.
 
 use glam::DVec3;
-use phasma::external::ExternalForces;
+use phasma::external::{ExternalForces, ExternalRun};
 use phasma::integrate::Simulation;
 
 /// A test particle at `x` moving at `v` around the central mass.
 fn test_particle(x: DVec3, v: DVec3, external: ExternalForces) -> Simulation<DVec3> {
     let mut sim = crate::common::test_particle(x, v);
-    sim.set_external(external).unwrap();
+    sim.add_physics(Box::new(ExternalRun::new(external)))
+        .unwrap();
     sim
 }
 

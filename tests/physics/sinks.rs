@@ -10,13 +10,14 @@ use phasma::hydro::HydroOptions;
 use phasma::integrate::Simulation;
 use phasma::lattice;
 use phasma::particles::Particles;
-use phasma::sinks::{Sink, SinkOptions};
+use phasma::sinks::{Sink, SinkOptions, SinkRun};
 use phasma_render::Kernel;
 
 /// One gas particle of negligible mass at `x` moving at `v`, and the given sinks.
 fn with_sinks(x: DVec3, v: DVec3, sinks: Vec<Sink>, options: SinkOptions) -> Simulation<DVec3> {
     let mut sim = crate::common::test_particle(x, v);
-    sim.add_sinks(sinks, options).unwrap();
+    sim.add_physics(Box::new(SinkRun::new(sinks, options)))
+        .unwrap();
     sim
 }
 
@@ -151,7 +152,8 @@ fn accretion_keeps_mass_momentum_and_angular_momentum_to_round_off() {
     )
     .unwrap();
     let sink = Sink::new(1.0, DVec3::ZERO, DVec3::ZERO, 0.1, 0.05);
-    sim.add_sinks(vec![sink], SinkOptions::default()).unwrap();
+    sim.add_physics(Box::new(SinkRun::new(vec![sink], SinkOptions::default())))
+        .unwrap();
     sim.run_until(1.0, |_, _| {});
     let first = sim.history[0];
     let (mut dm, mut dp, mut dl) = (0.0f64, 0.0f64, 0.0f64);
@@ -208,7 +210,8 @@ fn a_locally_isothermal_eos_can_follow_a_sink() {
         Sink::new(1.0, DVec3::ZERO, DVec3::ZERO, 0.0, 0.0),
         Sink::new(1e-3, DVec3::new(3.0, 0.0, 0.0), DVec3::ZERO, 0.0, 0.0),
     ];
-    sim.add_sinks(sinks, SinkOptions::default()).unwrap();
+    sim.add_physics(Box::new(SinkRun::new(sinks, SinkOptions::default())))
+        .unwrap();
     sim.initialise();
     let p = &sim.particles;
     for i in 0..2 {
@@ -227,10 +230,10 @@ fn a_locally_isothermal_eos_can_follow_a_sink() {
     let mut sim =
         Simulation::new(p, Domain::open(), HydroOptions::new(Kernel::CubicM4), eos).unwrap();
     let err = sim
-        .add_sinks(
+        .add_physics(Box::new(SinkRun::new(
             vec![Sink::new(1.0, DVec3::X, DVec3::ZERO, 0.0, 0.0)],
             SinkOptions::default(),
-        )
+        )))
         .unwrap_err();
     assert!(err.contains("sink 6"), "{err}");
 }

@@ -1,0 +1,15 @@
+//! The `phasma bench` commands (figures in BENCHMARKS.md):
+//!
+//! - [`solver`]: the cost of a particle step on the standard problems (`bench solver`);
+//! - [`runs`]: whole runs timed — the outputs' overhead (`bench pipeline`) and global against
+//!   individual timesteps (`bench timesteps`);
+//! - [`matrix`]: speed against accuracy over scenes × resolutions × kernels × timestepping and
+//!   renderer sizes × modes × backends (`bench matrix`);
+//! - [`render`]: time per frame of the CPU and GPU renderers on the same data (`bench render`);
+//! - [`dust`]: the dusty wave's error against stopping time for both dust methods (`bench dust`).
+
+pub mod dust;
+pub mod matrix;
+pub mod render;
+pub mod runs;
+pub mod solver;

@@ -1,0 +1,403 @@
+//! How a physics module plugs into a run.
+//!
+//! A module (dust, external forces, sinks; later self-gravity, cooling, MHD) is one folder under
+//! `src/` with its options, its state and a type implementing [`Physics`]. A scene adds it to the
+//! [`Simulation`](crate::integrate::Simulation) with `add_physics`; the integrators then call its
+//! hooks at fixed points of every step, in the order the modules were added. Every hook has a
+//! no-op default, so a module implements only what it does, and a run without a module pays
+//! nothing for it: no array (the module allocates its own in [`Physics::attach`]), no pass, no
+//! branch in the pair loops.
+//!
+//! The hooks are called once per pass, not per particle (dynamic dispatch there costs
+//! nothing); what a module adds to the force pass's pair loop is static: see
+//! [`crate::hydro::terms`]. A module
+//! that reads another's state (the sinks orbit in the central mass's field) finds it through
+//! [`Others::get`].
+//!
+//! The step, with the hooks where they are called (global step; individual timesteps call the
+//! same hooks per substep or at the block's ends, see `integrate/individual.rs`):
+//!
+//! ```text
+//! open(½dt)                       two-fluid drag: half a step before the hydro (Strang)
+//! opening kick, drift  ── kick_drift(½dt, dt)   one-fluid dust: s ← s + ½dt ds/dt
+//! drift(½dt, dt)                  sinks: their kick by the gas and their own orbits
+//! accrete(½dt)                    sinks: bound gas merged (between drift and forces)
+//! tree rebuilt; predict ── predict(½dt)        one-fluid dust: s_half kept, s predicted
+//! density ── after_density        one-fluid dust: s = √(ε ρ) at the first pass
+//! EOS ── equation_of_state, eos_centre          one-fluid dust: P(ρ_g); sinks: centre of c_s(r)
+//! switch; before_forces           dust: the records its pair terms read, the validity advice
+//! force pass (pair terms)         one-fluid dust: ds/dt and the dust heating
+//! after_forces → dt bound         external mass and sinks: their pull on the gas
+//! closing kick ── closing_kick(½dt), precession_at  dust: s; Lense–Thirring taken implicitly
+//! close(½dt)                      sinks: closing kick by the gas; two-fluid drag's second half
+//! end_step → removed?             the central mass accretes (then gas_moved for the others)
+//! ```
+
+use crate::boundary::Domain;
+use crate::diagnostics::Diagnostics;
+use crate::dim::Vector;
+use crate::eos::Eos;
+use crate::hydro::HydroOptions;
+use crate::particles::Particles;
+use crate::tree::Tree;
+use glam::DVec3;
+use std::any::Any;
+
+/// A physics module's part in a run. Every hook has a no-op default.
+pub trait Physics<V: Vector>: Any + Send + Sync {
+    /// The module's name in messages ("dust", "sinks").
+    fn name(&self) -> &'static str;
+
+    // ---- Set-up -------------------------------------------------------------------------
+
+    /// Checks the module against the run it joins (dimension, domain, EOS, the others) and
+    /// allocates the particle arrays it owns. Called once, when the module is added.
+    fn attach(&mut self, run: &mut Stage<V>) -> Result<(), String> {
+        let _ = run;
+        Ok(())
+    }
+
+    /// `Err(what)` if individual timesteps do not evolve this module (the message names it).
+    fn individual_timesteps(&self) -> Result<(), &'static str> {
+        Ok(())
+    }
+
+    /// Density and force pairs only between particles of the same kind (two-fluid dust: gas and
+    /// dust meet only through the drag).
+    fn separates_kinds(&self) -> bool {
+        false
+    }
+
+    /// Checks a stored state before a restart continues from it, and forgets what only a fresh
+    /// start needs.
+    fn restore(&mut self, stored: &Particles<V>) -> Result<(), String> {
+        let _ = stored;
+        Ok(())
+    }
+
+    /// Its first hook of a step ([`Physics::open`]) reads the tree, so a restart builds it.
+    fn opens_with_tree(&self) -> bool {
+        false
+    }
+
+    // ---- The step -----------------------------------------------------------------------
+
+    /// Before the opening kick of the particles.
+    fn open(&mut self, run: &mut Stage<V>, half: f64) {
+        let _ = (run, half);
+    }
+
+    /// The opening kick (and drift) of the module's own particle arrays, with the particles'.
+    fn kick_drift(&mut self, run: &mut Stage<V>, half: f64, dt: f64) {
+        let _ = (run, half, dt);
+    }
+
+    /// After the particles drift: the module's own bodies move over `dt` (opening kick `half`).
+    fn drift(&mut self, run: &mut Stage<V>, half: f64, dt: f64) {
+        let _ = (run, half, dt);
+    }
+
+    /// Between the drift and the force evaluation: may remove particles (accretion), so that
+    /// the pair forces act on both sides of a pair or on neither. `half` predicts velocities to
+    /// the step's end (0 at a synchronised time). Returns whether it removed any.
+    fn accrete(&mut self, run: &mut Stage<V>, half: f64) -> bool {
+        let _ = (run, half);
+        false
+    }
+
+    /// After the tree is rebuilt: keeps the half-step values of its arrays and predicts their
+    /// end-of-step values for the force evaluation.
+    fn predict(&mut self, run: &mut Stage<V>, half: f64) {
+        let _ = (run, half);
+    }
+
+    /// After the density pass, before the equation of state.
+    fn after_density(&mut self, run: &mut Stage<V>) {
+        let _ = run;
+    }
+
+    /// Computes the pressures and sound speeds itself (a mixture whose gas density is not ρ):
+    /// returns true if it did. At most one module may.
+    fn equation_of_state(&self, run: &mut Stage<V>, centre: DVec3) -> bool {
+        let _ = (run, centre);
+        false
+    }
+
+    /// The point a locally isothermal EOS measures its distance from, if this module has it
+    /// (the sink that is the star).
+    fn eos_centre(&self, eos: &Eos) -> Option<DVec3> {
+        let _ = eos;
+        None
+    }
+
+    /// Before the force pass: the records its pair terms read.
+    fn before_forces(&mut self, run: &mut Stage<V>) {
+        let _ = run;
+    }
+
+    /// After the force pass of a global step: adds its forces to every free particle's
+    /// acceleration. Returns the bound it puts on the next step.
+    fn after_forces(&mut self, run: &mut Stage<V>) -> f64 {
+        let _ = run;
+        f64::INFINITY
+    }
+
+    /// The closing kick of the module's own arrays (from the values `predict` kept).
+    fn closing_kick(&mut self, run: &mut Stage<V>, half: f64) {
+        let _ = (run, half);
+    }
+
+    /// After the closing kick.
+    fn close(&mut self, run: &mut Stage<V>, half: f64) {
+        let _ = (run, half);
+    }
+
+    /// At the end of a step (global) or a block (individual), when every particle is
+    /// synchronised: may remove particles. Returns whether it removed any.
+    fn end_step(&mut self, run: &mut Stage<V>) -> bool {
+        let _ = run;
+        false
+    }
+
+    /// The particles moved or were removed without a full force evaluation: refresh what the
+    /// module keeps of them (the gas's pull on the sinks).
+    fn gas_moved(&mut self, run: &mut Stage<V>) {
+        let _ = run;
+    }
+
+    /// At the start of a block of individual timesteps: returns the bound it puts on the
+    /// block's length.
+    fn begin_block(&mut self, run: &mut Stage<V>) -> f64 {
+        let _ = run;
+        f64::INFINITY
+    }
+
+    // ---- A gravitational field of point masses -------------------------------------------
+
+    /// Exerts a field on the particles (individual timesteps add it to each active particle
+    /// at its evaluation; the diagnostics sum its potential energy).
+    fn has_field(&self) -> bool {
+        false
+    }
+
+    /// The field's acceleration at `x`.
+    fn acceleration_at(&self, x: DVec3) -> DVec3 {
+        let _ = x;
+        DVec3::ZERO
+    }
+
+    /// The step a particle at `x` may take in the field (C √(r/|a|)).
+    fn timestep_at(&self, x: DVec3) -> f64 {
+        let _ = x;
+        f64::INFINITY
+    }
+
+    /// The field's potential per unit mass at `x`.
+    fn potential_at(&self, x: DVec3) -> f64 {
+        let _ = x;
+        0.0
+    }
+
+    /// Adds a rotation v × Ω(x) to the accelerations (Lense–Thirring precession), which the
+    /// closing kick takes implicitly so that it does no work.
+    fn precesses(&self) -> bool {
+        false
+    }
+
+    /// Ω at `x`.
+    fn precession_at(&self, x: DVec3) -> DVec3 {
+        let _ = x;
+        DVec3::ZERO
+    }
+
+    // ---- Diagnostics --------------------------------------------------------------------
+
+    /// Adds what the module holds beyond the particles (the sinks' mass and momenta, what the
+    /// central mass accreted) to the run's totals.
+    fn diagnostics(&self, d: &mut Diagnostics, others: &Others<V>) {
+        let _ = (d, others);
+    }
+
+    /// Energy that left the particles but still counts in the total (accreted, dissipated by
+    /// mergers).
+    fn kept_energy(&self) -> f64 {
+        0.0
+    }
+}
+
+/// The run as a hook sees it.
+pub struct Stage<'a, V: Vector> {
+    pub particles: &'a mut Particles<V>,
+    /// The tree of the last rebuild or refit.
+    pub tree: &'a Tree<V>,
+    pub domain: &'a Domain<V>,
+    pub hydro: &'a HydroOptions,
+    pub eos: &'a Eos,
+    pub time: f64,
+    /// The step the next step will take: a hook may shorten it.
+    pub dt_next: &'a mut f64,
+    /// False until the first evaluation has been done.
+    pub initialised: bool,
+    /// The run's other modules.
+    pub others: Others<'a, V>,
+}
+
+/// The modules of a run other than the one whose hook is running.
+pub struct Others<'a, V: Vector> {
+    before: &'a [Box<dyn Physics<V>>],
+    after: &'a [Box<dyn Physics<V>>],
+}
+
+impl<'a, V: Vector> Others<'a, V> {
+    /// The other module of type `T`, if the run has one.
+    pub fn get<T: Physics<V>>(&self) -> Option<&'a T> {
+        self.before
+            .iter()
+            .chain(self.after)
+            .find_map(|m| (m.as_ref() as &dyn Any).downcast_ref::<T>())
+    }
+
+    /// The others' potential per unit mass at `x`.
+    pub fn potential_at(&self, x: DVec3) -> f64 {
+        self.before
+            .iter()
+            .chain(self.after)
+            .filter(|m| m.has_field())
+            .map(|m| m.potential_at(x))
+            .sum()
+    }
+}
+
+/// The modules of a run, in the order they were added.
+pub struct Modules<V: Vector> {
+    list: Vec<Box<dyn Physics<V>>>,
+}
+
+impl<V: Vector> Default for Modules<V> {
+    fn default() -> Self {
+        Modules { list: Vec::new() }
+    }
+}
+
+impl<V: Vector> Modules<V> {
+    pub fn push(&mut self, module: Box<dyn Physics<V>>) {
+        self.list.push(module);
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.list.is_empty()
+    }
+
+    pub fn iter(&self) -> impl Iterator<Item = &dyn Physics<V>> {
+        self.list.iter().map(|m| m.as_ref())
+    }
+
+    /// The module of type `T`, if the run has one.
+    pub fn get<T: Physics<V>>(&self) -> Option<&T> {
+        self.list
+            .iter()
+            .find_map(|m| (m.as_ref() as &dyn Any).downcast_ref::<T>())
+    }
+
+    pub fn get_mut<T: Physics<V>>(&mut self) -> Option<&mut T> {
+        self.list
+            .iter_mut()
+            .find_map(|m| (m.as_mut() as &mut dyn Any).downcast_mut::<T>())
+    }
+
+    /// Every module with the others beside it: `f(module, others)`.
+    pub fn each_mut(&mut self, mut f: impl FnMut(&mut dyn Physics<V>, Others<'_, V>)) {
+        for k in 0..self.list.len() {
+            let (before, rest) = self.list.split_at_mut(k);
+            let (me, after) = rest.split_first_mut().expect("k < len");
+            f(me.as_mut(), Others { before, after });
+        }
+    }
+
+    /// Every module with the others beside it, read only.
+    pub fn each(&self, mut f: impl FnMut(&dyn Physics<V>, Others<'_, V>)) {
+        for k in 0..self.list.len() {
+            let (before, rest) = self.list.split_at(k);
+            let (me, after) = rest.split_first().expect("k < len");
+            f(me.as_ref(), Others { before, after });
+        }
+    }
+
+    /// All of them, as the others of a module about to be added.
+    pub fn all(&self) -> Others<'_, V> {
+        Others {
+            before: &self.list,
+            after: &[],
+        }
+    }
+
+    /// Whether any module exerts a field of point masses.
+    pub fn any_field(&self) -> bool {
+        self.iter().any(|m| m.has_field())
+    }
+
+    /// The summed field's acceleration at `x` (None without a field), in the modules' order.
+    pub fn acceleration_at(&self, x: DVec3) -> Option<DVec3> {
+        self.iter()
+            .filter(|m| m.has_field())
+            .map(|m| m.acceleration_at(x))
+            .reduce(|a, b| a + b)
+    }
+
+    /// The shortest step the fields allow at `x`.
+    pub fn timestep_at(&self, x: DVec3) -> f64 {
+        self.iter()
+            .filter(|m| m.has_field())
+            .map(|m| m.timestep_at(x))
+            .fold(f64::INFINITY, f64::min)
+    }
+
+    /// The summed potential per unit mass at `x`.
+    pub fn potential_at(&self, x: DVec3) -> f64 {
+        self.all().potential_at(x)
+    }
+
+    /// Whether any module adds a rotation v × Ω.
+    pub fn any_precession(&self) -> bool {
+        self.iter().any(|m| m.precesses())
+    }
+
+    /// The summed Ω at `x` (None without a rotation).
+    pub fn precession_at(&self, x: DVec3) -> Option<DVec3> {
+        self.iter()
+            .filter(|m| m.precesses())
+            .map(|m| m.precession_at(x))
+            .reduce(|a, b| a + b)
+    }
+
+    /// Whether the density and force pairs keep to one kind.
+    pub fn separate_kinds(&self) -> bool {
+        self.iter().any(|m| m.separates_kinds())
+    }
+}
+
+/// The closing kick with a rotation taken implicitly: the v that solves v = b + v × w, with
+/// b = v_half + ½dt a_rest and w = ½dt Ω: v = (b + b × w + (b·w) w) / (1 + |w|²). It keeps the
+/// speed of a pure rotation and the step time-reversible.
+#[inline]
+pub fn implicit_rotation(b: DVec3, w: DVec3) -> DVec3 {
+    (b + b.cross(w) + w * b.dot(w)) / (1.0 + w.length_squared())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_implicit_kick_solves_its_equation_and_keeps_the_speed_of_a_pure_rotation() {
+        let b = DVec3::new(0.3, -1.2, 0.7);
+        let w = DVec3::new(0.05, 0.4, -0.2);
+        let v = implicit_rotation(b, w);
+        assert!((v - (b + v.cross(w))).length() < 1e-15);
+        // With v = b + (v + v_old) × w/2... a pure rotation: from v0, b = v0 + v0 × w, the kick
+        // gives the Crank–Nicolson rotation, which keeps |v|.
+        let v0 = DVec3::new(1.0, 2.0, -0.5);
+        let v1 = implicit_rotation(v0 + v0.cross(w), w);
+        assert!((v1.length() - v0.length()).abs() < 1e-14);
+    }
+}
