@@ -29,6 +29,8 @@ cases=(
   "dusty-disc|dusty-disc --set setup.n=4000 --set time.t_end=0.3 --set output.dump_every=0.15"
   "warp|warp --set setup.n=4000 --set time.t_end=20.0 --set output.dump_every=10.0"
   "disc-accreting|disc --set setup.n=4000 --set time.t_end=4.0 --set output.dump_every=2.0"
+  "planet-disc-fixed-star|planet-disc --set setup.n=4000 --set setup.star_sink=false --set time.t_end=4.0 --set output.dump_every=2.0"
+  "planet-disc-fixed-star-global|planet-disc --set setup.n=4000 --set setup.star_sink=false --set time.t_end=0.5 --set output.dump_every=0.25 --set time.timestepping=global"
   "disc-global|disc --set setup.n=4000 --set time.t_end=1.0 --set output.dump_every=0.5 --set time.timestepping=global"
 )
 status=0

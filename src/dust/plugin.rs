@@ -188,7 +188,7 @@ impl<V: Vector> Physics<V> for DustRun<V> {
         self.two_fluid()
     }
 
-    fn restore(&mut self, stored: &Particles<V>) -> Result<(), String> {
+    fn check_stored(&self, stored: &Particles<V>) -> Result<(), String> {
         if self.two_fluid() {
             let (gas, dust) = count_kinds(stored);
             if dust == 0 || gas == 0 {
@@ -198,8 +198,12 @@ impl<V: Vector> Physics<V> for DustRun<V> {
                 ));
             }
         }
-        self.initial_fractions = None;
         Ok(())
+    }
+
+    /// The stored s replaces the set-up's fractions.
+    fn restored(&mut self) {
+        self.initial_fractions = None;
     }
 
     /// The step begins with a drag update on the tree of the stored positions: the same tree as
@@ -248,15 +252,16 @@ impl<V: Vector> Physics<V> for DustRun<V> {
         }
     }
 
-    /// One-fluid: the pressure is the gas's, at ρ_g = (1 − ε) ρ.
-    fn equation_of_state(&self, run: &mut Stage<V>, centre: DVec3) -> bool {
-        if self.two_fluid() {
-            return false;
-        }
+    /// One-fluid: the pressure is the gas's, at ρ_g = (1 − ε) ρ (two-fluid dust particles are
+    /// pressureless in the ordinary EOS).
+    fn has_own_eos(&self) -> bool {
+        !self.two_fluid()
+    }
+
+    fn equation_of_state(&self, run: &mut Stage<V>, centre: DVec3) {
         crate::eos::apply(run.eos, run.particles, centre, |p, i| {
             (1.0 - p.dust_fraction(i)) * p.rho[i]
         });
-        true
     }
 
     /// The records the force pass reads, and the method's validity check (logged as a warning

@@ -77,6 +77,11 @@ impl<V: Vector> Physics<V> for ExternalRun {
         "external forces"
     }
 
+    /// A field the sinks move in.
+    fn rank(&self) -> u32 {
+        10
+    }
+
     fn attach(&mut self, _run: &mut Stage<V>) -> Result<(), String> {
         self.forces.validate(V::DIM)
     }

@@ -7,7 +7,7 @@
 //! so the hydro-only loop compiles to what it was before modules existed. One-fluid dust
 //! implements it (`dust::one_fluid::OneFluidPass`); two modules' terms combine as a pair
 //! `(A, B)`, each summed over the same neighbours. Which terms a run uses is chosen once per pass
-//! (`integrate::evaluate::force_pass`), so there is no dynamic dispatch inside the loop.
+//! (`integrate/evaluate.rs`, `forces`), so there is no dynamic dispatch inside the loop.
 
 use crate::dim::Vector;
 use crate::hydro::force::Neighbour;

@@ -144,9 +144,13 @@ impl<V: Vector> Simulation<V> {
             .iter()
             .find_map(|m| m.eos_centre(&self.eos))
             .unwrap_or(DVec3::ZERO);
-        let mut done = false;
-        self.each_module(|m, s| done = done || m.equation_of_state(s, centre));
-        if !done {
+        if self.physics.iter().any(|m| m.has_own_eos()) {
+            self.each_module(|m, s| {
+                if m.has_own_eos() {
+                    m.equation_of_state(s, centre);
+                }
+            });
+        } else {
             crate::eos::apply(&self.eos, &mut self.particles, centre, |p, i| p.rho[i]);
         }
     }

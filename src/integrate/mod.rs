@@ -226,7 +226,7 @@ impl<V: Vector> Simulation<V> {
 
     /// Adds a physics module (dust, external forces, sinks, …), before the first step. It
     /// checks itself against the run and allocates its arrays; its hooks then run in every step,
-    /// after those of the modules added before it.
+    /// in the order of the modules' ranks (see [`crate::physics`]).
     pub fn add_physics(&mut self, mut module: Box<dyn Physics<V>>) -> Result<(), String> {
         if self.initialised {
             return Err(format!(
@@ -239,6 +239,7 @@ impl<V: Vector> Simulation<V> {
         {
             return Err(Self::individual_refused(what));
         }
+        self.physics.admits(module.as_ref())?;
         let mut stage = Stage {
             particles: &mut self.particles,
             tree: &self.tree,
@@ -251,7 +252,7 @@ impl<V: Vector> Simulation<V> {
             others: self.physics.all(),
         };
         module.attach(&mut stage)?;
-        self.physics.push(module);
+        self.physics.insert(module);
         Ok(())
     }
 
@@ -476,13 +477,10 @@ impl<V: Vector> Simulation<V> {
                 state.time, state.dt_next
             ));
         }
-        let mut checked = Ok(());
-        self.physics.each_mut(|m, _| {
-            if checked.is_ok() {
-                checked = m.restore(&particles);
-            }
-        });
-        checked?;
+        for m in self.physics.iter() {
+            m.check_stored(&particles)?;
+        }
+        self.physics.each_mut(|m, _| m.restored());
         self.particles = particles;
         if self.physics.iter().any(|m| m.opens_with_tree()) {
             self.rebuild_tree();

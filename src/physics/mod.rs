@@ -3,14 +3,17 @@
 //! A module (dust, external forces, sinks; later self-gravity, cooling, MHD) is one folder under
 //! `src/` with its options, its state and a type implementing [`Physics`]. A scene adds it to the
 //! [`Simulation`](crate::integrate::Simulation) with `add_physics`; the integrators then call its
-//! hooks at fixed points of every step, in the order the modules were added. Every hook has a
-//! no-op default, so a module implements only what it does, and a run without a module pays
-//! nothing for it: no array (the module allocates its own in [`Physics::attach`]), no pass, no
-//! branch in the pair loops.
+//! hooks at fixed points of every step. Modules run in the order of their [`Physics::rank`] (the
+//! point-mass fields before the bodies that orbit in them, then the rest), so that the sums they
+//! add to are formed in the same order whatever order a scene added them in; a run holds at most
+//! one module of each type. Every hook has a no-op default, so a module implements only what it
+//! does, and a run without a module pays nothing for it: no array (the module allocates its own
+//! in [`Physics::attach`]), no pass, no branch in the pair loops.
 //!
-//! The hooks are called once per pass, not per particle (dynamic dispatch there costs
-//! nothing); what a module adds to the force pass's pair loop is static: see
-//! [`crate::hydro::terms`]. A module
+//! The step's hooks are called once per pass (dynamic dispatch there costs nothing); the field
+//! and rotation hooks once per particle and pass, and only in runs with such a module (a dynamic
+//! call per particle is a few ns beside the ~3 µs of its update). What a module adds to the force
+//! pass's pair loop is static: see [`crate::hydro::terms`]. A module
 //! that reads another's state (the sinks orbit in the central mass's field) finds it through
 //! [`Others::get`].
 //!
@@ -48,6 +51,12 @@ pub trait Physics<V: Vector>: Any + Send + Sync {
     /// The module's name in messages ("dust", "sinks").
     fn name(&self) -> &'static str;
 
+    /// Where its hooks run among the others' (lower first; equal ranks in the order added).
+    /// External fields take 10, bodies moving in them 20, the rest 50.
+    fn rank(&self) -> u32 {
+        50
+    }
+
     // ---- Set-up -------------------------------------------------------------------------
 
     /// Checks the module against the run it joins (dimension, domain, EOS, the others) and
@@ -68,12 +77,15 @@ pub trait Physics<V: Vector>: Any + Send + Sync {
         false
     }
 
-    /// Checks a stored state before a restart continues from it, and forgets what only a fresh
-    /// start needs.
-    fn restore(&mut self, stored: &Particles<V>) -> Result<(), String> {
+    /// Checks a stored state before a restart continues from it.
+    fn check_stored(&self, stored: &Particles<V>) -> Result<(), String> {
         let _ = stored;
         Ok(())
     }
+
+    /// A restart continues from a stored state (every module has checked it): forget what only
+    /// a fresh start needs.
+    fn restored(&mut self) {}
 
     /// Its first hook of a step ([`Physics::open`]) reads the tree, so a restart builds it.
     fn opens_with_tree(&self) -> bool {
@@ -116,11 +128,16 @@ pub trait Physics<V: Vector>: Any + Send + Sync {
         let _ = run;
     }
 
-    /// Computes the pressures and sound speeds itself (a mixture whose gas density is not ρ):
-    /// returns true if it did. At most one module may.
-    fn equation_of_state(&self, run: &mut Stage<V>, centre: DVec3) -> bool {
-        let _ = (run, centre);
+    /// Computes the pressures and sound speeds itself (a mixture whose gas density is not ρ).
+    /// At most one module of a run may (`add_physics` refuses a second).
+    fn has_own_eos(&self) -> bool {
         false
+    }
+
+    /// The pressures and sound speeds, for a module that [`Physics::has_own_eos`], measured from
+    /// `centre`.
+    fn equation_of_state(&self, run: &mut Stage<V>, centre: DVec3) {
+        let _ = (run, centre);
     }
 
     /// The point a locally isothermal EOS measures its distance from, if this module has it
@@ -135,7 +152,8 @@ pub trait Physics<V: Vector>: Any + Send + Sync {
         let _ = run;
     }
 
-    /// After the force pass of a global step: adds its forces to every free particle's
+    /// After a force pass over every particle (each global step; the evaluations before the
+    /// first block of individual timesteps): adds its forces to every free particle's
     /// acceleration. Returns the bound it puts on the next step.
     fn after_forces(&mut self, run: &mut Stage<V>) -> f64 {
         let _ = run;
@@ -160,7 +178,7 @@ pub trait Physics<V: Vector>: Any + Send + Sync {
     }
 
     /// The particles moved or were removed without a full force evaluation: refresh what the
-    /// module keeps of them (the gas's pull on the sinks).
+    /// module keeps of them (the gas's pull on the sinks, and the sinks' own step).
     fn gas_moved(&mut self, run: &mut Stage<V>) {
         let _ = run;
     }
@@ -280,8 +298,33 @@ impl<V: Vector> Default for Modules<V> {
 }
 
 impl<V: Vector> Modules<V> {
-    pub fn push(&mut self, module: Box<dyn Physics<V>>) {
-        self.list.push(module);
+    /// Whether `module` may join: not a second module of a type the run has, nor a second with
+    /// its own EOS.
+    pub fn admits(&self, module: &dyn Physics<V>) -> Result<(), String> {
+        let id = (module as &dyn Any).type_id();
+        if let Some(m) = self
+            .list
+            .iter()
+            .find(|m| (m.as_ref() as &dyn Any).type_id() == id)
+        {
+            return Err(format!("the run already has {}", m.name()));
+        }
+        if module.has_own_eos()
+            && let Some(m) = self.list.iter().find(|m| m.has_own_eos())
+        {
+            return Err(format!(
+                "{} and {} both set the equation of state",
+                m.name(),
+                module.name()
+            ));
+        }
+        Ok(())
+    }
+
+    /// Adds a module after those of lower or equal rank.
+    pub fn insert(&mut self, module: Box<dyn Physics<V>>) {
+        let at = self.list.partition_point(|m| m.rank() <= module.rank());
+        self.list.insert(at, module);
     }
 
     pub fn is_empty(&self) -> bool {

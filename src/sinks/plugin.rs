@@ -41,6 +41,11 @@ impl<V: Vector> Physics<V> for SinkRun {
         "sinks"
     }
 
+    /// Bodies moving in the external field.
+    fn rank(&self) -> u32 {
+        20
+    }
+
     fn attach(&mut self, run: &mut Stage<V>) -> Result<(), String> {
         self.options.validate()?;
         if run.domain.any_periodic() {

@@ -9,6 +9,7 @@ mod dusty_wave;
 mod kelvin_helmholtz;
 mod kernels;
 mod orbits;
+mod plugins;
 mod sedov;
 mod sinks;
 mod sod;
