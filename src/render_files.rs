@@ -268,7 +268,9 @@ pub fn from_snapshot(path: &Path) -> Result<FrameData, String> {
             };
             let domain = Domain::mixed(corner(&lo), corner(&hi), flags);
             let mut frame = FrameData::from_particles(&p, &domain, kernel, alpha_max, at, &all);
-            if let Some(sinks) = &header.state.sinks {
+            if let Some(r) = header.state.record("sinks") {
+                let sinks = crate::sinks::SinkRun::from_record(r)
+                    .map_err(|e| format!("{}: {e}", path.display()))?;
                 frame.set_sinks(&sinks.list);
             }
             frame

@@ -19,6 +19,7 @@ cases=(
   "dustywave 3D one-fluid, 9216 particles|run dustywave --set setup.dimension=3 --set setup.nx=64 --set time.t_end=0.02 --set dust.k_drag=[1]"
   "dustywave 3D two-fluid, 18432 particles|run dustywave --set setup.dimension=3 --set setup.nx=64 --set time.t_end=0.02 --set dust.k_drag=[1] --set dust.method=two-fluid"
   "planet-disc 20000, individual, one orbit|run planet-disc --set setup.n=20000 --set time.t_end=6.2832"
+  "warp 20000, global step, t = 10|run warp --set setup.n=20000 --set time.t_end=10 --set time.timestepping=global"
 )
 measure() { # binary, case spec -> ns per particle (step or update)
   local bin=$1 kind=$2; shift 2

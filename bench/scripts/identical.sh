@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Runs the same small scenes with two phasma binaries and compares their outputs: every dataset
-# and attribute of every snapshot (h5diff, exact: no tolerance) and every .ev file (byte for
-# byte). Used to show that a refactoring leaves results bit for bit the same.
+# and attribute of every snapshot's particles (/PartType0), sinks (/PartType3) and header (h5diff,
+# exact: no tolerance), and every .ev file (byte for byte). Used to show that a refactoring leaves
+# results bit for bit the same.
 #
 #   bench/scripts/identical.sh OLD_BINARY NEW_BINARY [WORK_DIR]
 #
@@ -47,7 +48,13 @@ for c in "${cases[@]}"; do
   for f in "$work/old/$name"/*.h5; do
     files=$((files + 1))
     g="$work/new/$name/$(basename "$f")"
-    h5diff -q "$f" "$g" >/dev/null 2>&1 || { echo "  $name: $(basename "$f") differs"; diffs=$((diffs + 1)); }
+    # The particles, the sinks and the header (the groups of the state; /Phasma holds the run's
+    # bookkeeping, whose layout may change between versions).
+    for obj in /Header /PartType0 /PartType3; do
+      h5ls "$f$obj" >/dev/null 2>&1 || continue
+      h5diff -q "$f" "$g" "$obj" "$obj" >/dev/null 2>&1 \
+        || { echo "  $name: $(basename "$f") $obj differs"; diffs=$((diffs + 1)); }
+    done
   done
   for f in "$work/old/$name"/*.ev; do
     files=$((files + 1))

@@ -232,12 +232,12 @@ impl PairTerms for OneFluidPass<'_> {
         sums: &DustSums,
         i: usize,
         me: &Neighbour<V>,
-        divv: f64,
+        divv: &[f64],
         _acc: &mut V,
         dudt: &mut f64,
     ) {
         // SAFETY: the caller owns i.
-        let heat = unsafe { sums.finish(self, i, me.rho, divv) };
+        let heat = unsafe { sums.finish(self, i, me.rho, divv[i]) };
         // Only the gas holds thermal energy: the hydro terms heat a fraction 1 − ε of the
         // particle's mass.
         *dudt = *dudt * self.work.gas_inv[i] + heat;

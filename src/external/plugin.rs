@@ -5,7 +5,7 @@
 use super::ExternalForces;
 use crate::diagnostics::Diagnostics;
 use crate::dim::{Vector, from_dvec3};
-use crate::physics::{Others, Physics, Stage};
+use crate::physics::{Others, Physics, Record, Stage, Value};
 use glam::DVec3;
 use rayon::prelude::*;
 
@@ -28,6 +28,38 @@ pub struct Accreted {
 pub struct ExternalRun {
     pub forces: ExternalForces,
     pub accreted: Accreted,
+}
+
+/// Where snapshots keep what the central mass accreted.
+pub const GROUP: &str = "Phasma/ExternalForces";
+
+impl Accreted {
+    /// Mass, momentum, angular momentum, energy, count and dust mass, as snapshots store them.
+    pub fn to_array(&self) -> [f64; 10] {
+        [
+            self.mass,
+            self.momentum.x,
+            self.momentum.y,
+            self.momentum.z,
+            self.angular_momentum.x,
+            self.angular_momentum.y,
+            self.angular_momentum.z,
+            self.energy,
+            self.count as f64,
+            self.dust_mass,
+        ]
+    }
+
+    pub fn from_array(v: &[f64]) -> Accreted {
+        Accreted {
+            mass: v[0],
+            momentum: DVec3::new(v[1], v[2], v[3]),
+            angular_momentum: DVec3::new(v[4], v[5], v[6]),
+            energy: v[7],
+            count: v[8] as u64,
+            dust_mass: v[9],
+        }
+    }
 }
 
 impl ExternalRun {
@@ -145,5 +177,23 @@ impl<V: Vector> Physics<V> for ExternalRun {
 
     fn kept_energy(&self) -> f64 {
         self.accreted.energy
+    }
+
+    fn save(&self) -> Option<Record> {
+        let mut r = Record::new("external forces", GROUP);
+        r.put(
+            "Accreted",
+            Value::Attribute(self.accreted.to_array().to_vec()),
+        );
+        Some(r)
+    }
+
+    /// A snapshot without a record accreted nothing.
+    fn load(&mut self, record: Option<&Record>) -> Result<(), String> {
+        self.accreted = match record {
+            Some(r) => Accreted::from_array(r.attribute("Accreted", 10)?),
+            None => Accreted::default(),
+        };
+        Ok(())
     }
 }

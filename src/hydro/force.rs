@@ -317,7 +317,7 @@ pub fn compute<V: Vector, K: KernelShape, T: PairTerms>(
                                 dudt = 0.0;
                             }
                             // SAFETY: this leaf owns i.
-                            unsafe { terms.finish(&sums, i, me, divv[i], &mut acc, &mut dudt) };
+                            unsafe { terms.finish(&sums, i, me, divv, &mut acc, &mut dudt) };
                             unsafe {
                                 a_out.write(i, acc);
                                 if let Some(du) = &du_out {

@@ -41,7 +41,8 @@ pub trait PairTerms: Sync {
     fn add<V: Vector>(&self, sums: &mut Self::Sums, pair: &Pair<'_, V>);
 
     /// After the neighbours: writes the module's rates of particle `i` and adds its part of the
-    /// acceleration `acc` and of du/dt `dudt`. `divv` is ∇·v of the density pass.
+    /// acceleration `acc` and of du/dt `dudt`. `divv` is ∇·v of the density pass (every
+    /// particle's: a term that needs none reads nothing).
     ///
     /// # Safety
     /// The caller owns particle `i` in this pass (no other thread writes its entries).
@@ -50,7 +51,7 @@ pub trait PairTerms: Sync {
         sums: &Self::Sums,
         i: usize,
         me: &Neighbour<V>,
-        divv: f64,
+        divv: &[f64],
         acc: &mut V,
         dudt: &mut f64,
     );
@@ -80,7 +81,7 @@ impl PairTerms for NoTerms {
         _: &(),
         _: usize,
         _: &Neighbour<V>,
-        _: f64,
+        _: &[f64],
         _: &mut V,
         _: &mut f64,
     ) {
@@ -111,7 +112,7 @@ impl<A: PairTerms, B: PairTerms> PairTerms for (A, B) {
         sums: &Self::Sums,
         i: usize,
         me: &Neighbour<V>,
-        divv: f64,
+        divv: &[f64],
         acc: &mut V,
         dudt: &mut f64,
     ) {

@@ -26,7 +26,7 @@ use crate::hydro::force::{ForceScratch, ForceStats, ForceWork};
 use crate::hydro::{DivvRate, HydroOptions, switch};
 use crate::parallel::PerThread;
 use crate::particles::{Particles, PermuteScratch};
-use crate::physics::{Modules, Physics, Stage};
+use crate::physics::{Modules, Physics, Record, Stage};
 use crate::sinks::SinkRun;
 pub use crate::timestep::{TimestepOptions, Timestepping};
 use crate::tree::Tree;
@@ -81,10 +81,15 @@ pub struct StepState {
     pub dt_next: f64,
     /// The last step's length, for the switch's d(∇·v)/dt (none before the first step).
     pub dt_switch: Option<f64>,
-    /// What the central mass has accreted so far.
-    pub accreted: Accreted,
-    /// The sinks and their integrator state.
-    pub sinks: Option<SinkRun>,
+    /// The modules' own state (the sinks, what the central mass accreted), one record each.
+    pub records: Vec<Record>,
+}
+
+impl StepState {
+    /// The record of the module named `module`, if the state has one.
+    pub fn record(&self, module: &str) -> Option<&Record> {
+        self.records.iter().find(|r| r.module == module)
+    }
 }
 
 /// A running simulation: particles, domain, physics options and the integrator's state.
@@ -391,8 +396,7 @@ impl<V: Vector> Simulation<V> {
             steps: self.steps,
             dt_next: self.dt_next,
             dt_switch: self.dt_switch,
-            accreted: self.accreted(),
-            sinks: self.sinks().cloned(),
+            records: self.physics.iter().filter_map(|m| m.save()).collect(),
         }
     }
 
@@ -449,27 +453,15 @@ impl<V: Vector> Simulation<V> {
                 "the stored state's arrays do not all hold {n} particles"
             ));
         }
-        match (&state.sinks, self.sinks()) {
-            (Some(_), None) => {
-                return Err("the stored state has sinks but the scene has none".into());
-            }
-            (None, Some(_)) => {
-                return Err("the scene has sinks, which the stored state lacks".into());
-            }
-            (Some(stored), Some(scene)) if stored.list.len() != scene.list.len() => {
-                return Err(format!(
-                    "the stored state has {} sinks but the scene {}",
-                    stored.list.len(),
-                    scene.list.len()
-                ));
-            }
-            _ => {}
-        }
-        if state.accreted != Accreted::default() && self.module::<ExternalRun>().is_none() {
-            return Err(
-                "the stored state has mass accreted by a central mass, but the scene has none"
-                    .into(),
-            );
+        if let Some(r) = state
+            .records
+            .iter()
+            .find(|r| !self.physics.iter().any(|m| m.name() == r.module))
+        {
+            return Err(format!(
+                "the stored state has {} but the scene has none",
+                r.module
+            ));
         }
         if !(state.dt_next > 0.0 && state.time.is_finite()) {
             return Err(format!(
@@ -480,6 +472,14 @@ impl<V: Vector> Simulation<V> {
         for m in self.physics.iter() {
             m.check_stored(&particles)?;
         }
+        let mut loaded = Ok(());
+        self.physics.each_mut(|m, _| {
+            if loaded.is_ok() {
+                let record = state.records.iter().find(|r| r.module == m.name());
+                loaded = m.load(record);
+            }
+        });
+        loaded?;
         self.physics.each_mut(|m, _| m.restored());
         self.particles = particles;
         if self.physics.iter().any(|m| m.opens_with_tree()) {
@@ -490,15 +490,6 @@ impl<V: Vector> Simulation<V> {
         self.steps = state.steps;
         self.dt_next = state.dt_next;
         self.dt_switch = state.dt_switch;
-        if let Some(e) = self.physics.get_mut::<ExternalRun>() {
-            e.accreted = state.accreted;
-        }
-        if let (Some(stored), Some(sinks)) = (state.sinks, self.physics.get_mut::<SinkRun>()) {
-            *sinks = SinkRun {
-                options: sinks.options,
-                ..stored
-            };
-        }
         self.initialised = true;
         self.history.clear();
         self.history.push(self.diagnostics());

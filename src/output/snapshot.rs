@@ -3,15 +3,15 @@
 //! `/PartType0` (`Coordinates`, `Velocities`, `Masses`, `SmoothingLength`, `Density`,
 //! `InternalEnergy`, `ParticleIDs`, plus our own fields), unit attributes in `/Units` as SWIFT
 //! writes them, and everything a restart needs in `/Phasma` (the scene file as TOML text, the step,
-//! the next timestep), and the sinks in `/PartType3` (SWIFT's sink group). Every array is stored in full (f64) precision, in the particles' current
+//! the next timestep, the index of the modules' records), and each physics module's own state in
+//! a group of its choosing (the sinks in `/PartType3`, SWIFT's sink group). Every array is stored in full (f64) precision, in the particles' current
 //! order, so a restart continues bit for bit. Files are written to a temporary name and renamed.
 
 use crate::boundary::Domain;
 use crate::dim::Vector;
 use crate::integrate::{Simulation, StepState};
 use crate::particles::{ParticleKind, Particles};
-use crate::sinks::{Sink, SinkOptions, SinkRun};
-use glam::DVec3;
+use crate::physics::{Record, Value};
 use hdf5::types::VarLenUnicode;
 use hdf5_metno as hdf5;
 use std::path::{Path, PathBuf};
@@ -137,8 +137,17 @@ fn write_file<V: Vector>(path: &Path, data: &SnapshotData<V>) -> Result<(), Stri
     let file = hdf5::File::create(path).map_err(e("cannot create the file"))?;
 
     let header = file.create_group("Header").map_err(e("Header"))?;
-    let sinks = h.state.sinks.as_ref().map_or(0, |s| s.list.len() as u32);
-    let counts = [n as u32, 0, 0, sinks, 0, 0];
+    // Gas in PartType0; a module's bodies stored as PartType1..5 (the sinks: 3) count there.
+    let mut counts = [n as u32, 0, 0, 0, 0, 0];
+    for r in &h.state.records {
+        let part = r
+            .group
+            .strip_prefix("PartType")
+            .and_then(|k| k.parse::<usize>().ok());
+        if let Some(k) = part.filter(|&k| (1..6).contains(&k)) {
+            counts[k] = r.items.keys().find_map(|name| r.rows(name)).unwrap_or(0) as u32;
+        }
+    }
     for name in ["NumPart_ThisFile", "NumPart_Total"] {
         header
             .new_attr::<u32>()
@@ -241,24 +250,6 @@ fn write_file<V: Vector>(path: &Path, data: &SnapshotData<V>) -> Result<(), Stri
             .and_then(|a| a.write_scalar(&value))
             .map_err(e(name))?;
     }
-    let acc = h.state.accreted;
-    let accreted = [
-        acc.mass,
-        acc.momentum.x,
-        acc.momentum.y,
-        acc.momentum.z,
-        acc.angular_momentum.x,
-        acc.angular_momentum.y,
-        acc.angular_momentum.z,
-        acc.energy,
-        acc.count as f64,
-        acc.dust_mass,
-    ];
-    ours.new_attr::<f64>()
-        .shape(accreted.len())
-        .create("Accreted")
-        .and_then(|a| a.write_raw(&accreted[..]))
-        .map_err(e("Accreted"))?;
     let integers = [
         ("Step", h.state.steps),
         ("Dimension", V::DIM as u64),
@@ -346,159 +337,158 @@ fn write_file<V: Vector>(path: &Path, data: &SnapshotData<V>) -> Result<(), Stri
             .and_then(|d| d.write_raw(&kinds[..]))
             .map_err(e("ParticleKind"))?;
     }
-    if let Some(sinks) = &h.state.sinks {
-        write_sinks(&file, sinks).map_err(e("PartType3 (sinks)"))?;
+    // The modules' records, and where they are (for the reader).
+    let index: String = h
+        .state
+        .records
+        .iter()
+        .map(|r| format!("{}\t{}\n", r.module, r.group))
+        .collect();
+    ours.new_attr::<VarLenUnicode>()
+        .create("Records")
+        .and_then(|a| a.write_scalar(&text(&index).map_err(hdf5::Error::from)?))
+        .map_err(e("Records"))?;
+    for r in &h.state.records {
+        write_record(&file, r).map_err(e(&format!("{} ({})", r.group, r.module)))?;
     }
     file.flush().map_err(e("flush"))?;
     Ok(())
 }
 
-/// The sinks in `/PartType3` (SWIFT's group for sinks): their state and the integrator's.
-fn write_sinks(file: &hdf5::File, run: &SinkRun) -> hdf5::Result<()> {
-    let g = file.create_group("PartType3")?;
-    let n = run.list.len();
-    let vectors: [(&str, Vec<DVec3>); 4] = [
-        ("Coordinates", run.list.iter().map(|s| s.x).collect()),
-        ("Velocities", run.list.iter().map(|s| s.v).collect()),
-        ("Spin", run.list.iter().map(|s| s.spin).collect()),
-        ("GasAcceleration", run.a_gas.clone()),
-    ];
-    for (name, v) in vectors {
-        let flat: Vec<f64> = v.iter().flat_map(|d| d.to_array()).collect();
-        g.new_dataset::<f64>()
-            .shape([n, 3])
-            .create(name)?
-            .write_raw(&flat[..])?;
+/// A module's record: its datasets and attributes in its group.
+fn write_record(file: &hdf5::File, r: &Record) -> hdf5::Result<()> {
+    let g = file.create_group(&r.group)?;
+    for (name, value) in &r.items {
+        match value {
+            Value::Reals { width, values } => {
+                let rows = values.len() / width.max(&1);
+                let d = if *width == 1 {
+                    g.new_dataset::<f64>().shape(rows).create(name.as_str())?
+                } else {
+                    g.new_dataset::<f64>()
+                        .shape([rows, *width])
+                        .create(name.as_str())?
+                };
+                d.write_raw(&values[..])?;
+            }
+            Value::Counts(c) => g
+                .new_dataset::<u64>()
+                .shape(c.len())
+                .create(name.as_str())?
+                .write_raw(&c[..])?,
+            Value::Attribute(v) if v.len() == 1 => g
+                .new_attr::<f64>()
+                .create(name.as_str())?
+                .write_scalar(&v[0])?,
+            Value::Attribute(v) => g
+                .new_attr::<f64>()
+                .shape(v.len())
+                .create(name.as_str())?
+                .write_raw(&v[..])?,
+            Value::Count(c) => g.new_attr::<u32>().create(name.as_str())?.write_scalar(c)?,
+        }
     }
-    type Field = fn(&Sink) -> f64;
-    let reals: [(&str, Field); 5] = [
-        ("Masses", |s| s.m),
-        ("AccretionRadius", |s| s.accretion_radius),
-        ("Softening", |s| s.softening),
-        ("AccretedMass", |s| s.accreted_mass),
-        ("AccretedDustMass", |s| s.accreted_dust_mass),
-    ];
-    for (name, f) in reals {
-        let v: Vec<f64> = run.list.iter().map(f).collect();
-        g.new_dataset::<f64>()
-            .shape(n)
-            .create(name)?
-            .write_raw(&v[..])?;
-    }
-    let counts: Vec<u64> = run.list.iter().map(|s| s.accreted_count).collect();
-    g.new_dataset::<u64>()
-        .shape(n)
-        .create("AccretedCount")?
-        .write_raw(&counts[..])?;
-    g.new_attr::<f64>()
-        .create("DissipatedEnergy")?
-        .write_scalar(&run.dissipated)?;
-    g.new_attr::<f64>()
-        .create("Timestep")?
-        .write_scalar(&run.dt)?;
-    g.new_attr::<u32>()
-        .create("Substeps")?
-        .write_scalar(&run.substeps)?;
     Ok(())
 }
 
-/// The sinks of a snapshot, if it has any (options are the scene's: the caller sets them).
-fn read_sinks(file: &hdf5::File, path: &Path) -> Result<Option<SinkRun>, String> {
-    let Ok(g) = file.group("PartType3") else {
-        return Ok(None);
-    };
-    let e = |what: &str| h5err(path, &format!("PartType3/{what}"));
-    let masses: Vec<f64> = g
-        .dataset("Masses")
-        .and_then(|d| d.read_raw())
-        .map_err(e("Masses"))?;
-    let n = masses.len();
-    let vectors = |name: &str| -> Result<Vec<DVec3>, String> {
-        let flat: Vec<f64> = g
-            .dataset(name)
-            .and_then(|d| d.read_raw())
-            .map_err(e(name))?;
-        if flat.len() != 3 * n {
-            return Err(format!(
-                "{}: PartType3/{name} has {} values for {n} sinks, expected {}",
-                path.display(),
-                flat.len(),
-                3 * n
-            ));
-        }
-        Ok(flat
-            .chunks_exact(3)
-            .map(|c| DVec3::new(c[0], c[1], c[2]))
-            .collect())
-    };
-    let reals = |name: &str| -> Result<Vec<f64>, String> {
-        let v: Vec<f64> = g
-            .dataset(name)
-            .and_then(|d| d.read_raw())
-            .map_err(e(name))?;
-        if v.len() != n {
-            return Err(format!(
-                "{}: PartType3/{name} has {} values for {n} sinks",
-                path.display(),
-                v.len()
-            ));
-        }
-        Ok(v)
-    };
-    let (x, v, spin, a_gas) = (
-        vectors("Coordinates")?,
-        vectors("Velocities")?,
-        vectors("Spin")?,
-        vectors("GasAcceleration")?,
-    );
-    let (r_acc, soft, acc_m, acc_d) = (
-        reals("AccretionRadius")?,
-        reals("Softening")?,
-        reals("AccretedMass")?,
-        reals("AccretedDustMass")?,
-    );
-    let counts: Vec<u64> = g
-        .dataset("AccretedCount")
-        .and_then(|d| d.read_raw())
-        .map_err(e("AccretedCount"))?;
-    if counts.len() != n {
-        return Err(format!(
-            "{}: PartType3/AccretedCount has {} values for {n} sinks",
-            path.display(),
-            counts.len()
-        ));
+/// Reads back a record written by [`write_record`]: every dataset and attribute of its group.
+fn read_record(
+    file: &hdf5::File,
+    path: &Path,
+    module: &str,
+    group: &str,
+) -> Result<Record, String> {
+    use hdf5::types::{FloatSize, IntSize, TypeDescriptor};
+    let e = |what: &str| h5err(path, &format!("{group}/{what}"));
+    let g = file.group(group).map_err(e("(the group)"))?;
+    let mut r = Record::new(module, group);
+    for name in g.member_names().map_err(e("(its members)"))? {
+        let d = g.dataset(&name).map_err(e(&name))?;
+        let kind = d
+            .dtype()
+            .and_then(|t| t.to_descriptor())
+            .map_err(e(&name))?;
+        let shape = d.shape();
+        let value = match (kind, shape.len()) {
+            (TypeDescriptor::Float(FloatSize::U8), 1 | 2) => Value::Reals {
+                width: if shape.len() == 2 { shape[1] } else { 1 },
+                values: d.read_raw().map_err(e(&name))?,
+            },
+            (TypeDescriptor::Unsigned(IntSize::U8), 1) => {
+                Value::Counts(d.read_raw().map_err(e(&name))?)
+            }
+            (kind, _) => {
+                return Err(format!(
+                    "{}: {group}/{name} holds {kind:?} of shape {shape:?}: not a record's dataset",
+                    path.display()
+                ));
+            }
+        };
+        r.put(&name, value);
     }
-    let list: Vec<Sink> = (0..n)
-        .map(|k| Sink {
-            m: masses[k],
-            x: x[k],
-            v: v[k],
-            accretion_radius: r_acc[k],
-            softening: soft[k],
-            spin: spin[k],
-            accreted_mass: acc_m[k],
-            accreted_dust_mass: acc_d[k],
-            accreted_count: counts[k],
-        })
-        .collect();
-    for (k, s) in list.iter().enumerate() {
-        s.validate(k + 1)
-            .map_err(|m| format!("{}: {m}", path.display()))?;
+    for name in g.attr_names().map_err(e("(its attributes)"))? {
+        let a = g.attr(&name).map_err(e(&name))?;
+        let kind = a
+            .dtype()
+            .and_then(|t| t.to_descriptor())
+            .map_err(e(&name))?;
+        let value = match kind {
+            TypeDescriptor::Float(FloatSize::U8) => {
+                Value::Attribute(a.read_raw().map_err(e(&name))?)
+            }
+            TypeDescriptor::Unsigned(IntSize::U4) => {
+                Value::Count(a.read_scalar().map_err(e(&name))?)
+            }
+            kind => {
+                return Err(format!(
+                    "{}: attribute {group}/{name} holds {kind:?}: not a record's",
+                    path.display()
+                ));
+            }
+        };
+        r.put(&name, value);
     }
-    let attr = |name: &str| -> Result<f64, String> {
-        g.attr(name)
-            .and_then(|a| a.read_scalar::<f64>())
-            .map_err(e(name))
-    };
-    let mut run = SinkRun::new(list, SinkOptions::default());
-    run.a_gas = a_gas;
-    run.dissipated = attr("DissipatedEnergy")?;
-    run.dt = attr("Timestep")?;
-    run.substeps = g
-        .attr("Substeps")
-        .and_then(|a| a.read_scalar::<u32>())
-        .map_err(e("Substeps"))?;
-    Ok(Some(run))
+    Ok(r)
+}
+
+/// The modules' records of a snapshot. Snapshots written before records existed hold the sinks
+/// in `/PartType3` and what the central mass accreted in the attribute `/Phasma/Accreted`.
+fn read_records(file: &hdf5::File, ours: &hdf5::Group, path: &Path) -> Result<Vec<Record>, String> {
+    if let Ok(a) = ours.attr("Records") {
+        let index = a
+            .read_scalar::<VarLenUnicode>()
+            .map_err(h5err(path, "attribute /Phasma/Records"))?;
+        return index
+            .as_str()
+            .lines()
+            .map(|line| {
+                let (module, group) = line.split_once('\t').ok_or_else(|| {
+                    format!("{}: /Phasma/Records has the line {line:?}", path.display())
+                })?;
+                read_record(file, path, module, group)
+            })
+            .collect();
+    }
+    let mut records = Vec::new();
+    if file.link_exists(crate::sinks::plugin::GROUP) {
+        records.push(read_record(
+            file,
+            path,
+            "sinks",
+            crate::sinks::plugin::GROUP,
+        )?);
+    }
+    if let Ok(a) = ours.attr("Accreted") {
+        let v: Vec<f64> = a
+            .read_raw()
+            .map_err(h5err(path, "attribute /Phasma/Accreted"))?;
+        if v.iter().any(|&x| x != 0.0) {
+            let mut r = Record::new("external forces", crate::external::plugin::GROUP);
+            r.put("Accreted", Value::Attribute(v));
+            records.push(r);
+        }
+    }
+    Ok(records)
 }
 
 /// The per-particle reals and their dataset names (absent optional arrays are `None`).
@@ -546,29 +536,6 @@ pub fn read_header(path: &Path) -> Result<SnapshotHeader, String> {
             .map_err(e(&format!("attribute /Phasma/{name}")))
     };
     let dt_switch = real("DtSwitch")?;
-    // Mass, momentum, angular momentum, energy, count and dust mass accreted by a central mass
-    // (absent in older snapshots: none).
-    let accreted = match ours.attr("Accreted") {
-        Ok(a) => {
-            let v: Vec<f64> = a.read_raw().map_err(e("attribute /Phasma/Accreted"))?;
-            if v.len() != 10 {
-                return Err(format!(
-                    "{}: /Phasma/Accreted has {} values, expected 10",
-                    path.display(),
-                    v.len()
-                ));
-            }
-            crate::external::Accreted {
-                mass: v[0],
-                momentum: glam::DVec3::new(v[1], v[2], v[3]),
-                angular_momentum: glam::DVec3::new(v[4], v[5], v[6]),
-                energy: v[7],
-                count: v[8] as u64,
-                dust_mass: v[9],
-            }
-        }
-        Err(_) => crate::external::Accreted::default(),
-    };
     Ok(SnapshotHeader {
         dimension: int("Dimension")? as usize,
         time: real("Time")?,
@@ -581,8 +548,7 @@ pub fn read_header(path: &Path) -> Result<SnapshotHeader, String> {
             } else {
                 Some(dt_switch)
             },
-            accreted,
-            sinks: read_sinks(&file, path)?,
+            records: read_records(&file, &ours, path)?,
         },
         scene_name: text("Scene")?,
         run_name: text("RunName")?,

@@ -228,6 +228,21 @@ pub trait Physics<V: Vector>: Any + Send + Sync {
         DVec3::ZERO
     }
 
+    // ---- Snapshots and restarts ---------------------------------------------------------
+
+    /// Its state beyond the particle arrays (the sinks, what the central mass accreted), for a
+    /// snapshot: what a restart needs to continue bit for bit, and what readers may want.
+    fn save(&self) -> Option<Record> {
+        None
+    }
+
+    /// Takes its state back from a stored snapshot's record (`None`: the snapshot has none for
+    /// it), for a restart.
+    fn load(&mut self, record: Option<&Record>) -> Result<(), String> {
+        let _ = record;
+        Ok(())
+    }
+
     // ---- Diagnostics --------------------------------------------------------------------
 
     /// Adds what the module holds beyond the particles (the sinks' mass and momenta, what the
@@ -240,6 +255,128 @@ pub trait Physics<V: Vector>: Any + Send + Sync {
     /// mergers).
     fn kept_energy(&self) -> f64 {
         0.0
+    }
+}
+
+/// A module's state as a snapshot stores it: datasets and attributes in one HDF5 group of the
+/// module's choosing ("PartType3", SWIFT's group for sinks). The snapshot writes and reads a
+/// record without knowing the module; the module builds it and reads it back.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Record {
+    /// The module's name ([`Physics::name`]).
+    pub module: String,
+    /// The HDF5 group, from the file's root.
+    pub group: String,
+    pub items: std::collections::BTreeMap<String, Value>,
+}
+
+/// One item of a [`Record`].
+#[derive(Clone, Debug, PartialEq)]
+pub enum Value {
+    /// A dataset of rows of `width` reals (`width` 1: one column).
+    Reals { width: usize, values: Vec<f64> },
+    /// A dataset of counts.
+    Counts(Vec<u64>),
+    /// An attribute of reals (one value: a scalar).
+    Attribute(Vec<f64>),
+    /// An attribute holding one count.
+    Count(u32),
+}
+
+impl Record {
+    pub fn new(module: &str, group: &str) -> Self {
+        Record {
+            module: module.into(),
+            group: group.into(),
+            items: Default::default(),
+        }
+    }
+
+    pub fn put(&mut self, name: &str, value: Value) {
+        self.items.insert(name.into(), value);
+    }
+
+    /// Rows of vectors, embedded in 3D.
+    pub fn put_vectors(&mut self, name: &str, v: impl Iterator<Item = DVec3>) {
+        let values = v.flat_map(|d| d.to_array()).collect();
+        self.put(name, Value::Reals { width: 3, values });
+    }
+
+    /// One real per row.
+    pub fn put_reals(&mut self, name: &str, values: impl Iterator<Item = f64>) {
+        let values = values.collect();
+        self.put(name, Value::Reals { width: 1, values });
+    }
+
+    fn missing(&self, name: &str, what: &str) -> String {
+        format!("{}/{name}: missing or not {what}", self.group)
+    }
+
+    /// The dataset `name` of `rows` rows of `width` reals.
+    pub fn reals(&self, name: &str, width: usize, rows: usize) -> Result<&[f64], String> {
+        match self.items.get(name) {
+            Some(Value::Reals { width: w, values }) if *w == width => {
+                if values.len() == rows * width {
+                    Ok(values)
+                } else {
+                    Err(format!(
+                        "{}/{name} has {} rows, expected {rows}",
+                        self.group,
+                        values.len() / width
+                    ))
+                }
+            }
+            _ => Err(self.missing(name, &format!("rows of {width} reals"))),
+        }
+    }
+
+    /// The dataset `name` of `rows` vectors.
+    pub fn vectors(&self, name: &str, rows: usize) -> Result<Vec<DVec3>, String> {
+        Ok(self
+            .reals(name, 3, rows)?
+            .chunks_exact(3)
+            .map(|c| DVec3::new(c[0], c[1], c[2]))
+            .collect())
+    }
+
+    /// Rows of the first dataset of reals (the bodies a record describes).
+    pub fn rows(&self, name: &str) -> Option<usize> {
+        match self.items.get(name) {
+            Some(Value::Reals { width, values }) => Some(values.len() / width),
+            _ => None,
+        }
+    }
+
+    pub fn counts(&self, name: &str, rows: usize) -> Result<&[u64], String> {
+        match self.items.get(name) {
+            Some(Value::Counts(c)) if c.len() == rows => Ok(c),
+            Some(Value::Counts(c)) => Err(format!(
+                "{}/{name} has {} values, expected {rows}",
+                self.group,
+                c.len()
+            )),
+            _ => Err(self.missing(name, "counts")),
+        }
+    }
+
+    /// The attribute `name` of `len` reals.
+    pub fn attribute(&self, name: &str, len: usize) -> Result<&[f64], String> {
+        match self.items.get(name) {
+            Some(Value::Attribute(v)) if v.len() == len => Ok(v),
+            Some(Value::Attribute(v)) => Err(format!(
+                "{}/{name} has {} values, expected {len}",
+                self.group,
+                v.len()
+            )),
+            _ => Err(self.missing(name, "an attribute of reals")),
+        }
+    }
+
+    pub fn count(&self, name: &str) -> Result<u32, String> {
+        match self.items.get(name) {
+            Some(Value::Count(c)) => Ok(*c),
+            _ => Err(self.missing(name, "a count")),
+        }
     }
 }
 

@@ -2,13 +2,16 @@
 //! forces, their pull on the gas and the gas's on them, the step they allow, and their share of
 //! the totals.
 
-use super::SinkRun;
+use super::{Sink, SinkOptions, SinkRun};
 use crate::diagnostics::Diagnostics;
 use crate::dim::Vector;
 use crate::eos::Eos;
 use crate::external::{ExternalForces, ExternalRun};
-use crate::physics::{Others, Physics, Stage};
+use crate::physics::{Others, Physics, Record, Stage, Value};
 use glam::DVec3;
+
+/// Where snapshots keep the sinks: SWIFT's group for them.
+pub const GROUP: &str = "PartType3";
 
 impl SinkRun {
     /// Merges the particles that fell into a sink, keeping the energy the mergers dissipate.
@@ -28,6 +31,74 @@ impl SinkRun {
         run.particles.retain(&keep);
         self.dissipated += before - self.energy(run.particles, external, half);
         true
+    }
+}
+
+impl SinkRun {
+    /// The sinks and their integrator state as a snapshot stores them (`/PartType3`).
+    pub fn record(&self) -> Record {
+        let mut r = Record::new("sinks", GROUP);
+        let s = &self.list;
+        r.put_vectors("Coordinates", s.iter().map(|s| s.x));
+        r.put_vectors("Velocities", s.iter().map(|s| s.v));
+        r.put_vectors("Spin", s.iter().map(|s| s.spin));
+        r.put_vectors("GasAcceleration", self.a_gas.iter().copied());
+        r.put_reals("Masses", s.iter().map(|s| s.m));
+        r.put_reals("AccretionRadius", s.iter().map(|s| s.accretion_radius));
+        r.put_reals("Softening", s.iter().map(|s| s.softening));
+        r.put_reals("AccretedMass", s.iter().map(|s| s.accreted_mass));
+        r.put_reals("AccretedDustMass", s.iter().map(|s| s.accreted_dust_mass));
+        r.put(
+            "AccretedCount",
+            Value::Counts(s.iter().map(|s| s.accreted_count).collect()),
+        );
+        r.put("DissipatedEnergy", Value::Attribute(vec![self.dissipated]));
+        r.put("Timestep", Value::Attribute(vec![self.dt]));
+        r.put("Substeps", Value::Count(self.substeps));
+        r
+    }
+
+    /// The sinks of a stored record (options are the scene's: the caller sets them).
+    pub fn from_record(r: &Record) -> Result<SinkRun, String> {
+        let n = r
+            .rows("Masses")
+            .ok_or_else(|| format!("{GROUP}/Masses is missing"))?;
+        let (x, v, spin) = (
+            r.vectors("Coordinates", n)?,
+            r.vectors("Velocities", n)?,
+            r.vectors("Spin", n)?,
+        );
+        let reals = |name| r.reals(name, 1, n);
+        let (m, r_acc, soft, acc_m, acc_d) = (
+            reals("Masses")?,
+            reals("AccretionRadius")?,
+            reals("Softening")?,
+            reals("AccretedMass")?,
+            reals("AccretedDustMass")?,
+        );
+        let counts = r.counts("AccretedCount", n)?;
+        let list: Vec<Sink> = (0..n)
+            .map(|k| Sink {
+                m: m[k],
+                x: x[k],
+                v: v[k],
+                accretion_radius: r_acc[k],
+                softening: soft[k],
+                spin: spin[k],
+                accreted_mass: acc_m[k],
+                accreted_dust_mass: acc_d[k],
+                accreted_count: counts[k],
+            })
+            .collect();
+        for (k, s) in list.iter().enumerate() {
+            s.validate(k + 1)?;
+        }
+        let mut run = SinkRun::new(list, SinkOptions::default());
+        run.a_gas = r.vectors("GasAcceleration", n)?;
+        run.dissipated = r.attribute("DissipatedEnergy", 1)?[0];
+        run.dt = r.attribute("Timestep", 1)?[0];
+        run.substeps = r.count("Substeps")?;
+        Ok(run)
     }
 }
 
@@ -163,5 +234,27 @@ impl<V: Vector> Physics<V> for SinkRun {
     /// The energy the mergers dissipated.
     fn kept_energy(&self) -> f64 {
         self.dissipated
+    }
+
+    fn save(&self) -> Option<Record> {
+        Some(self.record())
+    }
+
+    fn load(&mut self, record: Option<&Record>) -> Result<(), String> {
+        let stored = SinkRun::from_record(
+            record.ok_or("the scene has sinks, which the stored state lacks")?,
+        )?;
+        if stored.list.len() != self.list.len() {
+            return Err(format!(
+                "the stored state has {} sinks but the scene {}",
+                stored.list.len(),
+                self.list.len()
+            ));
+        }
+        *self = SinkRun {
+            options: self.options,
+            ..stored
+        };
+        Ok(())
     }
 }

@@ -14,6 +14,10 @@ use phasma_render::Kernel;
 /// A ring of gas around a central mass, a planet sink outside it: the gas feels its pressure,
 /// the mass and the planet, so each particle's acceleration is a sum of three parts.
 fn ring(external_first: bool) -> Simulation<DVec3> {
+    ring_with(external_first, true)
+}
+
+fn ring_with(external_first: bool, planet: bool) -> Simulation<DVec3> {
     let n = 96;
     let x: Vec<DVec3> = (0..n)
         .map(|i| {
@@ -40,6 +44,7 @@ fn ring(external_first: bool) -> Simulation<DVec3> {
             ..ExternalForces::default()
         }))
     };
+    let with_planet = planet;
     let planet = || {
         let a: f64 = 2.0;
         let sink = Sink::new(
@@ -51,7 +56,9 @@ fn ring(external_first: bool) -> Simulation<DVec3> {
         );
         Box::new(SinkRun::new(vec![sink], SinkOptions::default()))
     };
-    if external_first {
+    if !with_planet {
+        sim.add_physics(star()).unwrap();
+    } else if external_first {
         sim.add_physics(star()).unwrap();
         sim.add_physics(planet()).unwrap();
     } else {
@@ -69,11 +76,13 @@ fn modules_run_in_rank_order_whatever_order_a_scene_adds_them_in() {
         b.step(f64::INFINITY);
     }
     assert!(a.steps == 40 && a.time > 0.0);
-    let (pa, pb) = (&a.particles, &b.particles);
-    let differ = (0..pa.len())
-        .filter(|&i| pa.x[i] != pb.x[i] || pa.v[i] != pb.v[i])
-        .count();
-    assert_eq!(differ, 0, "{differ} of {} particles differ", pa.len());
+    let differ = differing(&a, &b);
+    assert_eq!(
+        differ,
+        0,
+        "{differ} of {} particles differ",
+        a.particles.len()
+    );
     assert_eq!(a.sinks().unwrap().list, b.sinks().unwrap().list);
     assert_eq!(a.history, b.history);
 }
@@ -94,4 +103,49 @@ fn a_second_module_of_a_type_is_refused_naming_it() {
         )))
         .unwrap_err();
     assert!(err.contains("before the first step"), "{err}");
+}
+
+/// Particles whose positions or velocities differ between two runs.
+fn differing(a: &Simulation<DVec3>, b: &Simulation<DVec3>) -> usize {
+    let (pa, pb) = (&a.particles, &b.particles);
+    (0..pa.len())
+        .filter(|&i| pa.x[i] != pb.x[i] || pa.v[i] != pb.v[i])
+        .count()
+}
+
+#[test]
+fn each_module_restores_its_own_record_and_a_restart_refuses_records_that_do_not_match() {
+    let mut a = ring(true);
+    for _ in 0..5 {
+        a.step(f64::INFINITY);
+    }
+    let state = a.step_state();
+    let (sinks, star) = (state.record("sinks"), state.record("external forces"));
+    assert!(sinks.is_some_and(|r| r.group == "PartType3") && star.is_some());
+    // A scene without the planet cannot take the stored sinks; a stored state without the
+    // sinks' record cannot restart a scene with them.
+    let err = ring_with(true, false)
+        .restore(a.particles.clone(), state.clone())
+        .unwrap_err();
+    assert!(
+        err.contains("the stored state has sinks but the scene has none"),
+        "{err}"
+    );
+    let mut bare = state.clone();
+    bare.records.retain(|r| r.module != "sinks");
+    let err = ring(true).restore(a.particles.clone(), bare).unwrap_err();
+    assert!(
+        err.contains("the scene has sinks, which the stored state lacks"),
+        "{err}"
+    );
+    // With both, the restarted run goes on exactly as the original (added in the other order).
+    let mut b = ring(false);
+    b.restore(a.particles.clone(), state).unwrap();
+    assert_eq!(b.sinks().unwrap(), a.sinks().unwrap());
+    for _ in 0..5 {
+        a.step(f64::INFINITY);
+        b.step(f64::INFINITY);
+    }
+    assert_eq!(differing(&a, &b), 0);
+    assert_eq!(a.sinks().unwrap().list, b.sinks().unwrap().list);
 }

@@ -232,6 +232,30 @@ fn a_restart_with_dust_reaches_the_same_state_as_an_uninterrupted_run() {
 }
 
 #[test]
+fn a_restart_with_a_central_mass_keeps_what_it_has_accreted() {
+    // The fixed star accretes the inner edge: what it took (its record in
+    // /Phasma/ExternalForces) comes back, and the run goes on to the same state.
+    restart_matches(
+        "restart-disc",
+        "disc",
+        &[
+            "setup.n=1500",
+            "time.t_end=2.0",
+            "output.dump_every=0.5",
+            "output.render_every=0.5",
+            "output.movie=false",
+        ],
+        2,
+    );
+    let dir =
+        std::path::PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("pipeline/restart-disc-full");
+    let header = snapshot::read_header(&dir.join("disc_00002.h5")).unwrap();
+    let accreted = header.state.record("external forces").expect("a record");
+    let count = accreted.attribute("Accreted", 10).unwrap()[8];
+    assert!(count > 0.0, "the star accreted nothing by t = 1 ({count})");
+}
+
+#[test]
 fn a_restart_with_sinks_reaches_the_same_state_as_an_uninterrupted_run() {
     // The star and the planet are sinks: their state (and the gas's pull on them) comes back
     // from /PartType3, and the star accretes the inner edge. The scene's individual timesteps,
