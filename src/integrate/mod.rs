@@ -26,7 +26,7 @@ use crate::hydro::force::{ForceScratch, ForceStats, ForceWork};
 use crate::hydro::{DivvRate, HydroOptions, switch};
 use crate::parallel::PerThread;
 use crate::particles::{Particles, PermuteScratch};
-use crate::physics::{Modules, Physics, Record, Stage};
+use crate::physics::{Modules, Others, Physics, Record, Stage};
 use crate::sinks::SinkRun;
 pub use crate::timestep::{TimestepOptions, Timestepping};
 use crate::tree::Tree;
@@ -245,7 +245,18 @@ impl<V: Vector> Simulation<V> {
             return Err(Self::individual_refused(what));
         }
         self.physics.admits(module.as_ref())?;
-        let mut stage = Stage {
+        let modules = std::mem::take(&mut self.physics);
+        let attached = module.attach(&mut self.stage(modules.all()));
+        self.physics = modules;
+        attached?;
+        self.physics.insert(module);
+        Ok(())
+    }
+
+    /// The run as a module's hook sees it, beside the `others` (which the caller has taken out
+    /// of the run).
+    fn stage<'a>(&'a mut self, others: Others<'a, V>) -> Stage<'a, V> {
+        Stage {
             particles: &mut self.particles,
             tree: &self.tree,
             domain: &self.domain,
@@ -254,11 +265,8 @@ impl<V: Vector> Simulation<V> {
             time: self.time,
             dt_next: &mut self.dt_next,
             initialised: self.initialised,
-            others: self.physics.all(),
-        };
-        module.attach(&mut stage)?;
-        self.physics.insert(module);
-        Ok(())
+            others,
+        }
     }
 
     /// The run's module of type `T`, if the scene added one.
@@ -277,20 +285,7 @@ impl<V: Vector> Simulation<V> {
             return;
         }
         let mut modules = std::mem::take(&mut self.physics);
-        modules.each_mut(|m, others| {
-            let mut stage = Stage {
-                particles: &mut self.particles,
-                tree: &self.tree,
-                domain: &self.domain,
-                hydro: &self.hydro,
-                eos: &self.eos,
-                time: self.time,
-                dt_next: &mut self.dt_next,
-                initialised: self.initialised,
-                others,
-            };
-            f(m, &mut stage);
-        });
+        modules.each_mut(|m, others| f(m, &mut self.stage(others)));
         self.physics = modules;
     }
 
