@@ -274,11 +274,6 @@ impl<V: Vector> Simulation<V> {
         self.physics.get::<T>()
     }
 
-    /// The run's physics modules.
-    pub fn physics(&self) -> &Modules<V> {
-        &self.physics
-    }
-
     /// Calls `f` on every module with the run as a [`Stage`], in the modules' order.
     fn each_module(&mut self, mut f: impl FnMut(&mut dyn Physics<V>, &mut Stage<'_, V>)) {
         if self.physics.is_empty() {

@@ -532,11 +532,6 @@ impl<V: Vector> Modules<V> {
             .fold(f64::INFINITY, f64::min)
     }
 
-    /// The summed potential per unit mass at `x`.
-    pub fn potential_at(&self, x: DVec3) -> f64 {
-        self.all().potential_at(x)
-    }
-
     /// Whether any module adds a rotation v × Ω.
     pub fn any_precession(&self) -> bool {
         self.iter().any(|m| m.precesses())
