@@ -8,7 +8,7 @@ use crate::dim::Vector;
 use crate::particles::Particles;
 use glam::DVec3;
 
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[derive(Clone, Debug, Default, PartialEq)]
 pub struct Diagnostics {
     pub time: f64,
     pub step: u64,
@@ -33,6 +33,16 @@ pub struct Diagnostics {
     pub mean_h_iterations: f64,
     /// Mean neighbours inside R·h in the last density pass.
     pub mean_neighbours: f64,
+    /// The physics modules' own columns, after the fixed ones (each module pushes its own in
+    /// its `diagnostics` hook, the same names at every step).
+    pub columns: Vec<Column>,
+}
+
+/// One column a physics module adds to the time series.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Column {
+    pub name: &'static str,
+    pub value: f64,
 }
 
 impl Diagnostics {
@@ -71,11 +81,29 @@ impl Diagnostics {
         }
     }
 
-    /// Column names for [`Diagnostics::row`].
+    /// Names of the fixed columns of [`Diagnostics::row`].
     pub const HEADER: &'static str = "time step dt mass ekin etherm etot px py pz lx ly lz alpha_max h_iter neighbours dust_mass epot";
+
+    /// Names of every column of [`Diagnostics::row`]: the fixed ones, then the modules'.
+    pub fn header(&self) -> String {
+        let mut h = Self::HEADER.to_string();
+        for c in &self.columns {
+            h.push(' ');
+            h.push_str(c.name);
+        }
+        h
+    }
 
     /// One whitespace-separated row of the time series.
     pub fn row(&self) -> String {
+        let mut row = self.fixed_row();
+        for c in &self.columns {
+            row.push_str(&format!(" {:.12e}", c.value));
+        }
+        row
+    }
+
+    fn fixed_row(&self) -> String {
         format!(
             "{:.10e} {} {:.6e} {:.12e} {:.12e} {:.12e} {:.12e} {:.6e} {:.6e} {:.6e} {:.6e} {:.6e} {:.6e} {:.4} {:.3} {:.2} {:.12e} {:.12e}",
             self.time,

@@ -18,6 +18,18 @@ pub trait Options {
     fn visit(&mut self, v: &mut Visitor);
 }
 
+/// A physics module's own section of a scene file, `[name]`: the module reads and writes its
+/// keys (with their ranges and comments), and a scene lists the sections of the modules it uses
+/// (`Scene::sections`), so a new module's options need no edit of the scene-file code.
+pub trait Section: Send + Sync {
+    /// The section's name: `[name]`.
+    fn name(&self) -> &'static str;
+    /// Its one-line comment in a written scene file.
+    fn doc(&self) -> &'static str;
+    /// Visits its keys (the section is already open).
+    fn visit(&mut self, v: &mut Visitor);
+}
+
 /// Everything wrong with a scene file, one line per fault.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct OptionsError(pub Vec<String>);

@@ -115,13 +115,12 @@ pub struct Particles<V: Vector> {
     pub dt_next: Option<Vec<f64>>,
     /// Particle kind: only when a scene mixes kinds (absent means all gas).
     pub kind: Option<Vec<ParticleKind>>,
-    /// One-fluid dust: s_k = √(ε_k ρ) of every grain species, particle-major (species k of
-    /// particle i at i · dust_species + k).
-    pub dust_s: Option<Vec<f64>>,
-    /// ds_k/dt, laid out like `dust_s`.
-    pub dust_ds: Option<Vec<f64>>,
-    /// Grain species in `dust_s` (0 without one-fluid dust).
-    pub dust_species: usize,
+    /// The arrays physics modules own (registered when they attach): reordered with the rest,
+    /// written to snapshots and read back by name, and shown by renders by name.
+    pub arrays: ModuleArrays,
+    /// One-fluid dust's s_k = √(ε_k ρ), among `arrays`: the core needs it for the gas's share
+    /// 1 − ε of a particle's mass (thermal energy, pressure, what a sink accretes).
+    pub dust: Option<ArrayId>,
     /// Index of the particle at set-up, kept through the tree reordering.
     pub id: Vec<u32>,
 }
@@ -188,9 +187,8 @@ impl<V: Vector> Particles<V> {
             divv_rate: None,
             dt_next: None,
             kind: None,
-            dust_s: None,
-            dust_ds: None,
-            dust_species: 0,
+            arrays: ModuleArrays::default(),
+            dust: None,
             id: (0..n as u32).collect(),
         }
     }
@@ -233,11 +231,20 @@ impl<V: Vector> Particles<V> {
     /// particle's gas is a fraction 1 − ε of its mass, and only the gas holds thermal energy.
     #[inline(always)]
     pub fn dust_fraction(&self, i: usize) -> f64 {
-        let ns = self.dust_species;
-        match &self.dust_s {
-            Some(s) => dust_fraction_of(&s[i * ns..(i + 1) * ns], self.rho[i]),
+        match self.dust {
+            Some(id) => dust_fraction_of(self.arrays.row(id, i), self.rho[i]),
             None => 0.0,
         }
+    }
+
+    /// Grain species of one-fluid dust (0 without it).
+    pub fn dust_species(&self) -> usize {
+        self.dust.map_or(0, |id| self.arrays.width(id))
+    }
+
+    /// One-fluid dust's s_k, particle-major (species k of particle i at i · species + k).
+    pub fn dust_s(&self) -> Option<&[f64]> {
+        self.dust.map(|id| self.arrays.get(id))
     }
 
     /// Reorders every array, present or optional, so that `new[i] = old[order[i]]`.
@@ -287,8 +294,8 @@ impl<V: Vector> Particles<V> {
         {
             gather(arr, order, &mut s.reals);
         }
-        for arr in [&mut self.dust_s, &mut self.dust_ds].into_iter().flatten() {
-            gather_strided(arr, order, self.dust_species, &mut s.reals);
+        for arr in &mut self.arrays.list {
+            gather_strided(&mut arr.values, order, arr.width, &mut s.reals);
         }
         if let Some(k) = self.kind.as_mut() {
             gather(k, order, &mut s.kinds);
@@ -331,13 +338,152 @@ impl<V: Vector> Particles<V> {
         {
             count(arr.len(), 8);
         }
-        for arr in [&self.dust_s, &self.dust_ds].into_iter().flatten() {
-            count(arr.len(), 8);
+        for arr in &self.arrays.list {
+            count(arr.values.len(), 8);
         }
         if let Some(k) = &self.kind {
             count(k.len(), 1);
         }
         count(self.id.len(), 4);
         bytes / n
+    }
+}
+
+/// One array a physics module owns: `width` reals per particle, particle-major.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ModuleArray {
+    /// Its name in snapshots (`/PartType0/NAME`) and renders.
+    pub name: String,
+    pub width: usize,
+    pub values: Vec<f64>,
+}
+
+/// Where a module's array is among [`ModuleArrays`]: fixed once registered.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct ArrayId(usize);
+
+/// The registry of the modules' per-particle arrays: only the physics a run enables allocates
+/// any, and the core reorders, stores and restores them without knowing what they mean.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct ModuleArrays {
+    list: Vec<ModuleArray>,
+}
+
+impl ModuleArrays {
+    /// Registers `name` with `width` zeros per particle for `n` particles. Names are unique: a
+    /// second registration of one is an error (two modules would share state by accident).
+    pub fn add(&mut self, name: &str, width: usize, n: usize) -> Result<ArrayId, String> {
+        if self.find(name).is_some() {
+            return Err(format!("two physics modules register the array {name}"));
+        }
+        if width == 0 {
+            return Err(format!(
+                "the array {name} needs at least one value per particle"
+            ));
+        }
+        self.list.push(ModuleArray {
+            name: name.to_string(),
+            width,
+            values: vec![0.0; n * width],
+        });
+        Ok(ArrayId(self.list.len() - 1))
+    }
+
+    /// Adds an array read back from storage (a snapshot), whole.
+    pub fn push(&mut self, array: ModuleArray) -> ArrayId {
+        self.list.push(array);
+        ArrayId(self.list.len() - 1)
+    }
+
+    pub fn find(&self, name: &str) -> Option<ArrayId> {
+        self.list.iter().position(|a| a.name == name).map(ArrayId)
+    }
+
+    #[inline(always)]
+    pub fn get(&self, id: ArrayId) -> &[f64] {
+        &self.list[id.0].values
+    }
+
+    #[inline(always)]
+    pub fn get_mut(&mut self, id: ArrayId) -> &mut [f64] {
+        &mut self.list[id.0].values
+    }
+
+    /// Two different arrays, the first mutable.
+    pub fn get_mut_and(&mut self, id: ArrayId, other: ArrayId) -> (&mut [f64], &[f64]) {
+        assert_ne!(id, other, "an array cannot be lent twice");
+        if id.0 < other.0 {
+            let (a, b) = self.list.split_at_mut(other.0);
+            (&mut a[id.0].values, &b[0].values)
+        } else {
+            let (a, b) = self.list.split_at_mut(id.0);
+            (&mut b[0].values, &a[other.0].values)
+        }
+    }
+
+    /// The `width` values of particle `i`.
+    #[inline(always)]
+    pub fn row(&self, id: ArrayId, i: usize) -> &[f64] {
+        let a = &self.list[id.0];
+        &a.values[i * a.width..(i + 1) * a.width]
+    }
+
+    pub fn width(&self, id: ArrayId) -> usize {
+        self.list[id.0].width
+    }
+
+    /// Lends an array's values out (to be written while the particles are read elsewhere);
+    /// [`ModuleArrays::put_back`] returns them.
+    pub fn take(&mut self, id: ArrayId) -> Vec<f64> {
+        std::mem::take(&mut self.list[id.0].values)
+    }
+
+    pub fn put_back(&mut self, id: ArrayId, values: Vec<f64>) {
+        self.list[id.0].values = values;
+    }
+
+    pub fn iter(&self) -> impl Iterator<Item = &ModuleArray> {
+        self.list.iter()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.list.is_empty()
+    }
+
+    /// `stored`'s arrays in this registry's order (so that its ids stay valid), checked to be the
+    /// same set with the same widths and `n` particles each.
+    pub fn matched(&self, stored: ModuleArrays, n: usize) -> Result<ModuleArrays, String> {
+        let mut stored = stored.list;
+        if let Some(extra) = stored.iter().find(|s| self.find(&s.name).is_none()) {
+            return Err(format!(
+                "the stored state has the array {} but the scene's physics do not use it",
+                extra.name
+            ));
+        }
+        let mut list = Vec::with_capacity(self.list.len());
+        for want in &self.list {
+            let k = stored
+                .iter()
+                .position(|s| s.name == want.name)
+                .ok_or_else(|| {
+                    format!(
+                        "the scene's physics need the array {}, which the stored state lacks",
+                        want.name
+                    )
+                })?;
+            let have = stored.swap_remove(k);
+            if have.width != want.width || have.values.len() != n * have.width {
+                return Err(format!(
+                    "the stored array {} has {} values per particle ({} in all for {n} \
+                     particles); the scene's physics use {}",
+                    have.name,
+                    have.width,
+                    have.values.len(),
+                    want.width
+                ));
+            }
+            list.push(have);
+        }
+        Ok(ModuleArrays { list })
     }
 }

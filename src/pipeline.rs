@@ -15,7 +15,7 @@ use crate::output::movie::{self, Movie};
 use crate::output::recording::Recording;
 use crate::output::render_spec::{Quantity, RenderKind};
 use crate::output::snapshot::{self, SnapshotData};
-use crate::output::timeseries::{EvFile, SinkEvFiles};
+use crate::output::timeseries::{EvFile, ModuleSeries};
 use crate::scene_file::SceneFile;
 use crate::scenes::{AnySimulation, ExactProfile, Scene};
 use crate::with_simulation;
@@ -403,6 +403,7 @@ fn drive<V: Vector>(sim: &mut Simulation<V>, ctx: &Context) -> Result<Driven, St
     let t_end = cfg.scene.t_end();
     let name = &cfg.name;
     let quantities: Vec<Quantity> = cfg.renders.iter().map(|r| r.quantity).collect();
+    frames::check_arrays(&cfg.renders, &sim.particles)?;
     let restarted = ctx.restart.is_some();
     let (mut dump_index, mut frame_index) = match ctx.restart {
         Some((d, f)) => (d + 1, f),
@@ -413,15 +414,13 @@ fn drive<V: Vector>(sim: &mut Simulation<V>, ctx: &Context) -> Result<Driven, St
         // Rows after the snapshot (a later part of the old run) give way to the new ones.
         crate::output::timeseries::truncate_after(&ev_path, sim.time)?;
     }
-    let mut ev = EvFile::open(&ev_path, restarted)?;
-    let mut sink_ev = SinkEvFiles::open(
-        ctx.out_dir,
-        name,
-        sim.sinks().map_or(0, |s| s.list.len()),
-        restarted.then_some(sim.time),
-    )?;
     sim.initialise();
     let start = sim.diagnostics();
+    let mut ev = EvFile::open(&ev_path, restarted, &start)?;
+    let mut series = ModuleSeries::new(ctx.out_dir, name, restarted.then_some(sim.time));
+    if restarted {
+        series.open(&sim.series())?;
+    }
     let mut handoff = Duration::ZERO;
     let mut snapshots = Vec::new();
     let snapshot_path = |k: usize| ctx.out_dir.join(format!("{name}_{k:05}.h5"));
@@ -514,13 +513,9 @@ fn drive<V: Vector>(sim: &mut Simulation<V>, ctx: &Context) -> Result<Driven, St
     };
 
     let mut last_frame_time = f64::NAN;
-    let sink_rows = |sim: &Simulation<V>, files: &mut SinkEvFiles| match sim.sinks() {
-        Some(s) => files.rows(sim.time, &s.list),
-        None => Ok(()),
-    };
     if !restarted {
         ev.row(&start)?;
-        sink_rows(sim, &mut sink_ev)?;
+        series.rows(&sim.series())?;
         // The frame first, so the snapshot counts it (a restart from it starts at frame 1).
         if out.render_every > 0.0 || out.render_every_steps > 0 {
             queue_frame(sim, frame_index, &mut handoff);
@@ -576,12 +571,13 @@ fn drive<V: Vector>(sim: &mut Simulation<V>, ctx: &Context) -> Result<Driven, St
                 bins.push(report.bins[..last].to_vec());
             }
         }
-        let d = *sim
+        let d = sim
             .history
             .last()
-            .expect("every step records its diagnostics");
+            .expect("every step records its diagnostics")
+            .clone();
         ev.row(&d)?;
-        sink_rows(sim, &mut sink_ev)?;
+        series.rows(&sim.series())?;
         if let Some(rec) = ctx.recording {
             rec.diagnostics(&d)?;
         }
@@ -610,7 +606,7 @@ fn drive<V: Vector>(sim: &mut Simulation<V>, ctx: &Context) -> Result<Driven, St
         if near(sim.time, next_dump) && !near(sim.time, t_end) {
             queue_snapshot(sim, dump_index, frame_index, &mut handoff);
             ev.flush()?;
-            sink_ev.flush()?;
+            series.flush()?;
             dump_index += 1;
             last_dump_time = sim.time;
             next_dump = next_multiple(sim.time, out.dump_every);
@@ -649,7 +645,7 @@ fn drive<V: Vector>(sim: &mut Simulation<V>, ctx: &Context) -> Result<Driven, St
         snapshots.push(path);
     }
     ev.flush()?;
-    sink_ev.flush()?;
+    series.flush()?;
     Ok(Driven {
         ending,
         snapshots,

@@ -207,7 +207,7 @@ fn kernel_for_hfact(hfact: f64) -> Kernel {
 /// boundary particles are left out; periodic boxes get their images per view).
 pub fn from_snapshot(path: &Path) -> Result<FrameData, String> {
     use crate::boundary::Domain;
-    use crate::output::render_spec::QUANTITIES;
+    use crate::output::render_spec::{ArrayQuantity, QUANTITIES};
     let header = snapshot::read_header(path)?;
     let kernel: Kernel = header
         .kernel
@@ -267,6 +267,13 @@ pub fn from_snapshot(path: &Path) -> Result<FrameData, String> {
                 v
             };
             let domain = Domain::mixed(corner(&lo), corner(&hi), flags);
+            // The built-in quantities and every component of the modules' arrays.
+            let mut all = all.clone();
+            for a in p.arrays.iter() {
+                all.extend(
+                    (0..a.width).map(|k| Quantity::Array(ArrayQuantity::of(&a.name, a.width, k))),
+                );
+            }
             let mut frame = FrameData::from_particles(&p, &domain, kernel, alpha_max, at, &all);
             if let Some(r) = header.state.record("sinks") {
                 let sinks = crate::sinks::SinkRun::from_record(r)

@@ -246,19 +246,8 @@ impl Options for SceneFile {
             |v| scene.visit_setup(v),
         );
         visit_physics(scene.physics(), v);
-        if let Some(dust) = scene.dust() {
-            v.section(
-                "dust",
-                "Dust: the method, the drag law and its parameters per grain species",
-                |v| dust.visit(v),
-            );
-        }
-        if let Some(sinks) = scene.sinks() {
-            v.section(
-                "sinks",
-                "Sink particles: their gravity on each other and their substeps",
-                |v| sinks.visit(v),
-            );
+        for section in scene.sections() {
+            v.section(section.name(), section.doc(), |v| section.visit(v));
         }
         let t_end = scene.physics().t_end;
         let ts = &mut self.timestep;

@@ -11,6 +11,7 @@ set -uo pipefail
 old=$1
 new=$2
 work=${3:-$(mktemp -d)}
+mkdir -p "$work"
 common=(--threads 2 --set output.render_every=0 --set output.movie=false)
 # name | scene and overrides (small resolutions, a few snapshots each)
 cases=(

@@ -106,9 +106,18 @@ impl DustOptions {
             DragLaw::Epstein => self.grain_size.len(),
         }
     }
+}
 
-    /// Visits the keys of `[dust]` (the section itself is opened by the scene).
-    pub fn visit(&mut self, v: &mut Visitor) {
+impl crate::options::Section for DustOptions {
+    fn name(&self) -> &'static str {
+        "dust"
+    }
+
+    fn doc(&self) -> &'static str {
+        "Dust: the method, the drag law and its parameters per grain species"
+    }
+
+    fn visit(&mut self, v: &mut Visitor) {
         v.choice(
             "method",
             &mut self.method,
@@ -177,7 +186,9 @@ impl DustOptions {
              analytic and stable for any step)",
         );
     }
+}
 
+impl DustOptions {
     /// Checks what the ranges cannot: the message names the option and value.
     pub fn validate(&self) -> Result<(), String> {
         let n = self.species();

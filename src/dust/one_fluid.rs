@@ -54,8 +54,8 @@ pub fn s_from_fractions(rho: &[f64], eps: &[Vec<f64>]) -> Vec<f64> {
 /// Dust fraction of each species at particle `i`.
 #[inline]
 pub fn fractions<V: Vector>(p: &Particles<V>, i: usize, out: &mut [f64]) {
-    let ns = p.dust_species;
-    if let Some(s) = &p.dust_s {
+    let ns = p.dust_species();
+    if let Some(s) = p.dust_s() {
         for (k, o) in out.iter_mut().enumerate().take(ns) {
             let sk = s[i * ns + k];
             *o = sk * sk / p.rho[i];
@@ -71,9 +71,9 @@ pub fn prepare<V: Vector>(
     gamma: f64,
     work: &mut OneFluidWork,
 ) {
-    let ns = p.dust_species;
+    let ns = p.dust_species();
     let n = p.len();
-    let s = p.dust_s.as_deref().expect("one-fluid dust allocates s");
+    let s = p.dust_s().expect("one-fluid dust allocates s");
     work.species = ns;
     work.sd.resize(2 * ns * n, 0.0);
     work.gas_inv.resize(n, 0.0);
@@ -130,7 +130,7 @@ fn stopping_times<V: Vector>(
     let rho_gas = (1.0 - p.dust_fraction(i)) * rho;
     let crossing = p.h[i] / cs;
     let (mut t_mean, mut too_long) = (0.0, false);
-    for k in 0..p.dust_species {
+    for k in 0..p.dust_species() {
         let t = opts.stopping_time(
             k,
             &DragState {
@@ -270,7 +270,7 @@ pub fn phase_velocities<V: Vector>(
     i: usize,
     v_dust: &mut [V],
 ) -> V {
-    let ns = p.dust_species;
+    let ns = p.dust_species();
     let mut eps = [0.0; MAX_SPECIES];
     fractions(p, i, &mut eps);
     let eps_total = p.dust_fraction(i);

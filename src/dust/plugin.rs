@@ -13,7 +13,7 @@ use crate::dust::one_fluid::{self, OneFluidPass, OneFluidWork};
 use crate::dust::two_fluid::{self, TwoFluidWork};
 use crate::dust::{DustMethod, DustOptions};
 use crate::parallel::DisjointSlice;
-use crate::particles::{ParticleKind, Particles};
+use crate::particles::{ArrayId, ModuleArray, ParticleKind, Particles};
 use crate::physics::{Physics, Stage};
 use glam::DVec3;
 use phasma_render::with_kernel;
@@ -29,9 +29,22 @@ pub struct DustRun<V: Vector> {
     /// Two-fluid: the drag's rates and buffers.
     drag: TwoFluidWork<V>,
     s_half: Vec<f64>,
+    /// One-fluid: s = √(ε ρ) and ds/dt among the particles' module arrays.
+    arrays: Option<OneFluidArrays>,
     log: AdviceLog,
     last: Advice,
 }
+
+/// Where one-fluid dust keeps s and ds/dt among the particles' module arrays.
+#[derive(Clone, Copy, Debug)]
+struct OneFluidArrays {
+    s: ArrayId,
+    ds: ArrayId,
+}
+
+/// Snapshot names of one-fluid dust's arrays (PHANTOM's dustfrac is ε; we evolve s = √(ε ρ)).
+pub const DUST_VARIABLE: &str = "DustVariable";
+pub const DUST_VARIABLE_RATE: &str = "DustVariableRate";
 
 impl<V: Vector> DustRun<V> {
     /// Dust for a run. One-fluid dust takes the dust fraction ε_k of every species on every
@@ -49,6 +62,7 @@ impl<V: Vector> DustRun<V> {
             work: OneFluidWork::default(),
             drag: TwoFluidWork::default(),
             s_half: Vec::new(),
+            arrays: None,
             log: AdviceLog::default(),
         }
     }
@@ -60,6 +74,11 @@ impl<V: Vector> DustRun<V> {
     /// The method's validity check at the last evaluation and the worst over the run.
     pub fn advice(&self) -> (Advice, Advice) {
         (self.last, self.log.worst)
+    }
+
+    /// One-fluid: the array the force pass writes ds/dt into.
+    pub fn rate_array(&self) -> Option<ArrayId> {
+        self.arrays.map(|a| a.ds)
     }
 
     /// One-fluid: the force pass's terms, writing ds/dt into `ds`.
@@ -135,9 +154,10 @@ impl<V: Vector> DustRun<V> {
                 ));
             }
         }
-        p.dust_species = ns;
-        p.dust_s = Some(vec![0.0; n * ns]);
-        p.dust_ds = Some(vec![0.0; n * ns]);
+        let s = p.arrays.add(DUST_VARIABLE, ns, n)?;
+        let ds = p.arrays.add(DUST_VARIABLE_RATE, ns, n)?;
+        p.dust = Some(s);
+        self.arrays = Some(OneFluidArrays { s, ds });
         Ok(())
     }
 }
@@ -218,8 +238,8 @@ impl<V: Vector> Physics<V> for DustRun<V> {
     }
 
     fn kick_drift(&mut self, run: &mut Stage<V>, half: f64, _dt: f64) {
-        let p = &mut *run.particles;
-        if let (Some(s), Some(ds)) = (p.dust_s.as_mut(), p.dust_ds.as_ref()) {
+        if let Some(a) = self.arrays {
+            let (s, ds) = run.particles.arrays.get_mut_and(a.s, a.ds);
             s.par_iter_mut()
                 .zip(ds.par_iter())
                 .for_each(|(s, &d)| *s = non_negative(*s + d * half));
@@ -227,8 +247,8 @@ impl<V: Vector> Physics<V> for DustRun<V> {
     }
 
     fn predict(&mut self, run: &mut Stage<V>, half: f64) {
-        let p = &mut *run.particles;
-        if let (Some(s), Some(ds)) = (p.dust_s.as_mut(), p.dust_ds.as_ref()) {
+        if let Some(a) = self.arrays {
+            let (s, ds) = run.particles.arrays.get_mut_and(a.s, a.ds);
             self.s_half.clear();
             self.s_half.extend_from_slice(s);
             kick_dust(s, &self.s_half, ds, half);
@@ -241,9 +261,10 @@ impl<V: Vector> Physics<V> for DustRun<V> {
             return;
         };
         let p = &mut *run.particles;
-        let ns = p.dust_species;
+        let ns = p.dust_species();
         let (rho, id) = (&p.rho, &p.id);
-        if let Some(s) = p.dust_s.as_mut() {
+        if let Some(a) = self.arrays {
+            let s = p.arrays.get_mut(a.s);
             s.par_chunks_mut(ns).enumerate().for_each(|(i, s)| {
                 for (k, s) in s.iter_mut().enumerate() {
                     *s = (eps[k][id[i] as usize] * rho[i]).sqrt();
@@ -295,9 +316,23 @@ impl<V: Vector> Physics<V> for DustRun<V> {
         }
     }
 
+    /// One-fluid: ε_k of every species (readers want the fraction, not s = √(ε ρ)).
+    fn snapshot_fields(&self, p: &Particles<V>) -> Vec<ModuleArray> {
+        let Some(s) = p.dust_s() else {
+            return Vec::new();
+        };
+        let ns = p.dust_species();
+        let eps = (0..s.len()).map(|k| s[k] * s[k] / p.rho[k / ns]).collect();
+        vec![ModuleArray {
+            name: "DustFraction".into(),
+            width: ns,
+            values: eps,
+        }]
+    }
+
     fn closing_kick(&mut self, run: &mut Stage<V>, half: f64) {
-        let p = &mut *run.particles;
-        if let (Some(s), Some(ds)) = (p.dust_s.as_mut(), p.dust_ds.as_ref()) {
+        if let Some(a) = self.arrays {
+            let (s, ds) = run.particles.arrays.get_mut_and(a.s, a.ds);
             kick_dust(s, &self.s_half, ds, half);
         }
     }

@@ -10,6 +10,7 @@
 use crate::boundary::Domain;
 use crate::dim::{Vector, pow_dim};
 use crate::hydro::Active;
+use crate::hydro::terms::{DensityPair, DensityTerms};
 use crate::parallel::{DisjointSlice, PerThread, with_wide_vectors};
 use crate::particles::{ParticleKind, Particles};
 use crate::tree::{Candidates, Tree};
@@ -344,12 +345,49 @@ fn rate_sums<V: Vector, K: KernelShape>(
     rate
 }
 
+/// A module's density terms of particle `i` over its near list at its converged `h`.
+#[inline(always)]
+fn module_sums<V: Vector, K: KernelShape, T: DensityTerms>(
+    terms: &T,
+    near: &Near,
+    cand: &Candidates<V>,
+    xi: V,
+    i: usize,
+    h: f64,
+) -> T::Sums {
+    let hinv = 1.0 / h;
+    let norm = K::NORM[V::DIM - 1] / pow_dim::<V>(h);
+    let mut sums = T::Sums::default();
+    for ((&k, &r), &m) in near.slot.iter().zip(&near.r).zip(&near.m) {
+        let q = r * hinv;
+        if q >= K::RADIUS {
+            continue;
+        }
+        let k = k as usize;
+        let (f, df) = K::f_df(q);
+        let pair = DensityPair {
+            i,
+            j: cand.index[k] as usize,
+            dx: xi - cand.position(k),
+            r,
+            q,
+            h,
+            m,
+            w: norm * f,
+            f: norm * df * hinv,
+        };
+        terms.add(&mut sums, &pair);
+    }
+    sums
+}
+
 /// Runs the density pass over every particle (or the `active` ones). Writes h, ρ, Ω, ∇·v and
 /// |∇×v|.
 /// With `RATE` (the switch's `DivvRate::FromAcceleration`) it also writes d(∇·v)/dt =
 /// ∇·a − tr[(∇v)²] (Cullen & Dehnen 2010, eq. 10) from the accelerations of the last step.
+/// `terms` are the modules' additions ([`NoTerms`](crate::hydro::terms::NoTerms): none).
 #[allow(clippy::too_many_arguments)]
-pub fn compute<V: Vector, K: KernelShape, const RATE: bool>(
+pub fn compute<V: Vector, K: KernelShape, const RATE: bool, T: DensityTerms>(
     p: &mut Particles<V>,
     tree: &Tree<V>,
     domain: &Domain<V>,
@@ -358,6 +396,7 @@ pub fn compute<V: Vector, K: KernelShape, const RATE: bool>(
     scratch: &PerThread<DensityScratch<V>>,
     active: Option<&Active>,
     two_fluid: bool,
+    terms: &T,
 ) -> DensityStats {
     let Particles {
         x,
@@ -460,6 +499,10 @@ pub fn compute<V: Vector, K: KernelShape, const RATE: bool>(
                                         if let (true, Some(out)) = (RATE, &rate_out) {
                                             out.write(i, 0.0);
                                         }
+                                        if T::ACTIVE {
+                                            let rho_i = mi * (hfact / hi).powi(V::DIM as i32);
+                                            terms.finish(&T::Sums::default(), i, hi, rho_i, 1.0);
+                                        }
                                     }
                                     stats.particles += 1;
                                     continue;
@@ -513,6 +556,12 @@ pub fn compute<V: Vector, K: KernelShape, const RATE: bool>(
                                         let gv2 = gv * gv;
                                         let trace = gv2.x_axis.x + gv2.y_axis.y + gv2.z_axis.z;
                                         out.write(i, -div_a * grad_norm - trace);
+                                    }
+                                    if T::ACTIVE {
+                                        let sums = module_sums::<V, K, T>(
+                                            terms, &s.near, &s.cand, xi, i, hi,
+                                        );
+                                        terms.finish(&sums, i, hi, rho_i, om);
                                     }
                                 }
                                 stats.neighbours += count;

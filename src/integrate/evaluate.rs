@@ -4,7 +4,6 @@
 
 use super::{Simulation, StepReport, Timestepping};
 use crate::dim::{Vector, from_dvec3};
-use crate::dust::DustMethod;
 use crate::dust::plugin::DustRun;
 use crate::hydro::density::{self, DensityStats};
 use crate::hydro::force::{self, ForceStats};
@@ -38,7 +37,9 @@ impl<V: Vector> Simulation<V> {
         }
     }
 
-    /// The density pass over every particle or the `active` ones (individual timesteps).
+    /// The density pass over every particle or the `active` ones (individual timesteps). The
+    /// modules' density terms are chosen here, as the force pass's are in
+    /// [`Simulation::forces`]; no module has any yet (self-gravity's ζ and MHD's ∇·B will).
     pub(super) fn density_pass(&mut self, active: Option<&Active>) -> DensityStats {
         let from_acceleration = self.particles.divv_rate.is_some();
         let separate_kinds = self.physics.separate_kinds();
@@ -47,9 +48,13 @@ impl<V: Vector> Simulation<V> {
         let (tree, dom, scratch) = (&self.tree, &self.domain, &self.density_scratch);
         // RATE adds the switch's d(∇·v)/dt from ∇·a.
         with_kernel!(self.hydro.kernel, K => if from_acceleration {
-            density::compute::<V, K, true>(p, tree, dom, hfact, tol, scratch, active, separate_kinds)
+            density::compute::<V, K, true, _>(
+                p, tree, dom, hfact, tol, scratch, active, separate_kinds, &NoTerms,
+            )
         } else {
-            density::compute::<V, K, false>(p, tree, dom, hfact, tol, scratch, active, separate_kinds)
+            density::compute::<V, K, false, _>(
+                p, tree, dom, hfact, tol, scratch, active, separate_kinds, &NoTerms,
+            )
         })
     }
 
@@ -107,10 +112,10 @@ impl<V: Vector> Simulation<V> {
         let one_fluid = self
             .physics
             .get::<DustRun<V>>()
-            .filter(|d| d.options.method == DustMethod::OneFluid);
+            .and_then(|d| d.rate_array().map(|id| (d, id)));
         let p = &mut self.particles;
         // One-fluid dust writes ds/dt through the pass: it is lent out of the particles meanwhile.
-        let mut ds = p.dust_ds.take();
+        let mut ds = one_fluid.map(|(_, id)| p.arrays.take(id));
         macro_rules! pass {
             ($terms:expr) => {
                 with_kernel!(self.hydro.kernel, K => force::compute::<V, K, _>(
@@ -129,10 +134,12 @@ impl<V: Vector> Simulation<V> {
             };
         }
         let stats = match (one_fluid, ds.as_deref_mut()) {
-            (Some(dust), Some(ds)) => pass!(&dust.pair_terms(ds)),
+            (Some((dust, _)), Some(ds)) => pass!(&dust.pair_terms(ds)),
             _ => pass!(&NoTerms),
         };
-        self.particles.dust_ds = ds;
+        if let (Some((_, id)), Some(ds)) = (one_fluid, ds) {
+            self.particles.arrays.put_back(id, ds);
+        }
         stats
     }
 

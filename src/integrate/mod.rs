@@ -408,17 +408,6 @@ impl<V: Vector> Simulation<V> {
         };
         let p = &self.particles;
         need("thermal energy u", particles.u.is_some(), p.u.is_some())?;
-        need(
-            "one-fluid dust",
-            particles.dust_s.is_some() && particles.dust_ds.is_some(),
-            p.dust_s.is_some(),
-        )?;
-        if particles.dust_species != p.dust_species {
-            return Err(format!(
-                "the stored state has {} dust species but the scene's options {}",
-                particles.dust_species, p.dust_species
-            ));
-        }
         need("du/dt", particles.du.is_some(), p.du.is_some())?;
         need(
             "α (the switch)",
@@ -459,6 +448,11 @@ impl<V: Vector> Simulation<V> {
                 state.time, state.dt_next
             ));
         }
+        // The modules' arrays in the order they registered them here, so that their ids hold.
+        let mut particles = particles;
+        let stored = std::mem::take(&mut particles.arrays);
+        particles.arrays = self.particles.arrays.matched(stored, n)?;
+        particles.dust = self.particles.dust;
         for m in self.physics.iter() {
             m.check_stored(&particles)?;
         }
@@ -508,6 +502,24 @@ impl<V: Vector> Simulation<V> {
             d.total_energy += m.kept_energy();
         }
         d
+    }
+}
+
+impl<V: Vector> Simulation<V> {
+    /// The modules' own time series rows at the current state.
+    pub fn series(&self) -> Vec<crate::physics::SeriesRow> {
+        self.physics
+            .iter()
+            .flat_map(|m| m.series(self.time))
+            .collect()
+    }
+
+    /// The modules' derived per-particle fields, for a snapshot.
+    pub fn snapshot_fields(&self) -> Vec<crate::particles::ModuleArray> {
+        self.physics
+            .iter()
+            .flat_map(|m| m.snapshot_fields(&self.particles))
+            .collect()
     }
 }
 

@@ -105,7 +105,37 @@ fn value<V: Vector>(p: &SphParticles<V>, alpha_max: f64, q: Quantity, i: usize) 
         Quantity::DustFraction => p.dust_fraction(i),
         Quantity::DustDensity => p.dust_fraction(i) * p.rho[i],
         Quantity::GasDensity => (1.0 - p.dust_fraction(i)) * p.rho[i],
+        Quantity::Array(_) => unreachable!("module arrays are captured whole"),
     }
+}
+
+/// Checks that the particles hold every module array `specs` show (a misspelt name is reported
+/// before the run starts, with the arrays there are).
+pub fn check_arrays<V: Vector>(specs: &[RenderSpec], p: &SphParticles<V>) -> Result<(), String> {
+    for spec in specs {
+        let Quantity::Array(a) = spec.quantity else {
+            continue;
+        };
+        let found = p.arrays.find(a.array).map(|id| p.arrays.width(id));
+        if found.is_none_or(|w| a.component >= w) {
+            let have: Vec<String> = p
+                .arrays
+                .iter()
+                .map(|a| format!("{} ({} components)", a.name, a.width))
+                .collect();
+            return Err(format!(
+                "render '{}': quantity {} is no built-in quantity, and the run's physics have {}",
+                spec.name,
+                a.text,
+                if have.is_empty() {
+                    "no arrays".to_string()
+                } else {
+                    format!("the arrays {}", have.join(", "))
+                }
+            ));
+        }
+    }
+    Ok(())
 }
 
 impl FrameData {
@@ -186,9 +216,20 @@ impl FrameData {
         let pick = |v: &[f64]| -> Vec<f64> { gas.iter().map(|&i| v[i]).collect() };
         let mut fields = Vec::new();
         for &q in quantities {
-            if q != Quantity::Density && !fields.iter().any(|(f, _)| *f == q) {
-                fields.push((q, gas.iter().map(|&i| value(p, alpha_max, q, i)).collect()));
+            if q == Quantity::Density || fields.iter().any(|(f, _)| *f == q) {
+                continue;
             }
+            if let Quantity::Array(a) = q {
+                // A module's array: captured when the particles have it (else the render says so).
+                if let Some(id) = p.arrays.find(a.array)
+                    && a.component < p.arrays.width(id)
+                {
+                    let k = a.component;
+                    fields.push((q, gas.iter().map(|&i| p.arrays.row(id, i)[k]).collect()));
+                }
+                continue;
+            }
+            fields.push((q, gas.iter().map(|&i| value(p, alpha_max, q, i)).collect()));
         }
         let corner = |c: V| {
             DVec3::new(
@@ -306,6 +347,21 @@ impl FrameData {
             .iter()
             .find(|(f, _)| *f == q)
             .map(|(_, v)| v.as_slice())
+    }
+
+    /// The values `spec` shows, or an error naming what the data does hold.
+    fn required(&self, spec: &RenderSpec) -> Result<&[f64], String> {
+        self.quantity(spec.quantity).ok_or_else(|| {
+            let held: Vec<&str> = std::iter::once("density")
+                .chain(self.fields.iter().map(|(q, _)| q.name()))
+                .collect();
+            format!(
+                "render '{}': the particles have no quantity {} (they have {})",
+                spec.name,
+                spec.quantity.name(),
+                held.join(", ")
+            )
+        })
     }
 
     fn position(&self, i: usize) -> DVec3 {
@@ -468,15 +524,7 @@ pub fn draw(
     let data = images.as_ref().unwrap_or(data);
     let t_images = t0.elapsed();
     let particles = data.particles();
-    let quantity = || {
-        data.quantity(spec.quantity).ok_or_else(|| {
-            format!(
-                "render '{}': {} was not captured",
-                spec.name,
-                spec.quantity.name()
-            )
-        })
-    };
+    let quantity = || data.required(spec);
     let (grid, bar) = match spec.kind {
         RenderKind::Column => {
             let mut g = phasma_render::column_density(&particles, &view, &opts).map_err(fail)?;
@@ -595,13 +643,7 @@ fn draw_profile(
     path: PathBuf,
 ) -> Result<RenderedFrame, String> {
     let fail = |e: phasma_render::RenderError| format!("render '{}': {e}", spec.name);
-    let y = data.quantity(spec.quantity).ok_or_else(|| {
-        format!(
-            "render '{}': {} was not captured",
-            spec.name,
-            spec.quantity.name()
-        )
-    })?;
+    let y = data.required(spec)?;
     let n = data.real();
     let y = &y[..n];
     let (x, x_label): (Vec<f64>, &str) = match spec.profile_axis {

@@ -49,6 +49,64 @@ pub enum Quantity {
     DustDensity,
     /// (1 − ε) ρ (ρ without dust).
     GasDensity,
+    /// A component of a physics module's per-particle array, by its snapshot name: `NAME` (the
+    /// first component) or `NAME[k]`.
+    Array(ArrayQuantity),
+}
+
+/// A module array's component as a render quantity; its names are interned (a run names a few).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct ArrayQuantity {
+    /// As written: `NAME` or `NAME[k]`.
+    pub text: &'static str,
+    /// The array's name.
+    pub array: &'static str,
+    pub component: usize,
+}
+
+/// The one `&'static` copy of `s` (each distinct name is leaked once, so memory stays bounded
+/// by the names a run uses).
+fn intern(s: &str) -> &'static str {
+    static NAMES: std::sync::Mutex<Vec<&'static str>> = std::sync::Mutex::new(Vec::new());
+    let mut names = NAMES.lock().unwrap_or_else(|e| e.into_inner());
+    if let Some(&n) = names.iter().find(|&&n| n == s) {
+        return n;
+    }
+    let n: &'static str = Box::leak(s.to_string().into_boxed_str());
+    names.push(n);
+    n
+}
+
+impl ArrayQuantity {
+    /// `NAME` or `NAME[k]`, NAME of letters, digits and _ (k < 64).
+    pub fn parse(text: &str) -> Option<ArrayQuantity> {
+        let (array, component) = match text.strip_suffix(']').and_then(|t| t.split_once('[')) {
+            Some((a, k)) => (a, k.parse::<usize>().ok().filter(|&k| k < 64)?),
+            None => (text, 0),
+        };
+        let word = !array.is_empty()
+            && array.chars().all(|c| c.is_ascii_alphanumeric() || c == '_')
+            && !array.starts_with(|c: char| c.is_ascii_digit());
+        word.then(|| ArrayQuantity {
+            text: intern(text),
+            array: intern(array),
+            component,
+        })
+    }
+
+    /// The component `k` of `array`, spelled `NAME[k]` (`NAME` alone for a one-component array).
+    pub fn of(array: &str, width: usize, component: usize) -> ArrayQuantity {
+        let text = if width == 1 {
+            array.to_string()
+        } else {
+            format!("{array}[{component}]")
+        };
+        ArrayQuantity {
+            text: intern(&text),
+            array: intern(array),
+            component,
+        }
+    }
 }
 
 pub const QUANTITIES: &[(&str, Quantity)] = &[
@@ -70,7 +128,19 @@ pub const QUANTITIES: &[(&str, Quantity)] = &[
 
 impl Quantity {
     pub fn name(self) -> &'static str {
-        QUANTITIES.iter().find(|q| q.1 == self).map_or("?", |q| q.0)
+        match self {
+            Quantity::Array(a) => a.text,
+            _ => QUANTITIES.iter().find(|q| q.1 == self).map_or("?", |q| q.0),
+        }
+    }
+
+    /// A built-in quantity's name, or a module array's `NAME` / `NAME[k]`.
+    pub fn parse(text: &str) -> Option<Quantity> {
+        QUANTITIES
+            .iter()
+            .find(|q| q.0 == text)
+            .map(|q| q.1)
+            .or_else(|| ArrayQuantity::parse(text).map(Quantity::Array))
     }
 
     /// Axis or colour-bar label.
@@ -90,6 +160,7 @@ impl Quantity {
             Quantity::DustFraction => "dust fraction ε",
             Quantity::DustDensity => "dust density ρ_d",
             Quantity::GasDensity => "gas density ρ_g",
+            Quantity::Array(a) => a.text,
         }
     }
 }
@@ -227,7 +298,30 @@ impl Options for RenderSpec {
             RENDER_KINDS,
             "column density, projection of a quantity, cross section, or profile against x",
         );
-        v.choice("quantity", &mut self.quantity, QUANTITIES, "what is shown");
+        let mut quantity = self.quantity.name().to_string();
+        let names: Vec<&str> = QUANTITIES.iter().map(|q| q.0).collect();
+        v.text(
+            "quantity",
+            &mut quantity,
+            &format!(
+                "what is shown [{}, or a physics module's array by its snapshot name: NAME or \
+                 NAME[component]]",
+                names.join(", ")
+            ),
+        );
+        if v.is_reading() {
+            match Quantity::parse(&quantity) {
+                Some(q) => self.quantity = q,
+                None => v.invalid(
+                    "quantity",
+                    &format!(
+                        "unknown quantity '{quantity}': must be one of {}, or a module array's \
+                         NAME or NAME[k]",
+                        names.join(", ")
+                    ),
+                ),
+            }
+        }
         v.choice(
             "backend",
             &mut self.backend,

@@ -9,8 +9,9 @@
 
 use crate::boundary::Domain;
 use crate::dim::Vector;
+use crate::dust::plugin::{DUST_VARIABLE, DUST_VARIABLE_RATE};
 use crate::integrate::{Simulation, StepState};
-use crate::particles::{ParticleKind, Particles};
+use crate::particles::{ModuleArray, ParticleKind, Particles};
 use crate::physics::{Record, Value};
 use hdf5::types::VarLenUnicode;
 use hdf5_metno as hdf5;
@@ -42,6 +43,8 @@ pub struct SnapshotHeader {
 pub struct SnapshotData<V: Vector> {
     pub header: SnapshotHeader,
     pub particles: Particles<V>,
+    /// Per-particle fields the modules show readers (not read back: derived from the state).
+    pub fields: Vec<ModuleArray>,
     pub domain: Domain<V>,
 }
 
@@ -70,6 +73,7 @@ impl<V: Vector> SnapshotData<V> {
                 code_version: env!("CARGO_PKG_VERSION").into(),
             },
             particles: sim.particles.clone(),
+            fields: sim.snapshot_fields(),
             domain: sim.domain,
         }
     }
@@ -303,26 +307,24 @@ fn write_file<V: Vector>(path: &Path, data: &SnapshotData<V>) -> Result<(), Stri
                 .map_err(e(name))?;
         }
     }
-    // One-fluid dust: s = √(ε ρ) and ds/dt (for restarts) and ε itself (for readers), one
-    // column per grain species.
-    if let Some(s) = &p.dust_s {
-        let ns = p.dust_species;
-        let eps: Vec<f64> = (0..n * ns).map(|k| s[k] * s[k] / p.rho[k / ns]).collect();
-        let rate = p.dust_ds.as_deref();
-        for (name, values) in [
-            ("DustFraction", Some(&eps[..])),
-            ("DustVariable", Some(&s[..])),
-            ("DustVariableRate", rate),
-        ] {
-            if let Some(values) = values {
-                gas.new_dataset::<f64>()
-                    .shape([n, ns])
-                    .create(name)
-                    .and_then(|d| d.write_raw(values))
-                    .map_err(e(name))?;
-            }
-        }
+    // The modules' arrays (read back on a restart) and the fields they show readers (not read
+    // back), one column per component; the index of the arrays goes in /Phasma.
+    for a in p.arrays.iter().chain(&data.fields) {
+        let d = if a.width == 1 {
+            gas.new_dataset::<f64>().shape(n).create(a.name.as_str())
+        } else {
+            gas.new_dataset::<f64>()
+                .shape([n, a.width])
+                .create(a.name.as_str())
+        };
+        d.and_then(|d| d.write_raw(&a.values[..]))
+            .map_err(e(&a.name))?;
     }
+    let arrays: String = p.arrays.iter().map(|a| format!("{}\n", a.name)).collect();
+    ours.new_attr::<VarLenUnicode>()
+        .create("Arrays")
+        .and_then(|a| a.write_scalar(&text(&arrays).map_err(hdf5::Error::from)?))
+        .map_err(e("Arrays"))?;
     let ids: Vec<u64> = p.id.iter().map(|&i| i as u64).collect();
     gas.new_dataset::<u64>()
         .shape(n)
@@ -670,33 +672,42 @@ pub fn read_particles<V: Vector>(path: &Path) -> Result<Particles<V>, String> {
     p.divv_rate = optional("VelocityDivergenceRate")?;
     p.dt_next = optional("TimestepNext")?;
     p.kind = kind;
-    if gas.link_exists("DustVariable") {
-        let species = |name: &str| -> Result<(usize, Vec<f64>), String> {
-            let d = gas.dataset(name).map_err(e(&format!("PartType0/{name}")))?;
-            let shape = d.shape();
-            if shape.len() != 2 || shape[0] != n || shape[1] == 0 {
+    // The modules' arrays: those the index names (snapshots before it had one-fluid dust's two).
+    let listed: Vec<String> = match file.group("Phasma").and_then(|g| g.attr("Arrays")) {
+        Ok(a) => a
+            .read_scalar::<VarLenUnicode>()
+            .map_err(e("attribute /Phasma/Arrays"))?
+            .as_str()
+            .lines()
+            .map(str::to_string)
+            .collect(),
+        Err(_) => [DUST_VARIABLE, DUST_VARIABLE_RATE]
+            .into_iter()
+            .filter(|name| gas.link_exists(name))
+            .map(str::to_string)
+            .collect(),
+    };
+    for name in listed {
+        let what = format!("PartType0/{name}");
+        let d = gas.dataset(&name).map_err(e(&what))?;
+        let width = match d.shape()[..] {
+            [rows] if rows == n => 1,
+            [rows, w] if rows == n && w > 0 => w,
+            ref shape => {
                 return Err(format!(
-                    "{}: PartType0/{name} has shape {shape:?}, expected [{n}, species]",
+                    "{}: {what} has shape {shape:?}, expected [{n}] or [{n}, components]",
                     path.display()
                 ));
             }
-            let values: Vec<f64> = d.read_raw().map_err(e(&format!("PartType0/{name}")))?;
-            Ok((shape[1], values))
         };
-        let (ns, s) = species("DustVariable")?;
-        p.dust_species = ns;
-        p.dust_s = Some(s);
-        if gas.link_exists("DustVariableRate") {
-            let (nr, ds) = species("DustVariableRate")?;
-            if nr != ns {
-                return Err(format!(
-                    "{}: PartType0/DustVariableRate has {nr} species, DustVariable {ns}",
-                    path.display()
-                ));
-            }
-            p.dust_ds = Some(ds);
-        }
+        let values: Vec<f64> = d.read_raw().map_err(e(&what))?;
+        p.arrays.push(ModuleArray {
+            name,
+            width,
+            values,
+        });
     }
+    p.dust = p.arrays.find(DUST_VARIABLE);
     p.id = ids
         .iter()
         .map(|&i| {

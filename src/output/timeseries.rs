@@ -4,20 +4,23 @@
 //! accreted at every step (as PHANTOM's per-sink files).
 
 use crate::diagnostics::Diagnostics;
+use crate::physics::SeriesRow;
 use std::fs::{File, OpenOptions};
 use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
 
 pub struct EvFile {
     path: PathBuf,
+    header: String,
     out: BufWriter<File>,
     pub rows: usize,
 }
 
 impl EvFile {
-    /// A new file (or, with `append`, the end of an existing one: a restart continues it).
-    pub fn open(path: &Path, append: bool) -> Result<EvFile, String> {
-        Self::open_with(path, append, Diagnostics::HEADER)
+    /// A new file for the rows of `first` (or, with `append`, the end of an existing one: a
+    /// restart continues it).
+    pub fn open(path: &Path, append: bool, first: &Diagnostics) -> Result<EvFile, String> {
+        Self::open_with(path, append, &first.header())
     }
 
     /// The same with its own column names.
@@ -31,6 +34,7 @@ impl EvFile {
         .map_err(|e| format!("cannot write {}: {e}", path.display()))?;
         let mut ev = EvFile {
             path: path.to_path_buf(),
+            header: header.to_string(),
             out: BufWriter::new(file),
             rows: 0,
         };
@@ -46,6 +50,14 @@ impl EvFile {
     }
 
     pub fn row(&mut self, d: &Diagnostics) -> Result<(), String> {
+        if d.header() != self.header {
+            return Err(format!(
+                "{}: the columns changed during the run (from '{}' to '{}')",
+                self.path.display(),
+                self.header,
+                d.header()
+            ));
+        }
         self.rows += 1;
         self.line(&d.row())
     }
@@ -57,61 +69,60 @@ impl EvFile {
     }
 }
 
-/// The per-sink time series.
-pub struct SinkEvFiles(Vec<EvFile>);
+/// The physics modules' own time series (the sinks' one file per sink, `DIR/NAME_sink01.ev`):
+/// each file is opened when its first row arrives, or on a restart when the run resumes.
+pub struct ModuleSeries {
+    dir: PathBuf,
+    name: String,
+    /// On a restart: the snapshot's time, after which the old rows give way to the new ones.
+    restart_time: Option<f64>,
+    files: Vec<(String, EvFile)>,
+}
 
-impl SinkEvFiles {
-    pub const HEADER: &'static str =
-        "time x y z vx vy vz m spinx spiny spinz accreted_mass accreted_count";
-
-    /// `DIR/NAME_sinkKK.ev` for each of `count` sinks (continued after `time` on a restart).
-    pub fn open(
-        dir: &Path,
-        name: &str,
-        count: usize,
-        restart_time: Option<f64>,
-    ) -> Result<SinkEvFiles, String> {
-        let mut files = Vec::with_capacity(count);
-        for k in 0..count {
-            let path = dir.join(format!("{name}_sink{:02}.ev", k + 1));
-            if let Some(t) = restart_time {
-                truncate_after(&path, t)?;
-            }
-            files.push(EvFile::open_with(
-                &path,
-                restart_time.is_some(),
-                Self::HEADER,
-            )?);
+impl ModuleSeries {
+    pub fn new(dir: &Path, name: &str, restart_time: Option<f64>) -> ModuleSeries {
+        ModuleSeries {
+            dir: dir.to_path_buf(),
+            name: name.to_string(),
+            restart_time,
+            files: Vec::new(),
         }
-        Ok(SinkEvFiles(files))
     }
 
-    /// One row per sink at `time`.
-    pub fn rows(&mut self, time: f64, sinks: &[crate::sinks::Sink]) -> Result<(), String> {
-        for (f, s) in self.0.iter_mut().zip(sinks) {
+    /// The file of `row`, opened (and on a restart cut back to the snapshot's time) if new.
+    fn file(&mut self, row: &SeriesRow) -> Result<&mut EvFile, String> {
+        let k = match self.files.iter().position(|(f, _)| *f == row.file) {
+            Some(k) => k,
+            None => {
+                let path = self.dir.join(format!("{}_{}.ev", self.name, row.file));
+                if let Some(t) = self.restart_time {
+                    truncate_after(&path, t)?;
+                }
+                let ev = EvFile::open_with(&path, self.restart_time.is_some(), row.header)?;
+                self.files.push((row.file.clone(), ev));
+                self.files.len() - 1
+            }
+        };
+        Ok(&mut self.files[k].1)
+    }
+
+    /// Opens the files of `rows` without writing them (a restart resumes its files at once).
+    pub fn open(&mut self, rows: &[SeriesRow]) -> Result<(), String> {
+        rows.iter().try_for_each(|r| self.file(r).map(|_| ()))
+    }
+
+    /// Writes one row to each file named in `rows`.
+    pub fn rows(&mut self, rows: &[SeriesRow]) -> Result<(), String> {
+        for r in rows {
+            let f = self.file(r)?;
             f.rows += 1;
-            f.line(&format!(
-                "{time:.10e} {:.12e} {:.12e} {:.12e} {:.12e} {:.12e} {:.12e} {:.12e} {:.6e} \
-                 {:.6e} {:.6e} {:.12e} {}",
-                s.x.x,
-                s.x.y,
-                s.x.z,
-                s.v.x,
-                s.v.y,
-                s.v.z,
-                s.m,
-                s.spin.x,
-                s.spin.y,
-                s.spin.z,
-                s.accreted_mass,
-                s.accreted_count
-            ))?;
+            f.line(&r.row)?;
         }
         Ok(())
     }
 
     pub fn flush(&mut self) -> Result<(), String> {
-        self.0.iter_mut().try_for_each(EvFile::flush)
+        self.files.iter_mut().try_for_each(|(_, f)| f.flush())
     }
 }
 
@@ -149,11 +160,13 @@ pub fn read(path: &Path) -> Result<(Vec<String>, Vec<Vec<f64>>), String> {
 }
 
 /// Drops the rows of an existing .ev file whose time is later than `t` (a restart from an
-/// earlier snapshot); a missing file is left missing.
+/// earlier snapshot); a missing file is left missing. Times are compared as printed (10 digits),
+/// so that the row written at `t` itself stays even when its printed time rounds up.
 pub fn truncate_after(path: &Path, t: f64) -> Result<(), String> {
     let Ok(text) = std::fs::read_to_string(path) else {
         return Ok(());
     };
+    let t: f64 = format!("{t:.10e}").parse().unwrap_or(t);
     let kept: String = text
         .lines()
         .filter(|line| {

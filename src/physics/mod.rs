@@ -41,7 +41,7 @@ use crate::diagnostics::Diagnostics;
 use crate::dim::Vector;
 use crate::eos::Eos;
 use crate::hydro::HydroOptions;
-use crate::particles::Particles;
+use crate::particles::{ModuleArray, Particles};
 use crate::tree::Tree;
 use glam::DVec3;
 use std::any::Any;
@@ -243,6 +243,13 @@ pub trait Physics<V: Vector>: Any + Send + Sync {
         Ok(())
     }
 
+    /// Per-particle fields a snapshot shows its readers beyond the module's arrays (derived
+    /// quantities: one-fluid dust's ε from s), written but never read back.
+    fn snapshot_fields(&self, p: &Particles<V>) -> Vec<ModuleArray> {
+        let _ = p;
+        Vec::new()
+    }
+
     // ---- Diagnostics --------------------------------------------------------------------
 
     /// Adds what the module holds beyond the particles (the sinks' mass and momenta, what the
@@ -251,11 +258,27 @@ pub trait Physics<V: Vector>: Any + Send + Sync {
         let _ = (d, others);
     }
 
+    /// Rows of the module's own time series at the end of a step, one per file: the sinks write
+    /// one file per sink (`NAME_sink01.ev`). A file opens with its first row, so a module may
+    /// add files during a run (a sink born from the gas).
+    fn series(&self, time: f64) -> Vec<SeriesRow> {
+        let _ = time;
+        Vec::new()
+    }
+
     /// Energy that left the particles but still counts in the total (accreted, dissipated by
     /// mergers).
     fn kept_energy(&self) -> f64 {
         0.0
     }
+}
+
+/// One row of a module's own time series: the file `NAME_{file}.ev`, its column names, the row.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SeriesRow {
+    pub file: String,
+    pub header: &'static str,
+    pub row: String,
 }
 
 /// A module's state as a snapshot stores it: datasets and attributes in one HDF5 group of the

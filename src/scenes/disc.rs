@@ -813,8 +813,16 @@ impl crate::scenes::Scene for DiscScene {
     fn dimension(&self) -> usize {
         3
     }
-    fn dust(&mut self) -> Option<&mut DustOptions> {
-        self.dust.as_mut()
+    fn sections(&mut self) -> Vec<&mut dyn crate::options::Section> {
+        let sinks = self.star_sink || !self.planets.is_empty();
+        let mut list: Vec<&mut dyn crate::options::Section> = Vec::new();
+        if let Some(d) = self.dust.as_mut() {
+            list.push(d);
+        }
+        if sinks {
+            list.push(&mut self.sink_options);
+        }
+        list
     }
     /// Individual timesteps: the inner disc's short orbits do not hold the outer disc back (four
     /// to five times fewer particle updates for the same result: BENCHMARKS.md). Dust takes the
@@ -825,9 +833,6 @@ impl crate::scenes::Scene for DiscScene {
         } else {
             crate::integrate::Timestepping::Individual
         }
-    }
-    fn sinks(&mut self) -> Option<&mut SinkOptions> {
-        (self.star_sink || !self.planets.is_empty()).then_some(&mut self.sink_options)
     }
     fn visit_setup(&mut self, v: &mut Visitor) {
         v.count("n", &mut self.n, 100, 100_000_000, "gas particles");

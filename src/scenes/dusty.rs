@@ -235,8 +235,8 @@ macro_rules! dusty_physics {
         fn build(&self) -> Result<AnySimulation, String> {
             Self::build(self)
         }
-        fn dust(&mut self) -> Option<&mut DustOptions> {
-            Some(&mut self.gas.dust)
+        fn sections(&mut self) -> Vec<&mut dyn crate::options::Section> {
+            vec![&mut self.gas.dust]
         }
     };
 }
@@ -401,7 +401,7 @@ fn mean_phase_velocities<V: Vector>(sim: &Simulation<V>) -> (f64, f64) {
         return (mv[0] / m[0], mv[1] / m[1]);
     }
     let gamma = sim.eos.gamma();
-    let ns = p.dust_species;
+    let ns = p.dust_species();
     let (mut mg, mut md, mut pg, mut pd) = (0.0, 0.0, 0.0, 0.0);
     let mut vd = vec![V::ZERO; ns];
     let mut eps = vec![0.0; ns];

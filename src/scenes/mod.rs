@@ -10,7 +10,7 @@ pub mod sod;
 use crate::dim::V1;
 use crate::hydro::{DivvRate, HydroOptions, ShockCapturing};
 use crate::integrate::Simulation;
-use crate::options::{Range, Visitor};
+use crate::options::{Range, Section, Visitor};
 use crate::output::render_spec::{Quantity, RenderSpec};
 use glam::{DVec2, DVec3};
 use phasma_render::Kernel;
@@ -33,17 +33,14 @@ pub trait Scene: Send + Sync {
     /// The `[setup]` options: initial conditions and resolution.
     fn visit_setup(&mut self, v: &mut Visitor);
     fn physics(&mut self) -> Physics<'_>;
-    /// The `[dust]` options, for scenes with dust.
-    fn dust(&mut self) -> Option<&mut crate::dust::DustOptions> {
-        None
+    /// The options sections of the physics modules the scene uses (`[dust]`, `[sinks]`), in the
+    /// order a written scene file shows them.
+    fn sections(&mut self) -> Vec<&mut dyn Section> {
+        Vec::new()
     }
     /// The `[time] timestepping` a scene file of this scene starts with.
     fn default_timestepping(&self) -> crate::integrate::Timestepping {
         crate::integrate::Timestepping::Global
-    }
-    /// The `[sinks]` options, for scenes with sink particles.
-    fn sinks(&mut self) -> Option<&mut crate::sinks::SinkOptions> {
-        None
     }
     fn t_end(&self) -> f64;
     fn build(&self) -> Result<AnySimulation, String>;

@@ -113,8 +113,16 @@ impl Default for SinkOptions {
     }
 }
 
-impl SinkOptions {
-    pub fn visit(&mut self, v: &mut crate::options::Visitor) {
+impl crate::options::Section for SinkOptions {
+    fn name(&self) -> &'static str {
+        "sinks"
+    }
+
+    fn doc(&self) -> &'static str {
+        "Sink particles: their gravity on each other and their substeps"
+    }
+
+    fn visit(&mut self, v: &mut crate::options::Visitor) {
         use crate::options::Range;
         v.real(
             "softening",
@@ -138,7 +146,9 @@ impl SinkOptions {
         );
         self.max_substeps = most as u32;
     }
+}
 
+impl SinkOptions {
     pub fn validate(&self) -> Result<(), String> {
         if !(self.softening >= 0.0 && self.softening.is_finite()) {
             return Err(format!(

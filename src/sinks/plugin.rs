@@ -4,11 +4,16 @@
 
 use super::{Sink, SinkOptions, SinkRun};
 use crate::diagnostics::Diagnostics;
+
 use crate::dim::Vector;
 use crate::eos::Eos;
 use crate::external::{ExternalForces, ExternalRun};
-use crate::physics::{Others, Physics, Record, Stage, Value};
+use crate::physics::{Others, Physics, Record, SeriesRow, Stage, Value};
 use glam::DVec3;
+
+/// The columns of a sink's own time series (`NAME_sink01.ev`, as PHANTOM's per-sink files).
+pub const SINK_SERIES: &str =
+    "time x y z vx vy vz m spinx spiny spinz accreted_mass accreted_count";
 
 /// Where snapshots keep the sinks: SWIFT's group for them.
 pub const GROUP: &str = "PartType3";
@@ -229,6 +234,34 @@ impl<V: Vector> Physics<V> for SinkRun {
             d.dust_mass += k.accreted_dust_mass;
         }
         d.potential += self.own_potential(central(others));
+    }
+
+    /// One file per sink: position, velocity, mass, spin and what it accreted.
+    fn series(&self, time: f64) -> Vec<SeriesRow> {
+        self.list
+            .iter()
+            .enumerate()
+            .map(|(k, s)| SeriesRow {
+                file: format!("sink{:02}", k + 1),
+                header: SINK_SERIES,
+                row: format!(
+                    "{time:.10e} {:.12e} {:.12e} {:.12e} {:.12e} {:.12e} {:.12e} {:.12e} {:.6e} \
+                     {:.6e} {:.6e} {:.12e} {}",
+                    s.x.x,
+                    s.x.y,
+                    s.x.z,
+                    s.v.x,
+                    s.v.y,
+                    s.v.z,
+                    s.m,
+                    s.spin.x,
+                    s.spin.y,
+                    s.spin.z,
+                    s.accreted_mass,
+                    s.accreted_count
+                ),
+            })
+            .collect()
     }
 
     /// The energy the mergers dissipated.

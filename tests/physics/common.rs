@@ -38,7 +38,7 @@ pub fn test_particle(x: glam::DVec3, v: glam::DVec3) -> phasma::integrate::Simul
 
 /// The largest relative changes of total energy and angular momentum over a run's history.
 pub fn drifts(sim: &phasma::integrate::Simulation<glam::DVec3>) -> (f64, f64) {
-    let first = sim.history[0];
+    let first = sim.history[0].clone();
     let (mut de, mut dl) = (0.0f64, 0.0f64);
     for d in &sim.history {
         de = de.max(((d.total_energy - first.total_energy) / first.total_energy).abs());

@@ -105,7 +105,7 @@ fn a_disc_keeps_its_surface_density_over_ten_orbits() {
     // accretion radius: the measure keeps to 2.5 R_in ... 0.8 R_out.
     assert!(dev < 0.05, "Σ deviates by {dev:.3e}");
     // Mass is gas plus accreted.
-    let (first, last) = (sim.history[0], *sim.history.last().unwrap());
+    let (first, last) = (sim.history[0].clone(), sim.history.last().unwrap().clone());
     let dm = (last.mass - first.mass).abs() / first.mass;
     assert!(dm < 1e-13, "mass changed by {dm:e}");
 }
@@ -276,7 +276,10 @@ fn individual_timesteps_give_the_planet_disc_of_the_global_step_for_fewer_update
     );
     let (dev_g, dev_i) = (d.sigma_deviation(&global), d.sigma_deviation(&individual));
     let apart = (planet(&global) - planet(&individual)).length();
-    let (first, last) = (individual.history[0], *individual.history.last().unwrap());
+    let (first, last) = (
+        individual.history[0].clone(),
+        individual.history.last().unwrap().clone(),
+    );
     let dm = (last.mass - first.mass).abs() / first.mass;
     eprintln!(
         "planet-disc, one orbit, 8000 particles: global {global_updates} updates (gap {gap_g:.3}, \

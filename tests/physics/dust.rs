@@ -169,7 +169,7 @@ fn one_fluid_dustywave_with_small_grains_matches_the_exact_wave() {
     let (e, outside, sim) = wave_1d(&wave(DustMethod::OneFluid, 1000.0, 128), 1.0);
     assert!(e.max() < 5e-3, "{e:?}");
     assert_eq!(outside, 0.0);
-    let (first, last) = (sim.history[0], *sim.history.last().unwrap());
+    let (first, last) = (sim.history[0].clone(), sim.history.last().unwrap().clone());
     let de = ((last.total_energy - first.total_energy) / first.total_energy).abs();
     let dm = ((last.dust_mass - first.dust_mass) / first.dust_mass).abs();
     assert!(de < 1e-10 && dm < 1e-10, "energy {de:e}, dust mass {dm:e}");
@@ -201,7 +201,7 @@ fn two_fluid_dustywave_with_large_grains_matches_the_exact_wave() {
     let (e, outside, sim) = wave_1d(&wave(DustMethod::TwoFluid, 1.0, 128), 1.0);
     assert!(e.max() < 6e-3, "{e:?}");
     assert_eq!(outside, 0.0);
-    let (first, last) = (sim.history[0], *sim.history.last().unwrap());
+    let (first, last) = (sim.history[0].clone(), sim.history.last().unwrap().clone());
     let de = ((last.total_energy - first.total_energy) / first.total_energy).abs();
     assert!(de < 1e-8, "energy {de:e}");
     let mut w = wave(DustMethod::TwoFluid, 1.0, 32);

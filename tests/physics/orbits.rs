@@ -171,7 +171,7 @@ fn with_individual_timesteps_orbits_keep_their_energy_and_precess_at_the_lense_t
     let mut sim = test_particle(DVec3::X, DVec3::Y, ext);
     sim.set_timestep(individual).unwrap();
     sim.run_until(200.0 * std::f64::consts::PI, |_, _| {});
-    let (first, last) = (sim.history[0], *sim.history.last().unwrap());
+    let (first, last) = (sim.history[0].clone(), sim.history.last().unwrap().clone());
     let de = ((last.total_energy - first.total_energy) / first.total_energy).abs();
     let r = sim.particles.x[0].length();
     eprintln!(

@@ -149,3 +149,246 @@ fn each_module_restores_its_own_record_and_a_restart_refuses_records_that_do_not
     assert_eq!(differing(&a, &b), 0);
     assert_eq!(a.sinks().unwrap().list, b.sinks().unwrap().list);
 }
+
+/// A module of the test's own: an array of two values per particle (its set-up index, twice
+/// it), a column of their sum, and a time series of its own.
+struct Tracer {
+    array: Option<phasma::particles::ArrayId>,
+    width: usize,
+}
+
+impl Tracer {
+    fn new(width: usize) -> Box<Tracer> {
+        Box::new(Tracer { array: None, width })
+    }
+}
+
+impl phasma::physics::Physics<DVec3> for Tracer {
+    fn name(&self) -> &'static str {
+        "tracer"
+    }
+
+    fn attach(&mut self, run: &mut phasma::physics::Stage<DVec3>) -> Result<(), String> {
+        let p = &mut *run.particles;
+        let id = p.arrays.add("Tracer", self.width, p.len())?;
+        let ids = p.id.clone();
+        for (row, i) in p.arrays.get_mut(id).chunks_mut(self.width).zip(ids) {
+            for (k, v) in row.iter_mut().enumerate() {
+                *v = ((k + 1) * i as usize) as f64;
+            }
+        }
+        self.array = Some(id);
+        Ok(())
+    }
+
+    fn diagnostics(
+        &self,
+        d: &mut phasma::diagnostics::Diagnostics,
+        others: &phasma::physics::Others<DVec3>,
+    ) {
+        let _ = others;
+        d.columns.push(phasma::diagnostics::Column {
+            name: "tracer_columns",
+            value: self.width as f64,
+        });
+    }
+
+    fn series(&self, time: f64) -> Vec<phasma::physics::SeriesRow> {
+        vec![phasma::physics::SeriesRow {
+            file: "tracer".into(),
+            header: "time width",
+            row: format!("{time:.10e} {}", self.width),
+        }]
+    }
+}
+
+#[test]
+fn a_modules_array_follows_its_particles_through_the_tree_and_a_restart_checks_it() {
+    let with_tracer = |width| {
+        let mut sim = ring_with(true, false);
+        sim.add_physics(Tracer::new(width)).unwrap();
+        sim
+    };
+    let mut a = with_tracer(2);
+    for _ in 0..5 {
+        a.step(f64::INFINITY);
+    }
+    // The tree build reordered the particles: each row still holds its own particle's values.
+    let p = &a.particles;
+    assert!(
+        (0..p.len()).any(|i| p.id[i] as usize != i),
+        "never reordered"
+    );
+    let id = p.arrays.find("Tracer").unwrap();
+    for i in 0..p.len() {
+        let want = [p.id[i] as f64, 2.0 * p.id[i] as f64];
+        assert_eq!(p.arrays.row(id, i), &want[..], "particle {i}");
+    }
+    // The module's column comes after the fixed ones, in the header and in every row.
+    let d = a.diagnostics();
+    assert!(
+        d.header().ends_with("epot tracer_columns"),
+        "{}",
+        d.header()
+    );
+    let values = d.row().split_whitespace().count();
+    assert_eq!(values, d.header().split_whitespace().count());
+    // A restart needs the same arrays with the same widths, whatever their stored order.
+    let state = a.step_state();
+    let err = ring_with(true, false)
+        .restore(a.particles.clone(), state.clone())
+        .unwrap_err();
+    assert!(
+        err.contains("the stored state has the array Tracer but the scene's physics do not use it"),
+        "{err}"
+    );
+    let err = with_tracer(3)
+        .restore(a.particles.clone(), state.clone())
+        .unwrap_err();
+    assert!(
+        err.contains("the stored array Tracer has 2 values per particle"),
+        "{err}"
+    );
+    let mut bare = a.particles.clone();
+    bare.arrays = Default::default();
+    let err = with_tracer(2).restore(bare, state.clone()).unwrap_err();
+    assert!(
+        err.contains("need the array Tracer, which the stored state lacks"),
+        "{err}"
+    );
+    let mut b = with_tracer(2);
+    b.restore(a.particles.clone(), state).unwrap();
+    for _ in 0..3 {
+        a.step(f64::INFINITY);
+        b.step(f64::INFINITY);
+    }
+    assert_eq!(differing(&a, &b), 0);
+    assert_eq!(a.particles.arrays, b.particles.arrays);
+}
+
+#[test]
+fn a_second_array_of_one_name_is_refused() {
+    let mut sim = ring_with(true, false);
+    sim.add_physics(Tracer::new(1)).unwrap();
+    let err = sim.add_physics(Box::new(TracerTwin)).unwrap_err();
+    assert!(
+        err.contains("two physics modules register the array Tracer"),
+        "{err}"
+    );
+}
+
+/// Another module that wants the name `Tracer`.
+struct TracerTwin;
+
+impl phasma::physics::Physics<DVec3> for TracerTwin {
+    fn name(&self) -> &'static str {
+        "tracer twin"
+    }
+
+    fn attach(&mut self, run: &mut phasma::physics::Stage<DVec3>) -> Result<(), String> {
+        let n = run.particles.len();
+        run.particles.arrays.add("Tracer", 1, n).map(|_| ())
+    }
+}
+
+#[test]
+fn renders_of_a_modules_array_are_checked_against_the_arrays_the_run_has() {
+    use phasma::output::render_spec::{Quantity, RenderSpec};
+    let mut sim = ring_with(true, false);
+    sim.add_physics(Tracer::new(2)).unwrap();
+    let spec = |q: &str| RenderSpec::slice("map", Quantity::parse(q).unwrap());
+    let check = |q: &str| phasma::output::frames::check_arrays(&[spec(q)], &sim.particles);
+    assert!(check("Tracer").is_ok() && check("Tracer[1]").is_ok() && check("density").is_ok());
+    let err = check("Tracer[2]").unwrap_err();
+    assert!(err.contains("the arrays Tracer (2 components)"), "{err}");
+    let err = check("Tracr").unwrap_err();
+    assert!(
+        err.contains("quantity Tracr is no built-in quantity"),
+        "{err}"
+    );
+    assert!(Quantity::parse("Tracer[x]").is_none() && Quantity::parse("2d").is_none());
+    // The frame holds the component asked for, particle by particle.
+    sim.initialise();
+    let q = Quantity::parse("Tracer[1]").unwrap();
+    let frame = phasma::output::frames::FrameData::capture(&sim, &[q]);
+    let values = frame.quantity(q).unwrap();
+    let p = &sim.particles;
+    for (k, v) in values.iter().enumerate() {
+        assert_eq!(*v, 2.0 * p.id[k] as f64);
+    }
+}
+
+/// Sums of the density pass's module terms: Σ m W (the density again) and Σ m F x_ij/r (zero on
+/// a symmetric lattice), stored per particle.
+struct KernelSums {
+    rho: Vec<std::sync::atomic::AtomicU64>,
+    gradient: Vec<std::sync::atomic::AtomicU64>,
+}
+
+impl phasma::hydro::terms::DensityTerms for KernelSums {
+    type Sums = (f64, DVec3);
+
+    fn add<V: phasma::dim::Vector>(
+        &self,
+        sums: &mut Self::Sums,
+        pair: &phasma::hydro::terms::DensityPair<V>,
+    ) {
+        sums.0 += pair.m * pair.w;
+        if pair.r > 0.0 {
+            sums.1 += pair.dx.to_dvec3() * (pair.m * pair.f / pair.r);
+        }
+    }
+
+    unsafe fn finish(&self, sums: &Self::Sums, i: usize, _h: f64, _rho: f64, _omega: f64) {
+        use std::sync::atomic::Ordering::Relaxed;
+        self.rho[i].store(sums.0.to_bits(), Relaxed);
+        self.gradient[i].store(sums.1.length().to_bits(), Relaxed);
+    }
+}
+
+#[test]
+fn a_modules_density_terms_see_every_neighbour_with_the_kernel_at_the_converged_h() {
+    use phasma::hydro::density::{self, DensityScratch};
+    use std::sync::atomic::{AtomicU64, Ordering::Relaxed};
+    let n = 10;
+    let dx = 1.0 / n as f64;
+    let x = phasma::lattice::cubic(DVec3::splat(0.5 * dx), [n; 3], dx);
+    let count = x.len();
+    let m = 1.0 / count as f64;
+    let mut p = Particles::new(x, vec![m; count], vec![1.2 * dx; count]);
+    let domain = Domain::periodic(DVec3::ZERO, DVec3::ONE);
+    let mut tree = phasma::tree::Tree::new(8);
+    let order = tree.build(&p.x).to_vec();
+    p.permute(&order, &mut Default::default());
+    tree.refit_hmax(&p.h);
+    let mut scratch = phasma::parallel::PerThread::<DensityScratch<DVec3>>::new();
+    scratch.ensure();
+    let terms = KernelSums {
+        rho: (0..count).map(|_| AtomicU64::new(0)).collect(),
+        gradient: (0..count).map(|_| AtomicU64::new(0)).collect(),
+    };
+    let tolerance = 1e-8;
+    density::compute::<DVec3, phasma_render::CubicM4, false, _>(
+        &mut p, &tree, &domain, 1.2, tolerance, &scratch, None, false, &terms,
+    );
+    for i in 0..count {
+        let rho = f64::from_bits(terms.rho[i].load(Relaxed));
+        let gradient = f64::from_bits(terms.gradient[i].load(Relaxed));
+        // ρ = m (hfact/h)^d is the kernel sum at the converged h, to the h tolerance; and on a
+        // uniform lattice the kernel gradient sums to zero.
+        assert!(
+            (rho / p.rho[i] - 1.0).abs() < 1e-6,
+            "particle {i}: {rho} vs {}",
+            p.rho[i]
+        );
+        assert!(
+            gradient < 1e-9 * p.rho[i] / p.h[i],
+            "particle {i}: |Σ m ∇W| = {gradient}"
+        );
+        assert!(
+            (p.rho[i] - 1.0).abs() < 1e-3,
+            "particle {i}: ρ = {}",
+            p.rho[i]
+        );
+    }
+}

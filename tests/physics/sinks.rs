@@ -155,7 +155,7 @@ fn accretion_keeps_mass_momentum_and_angular_momentum_to_round_off() {
     sim.add_physics(Box::new(SinkRun::new(vec![sink], SinkOptions::default())))
         .unwrap();
     sim.run_until(1.0, |_, _| {});
-    let first = sim.history[0];
+    let first = sim.history[0].clone();
     let (mut dm, mut dp, mut dl) = (0.0f64, 0.0f64, 0.0f64);
     for d in &sim.history {
         dm = dm.max((d.mass - first.mass).abs() / first.mass);

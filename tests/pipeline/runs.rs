@@ -235,3 +235,38 @@ fn an_output_that_cannot_be_written_stops_the_run_with_its_error() {
     assert!(rows.last().unwrap()[0] > 0.025);
     assert!(!dir.join("summary.json").exists());
 }
+
+#[test]
+fn a_restart_keeps_the_row_written_at_the_snapshot_even_when_its_printed_time_rounds_up() {
+    use phasma::output::timeseries::{ModuleSeries, truncate_after};
+    use phasma::physics::SeriesRow;
+    let dir = fresh_dir("series-restart");
+    // 0.123456789049 prints as 1.2345678905e-1, above itself: the row at the snapshot's time
+    // must stay, the later one go.
+    let t_snap = 0.123456789049_f64;
+    assert!(format!("{t_snap:.10e}").parse::<f64>().unwrap() > t_snap);
+    let row = |t: f64| SeriesRow {
+        file: "probe".into(),
+        header: "time value",
+        row: format!("{t:.10e} {}", t * 2.0),
+    };
+    let mut first = ModuleSeries::new(&dir, "run", None);
+    for t in [0.1, t_snap, 0.2] {
+        first.rows(&[row(t)]).unwrap();
+    }
+    first.flush().unwrap();
+    drop(first);
+    let path = dir.join("run_probe.ev");
+    truncate_after(&path, t_snap).unwrap();
+    let (names, rows) = timeseries::read(&path).unwrap();
+    assert_eq!(names, ["time", "value"]);
+    assert_eq!(rows.len(), 2, "{rows:?}");
+    // A restarted run's module series continues the file after the snapshot's row.
+    let mut resumed = ModuleSeries::new(&dir, "run", Some(t_snap));
+    resumed.open(&[row(t_snap)]).unwrap();
+    resumed.rows(&[row(0.15)]).unwrap();
+    resumed.flush().unwrap();
+    let (_, rows) = timeseries::read(&path).unwrap();
+    let times: Vec<f64> = rows.iter().map(|r| r[0]).collect();
+    assert_eq!(times, [0.1, 1.2345678905e-1, 0.15]);
+}

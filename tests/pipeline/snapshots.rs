@@ -40,14 +40,18 @@ fn assert_same<V: Vector>(a: &Particles<V>, b: &Particles<V>, what: &str) {
         ("alpha", &a.alpha, &b.alpha),
         ("divv_prev", &a.divv_prev, &b.divv_prev),
         ("divv_rate", &a.divv_rate, &b.divv_rate),
-        ("dust_s", &a.dust_s, &b.dust_s),
-        ("dust_ds", &a.dust_ds, &b.dust_ds),
     ] {
         assert_eq!(
             x.as_deref().map(bits),
             y.as_deref().map(bits),
             "{what}: {name}"
         );
+    }
+    let names = |p: &Particles<_>| p.arrays.iter().map(|a| a.name.clone()).collect::<Vec<_>>();
+    assert_eq!(names(a), names(b), "{what}: the modules' arrays");
+    for (x, y) in a.arrays.iter().zip(b.arrays.iter()) {
+        assert_eq!(x.width, y.width, "{what}: {} width", x.name);
+        assert_eq!(bits(&x.values), bits(&y.values), "{what}: {}", x.name);
     }
     assert_eq!(a.id, b.id, "{what}: ids");
     assert_eq!(a.kind, b.kind, "{what}: kinds");
