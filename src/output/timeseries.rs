@@ -26,6 +26,18 @@ impl EvFile {
     /// The same with its own column names.
     pub fn open_with(path: &Path, append: bool, header: &str) -> Result<EvFile, String> {
         let exists = path.exists();
+        if append && exists {
+            // A restart continues the file only if its rows will line up with the old ones.
+            let names = header_of(path)?;
+            if names.join(" ") != header {
+                return Err(format!(
+                    "{}: its columns are '{}', but this run writes '{header}' (written by \
+                     another version or other physics): move it aside to restart here",
+                    path.display(),
+                    names.join(" ")
+                ));
+            }
+        }
         let file = if append {
             OpenOptions::new().create(true).append(true).open(path)
         } else {
@@ -124,6 +136,22 @@ impl ModuleSeries {
     pub fn flush(&mut self) -> Result<(), String> {
         self.files.iter_mut().try_for_each(|(_, f)| f.flush())
     }
+}
+
+/// The column names on an .ev file's first line.
+fn header_of(path: &Path) -> Result<Vec<String>, String> {
+    use std::io::BufRead;
+    let mut line = String::new();
+    File::open(path)
+        .and_then(|f| std::io::BufReader::new(f).read_line(&mut line))
+        .map_err(|e| format!("cannot read {}: {e}", path.display()))?;
+    let names = line.strip_prefix('#').ok_or_else(|| {
+        format!(
+            "{}: the first line must be '# column names'",
+            path.display()
+        )
+    })?;
+    Ok(names.split_whitespace().map(str::to_string).collect())
 }
 
 /// Reads an .ev file back: the column names and the rows.

@@ -270,3 +270,16 @@ fn a_restart_keeps_the_row_written_at_the_snapshot_even_when_its_printed_time_ro
     let times: Vec<f64> = rows.iter().map(|r| r[0]).collect();
     assert_eq!(times, [0.1, 1.2345678905e-1, 0.15]);
 }
+
+#[test]
+fn a_restart_refuses_to_continue_an_ev_file_whose_columns_differ() {
+    use phasma::output::timeseries::EvFile;
+    let dir = fresh_dir("ev-columns");
+    let path = dir.join("run.ev");
+    std::fs::write(&path, "# time step dt mass\n0 0 1e-3 1\n").unwrap();
+    let err = EvFile::open_with(&path, true, "time step dt mass ekin")
+        .err()
+        .expect("the columns differ");
+    assert!(err.contains("its columns are 'time step dt mass'"), "{err}");
+    assert!(EvFile::open_with(&path, true, "time step dt mass").is_ok());
+}
