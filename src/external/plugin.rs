@@ -166,7 +166,12 @@ impl<V: Vector> Physics<V> for ExternalRun {
         self.forces.precession(x)
     }
 
-    fn diagnostics(&self, d: &mut Diagnostics, _others: &Others<V>) {
+    fn diagnostics(
+        &self,
+        d: &mut Diagnostics,
+        _p: &crate::particles::Particles<V>,
+        _others: &Others<V>,
+    ) {
         // What the central mass accreted still counts.
         let acc = &self.accreted;
         d.mass += acc.mass;

@@ -5,6 +5,7 @@
 use super::{Simulation, StepReport, Timestepping};
 use crate::dim::{Vector, from_dvec3};
 use crate::dust::plugin::DustRun;
+use crate::gravity::GravityRun;
 use crate::hydro::density::{self, DensityStats};
 use crate::hydro::force::{self, ForceStats};
 use crate::hydro::terms::NoTerms;
@@ -39,23 +40,41 @@ impl<V: Vector> Simulation<V> {
 
     /// The density pass over every particle or the `active` ones (individual timesteps). The
     /// modules' density terms are chosen here, as the force pass's are in
-    /// [`Simulation::forces`]; no module has any yet (self-gravity's ζ and MHD's ∇·B will).
+    /// [`Simulation::forces`]: self-gravity's grad-h term ζ/Ω.
     pub(super) fn density_pass(&mut self, active: Option<&Active>) -> DensityStats {
         let from_acceleration = self.particles.divv_rate.is_some();
         let separate_kinds = self.physics.separate_kinds();
+        let gravity = self
+            .physics
+            .get::<GravityRun>()
+            .and_then(|g| g.grad_h_array().map(|id| (g, id)));
         let p = &mut self.particles;
+        // Self-gravity writes ζ/Ω through the pass: it is lent out of the particles meanwhile.
+        let mut zeta = gravity.map(|(_, id)| p.arrays.take(id));
         let (hfact, tol) = (self.hydro.hfact, self.hydro.h_tolerance);
         let (tree, dom, scratch) = (&self.tree, &self.domain, &self.density_scratch);
         // RATE adds the switch's d(∇·v)/dt from ∇·a.
-        with_kernel!(self.hydro.kernel, K => if from_acceleration {
-            density::compute::<V, K, true, _>(
-                p, tree, dom, hfact, tol, scratch, active, separate_kinds, &NoTerms,
-            )
-        } else {
-            density::compute::<V, K, false, _>(
-                p, tree, dom, hfact, tol, scratch, active, separate_kinds, &NoTerms,
-            )
-        })
+        macro_rules! pass {
+            ($terms:expr) => {
+                with_kernel!(self.hydro.kernel, K => if from_acceleration {
+                    density::compute::<V, K, true, _>(
+                        p, tree, dom, hfact, tol, scratch, active, separate_kinds, $terms,
+                    )
+                } else {
+                    density::compute::<V, K, false, _>(
+                        p, tree, dom, hfact, tol, scratch, active, separate_kinds, $terms,
+                    )
+                })
+            };
+        }
+        let stats = match (gravity, zeta.as_deref_mut()) {
+            (Some((g, _)), Some(z)) => pass!(&g.density_terms(z)),
+            _ => pass!(&NoTerms),
+        };
+        if let (Some((_, id)), Some(z)) = (gravity, zeta) {
+            self.particles.arrays.put_back(id, z);
+        }
+        stats
     }
 
     /// The switch after a density pass: `dt` since the previous evaluation (global step), or
@@ -140,6 +159,7 @@ impl<V: Vector> Simulation<V> {
         if let (Some((_, id)), Some(ds)) = (one_fluid, ds) {
             self.particles.arrays.put_back(id, ds);
         }
+        self.each_module(|m, s| m.add_forces(s, active));
         stats
     }
 

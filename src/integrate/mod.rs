@@ -249,6 +249,9 @@ impl<V: Vector> Simulation<V> {
         let attached = module.attach(&mut self.stage(modules.all()));
         self.physics = modules;
         attached?;
+        if module.self_gravity() {
+            self.hydro.shock.conductivity_from_velocity = true;
+        }
         self.physics.insert(module);
         Ok(())
     }
@@ -496,7 +499,7 @@ impl<V: Vector> Simulation<V> {
         let fields: Vec<&dyn Physics<V>> = self.physics.iter().filter(|m| m.has_field()).collect();
         d.add_particles(p, |x, k| fields.get(k).map(|m| m.potential_at(x)));
         self.physics
-            .each(|m, others| m.diagnostics(&mut d, &others));
+            .each(|m, others| m.diagnostics(&mut d, p, &others));
         d.total_energy = d.kinetic + d.thermal + d.potential;
         for m in self.physics.iter() {
             d.total_energy += m.kept_energy();

@@ -40,7 +40,7 @@ use crate::boundary::Domain;
 use crate::diagnostics::Diagnostics;
 use crate::dim::Vector;
 use crate::eos::Eos;
-use crate::hydro::HydroOptions;
+use crate::hydro::{Active, HydroOptions};
 use crate::particles::{ModuleArray, Particles};
 use crate::tree::Tree;
 use glam::DVec3;
@@ -152,6 +152,19 @@ pub trait Physics<V: Vector>: Any + Send + Sync {
         let _ = run;
     }
 
+    /// Right after the hydro's force pass, over the same particles (every one, or the `active`
+    /// ones of individual timesteps): adds the module's forces to their accelerations before the
+    /// timestep's force criterion reads them (self-gravity).
+    fn add_forces(&mut self, run: &mut Stage<V>, active: Option<&Active>) {
+        let _ = (run, active);
+    }
+
+    /// The gas gravitates (self-gravity): the conductivity's signal speed becomes |v_ab·r̂_ab|,
+    /// so that it does not smooth the pressure gradients of hydrostatic equilibrium.
+    fn self_gravity(&self) -> bool {
+        false
+    }
+
     /// After a force pass over every particle (each global step; the evaluations before the
     /// first block of individual timesteps): adds its forces to every free particle's
     /// acceleration. Returns the bound it puts on the next step.
@@ -254,8 +267,8 @@ pub trait Physics<V: Vector>: Any + Send + Sync {
 
     /// Adds what the module holds beyond the particles (the sinks' mass and momenta, what the
     /// central mass accreted) to the run's totals.
-    fn diagnostics(&self, d: &mut Diagnostics, others: &Others<V>) {
-        let _ = (d, others);
+    fn diagnostics(&self, d: &mut Diagnostics, p: &Particles<V>, others: &Others<V>) {
+        let _ = (d, p, others);
     }
 
     /// Rows of the module's own time series at the end of a step, one per file: the sinks write

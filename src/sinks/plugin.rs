@@ -224,7 +224,12 @@ impl<V: Vector> Physics<V> for SinkRun {
     }
 
     /// The sinks are part of the system: their mass, momenta (spin included) and energies.
-    fn diagnostics(&self, d: &mut Diagnostics, others: &Others<V>) {
+    fn diagnostics(
+        &self,
+        d: &mut Diagnostics,
+        _p: &crate::particles::Particles<V>,
+        others: &Others<V>,
+    ) {
         for k in &self.list {
             d.mass += k.m;
             d.kinetic += 0.5 * k.m * k.v.length_squared();

@@ -184,9 +184,9 @@ impl phasma::physics::Physics<DVec3> for Tracer {
     fn diagnostics(
         &self,
         d: &mut phasma::diagnostics::Diagnostics,
-        others: &phasma::physics::Others<DVec3>,
+        _p: &Particles<DVec3>,
+        _others: &phasma::physics::Others<DVec3>,
     ) {
-        let _ = others;
         d.columns.push(phasma::diagnostics::Column {
             name: "tracer_columns",
             value: self.width as f64,

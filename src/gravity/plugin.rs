@@ -1,0 +1,172 @@
+//! Self-gravity's part in a run: its arrays (the potential, the gravitational acceleration,
+//! ζ/Ω), the grad-h term it adds to the density pass, the tree pass right after the hydro's
+//! forces (so the force criterion sees the whole acceleration), and the potential energy.
+
+use super::GravityOptions;
+use super::moments::{self, Moments};
+use super::softening::Softening;
+use super::walk::{self, GravityScratch, GravityStats, Outputs, Sources};
+use crate::diagnostics::Diagnostics;
+use crate::dim::Vector;
+use crate::hydro::Active;
+use crate::hydro::terms::{DensityPair, DensityTerms};
+use crate::parallel::{DisjointSlice, PerThread};
+use crate::particles::{ArrayId, Particles};
+use crate::physics::{Others, Physics, Stage};
+use phasma_render::with_kernel;
+
+/// Snapshot names of gravity's arrays (SWIFT's `Potential`).
+pub const POTENTIAL: &str = "Potential";
+pub const GRAVITATIONAL_ACCELERATION: &str = "GravitationalAcceleration";
+pub const GRAD_H_TERM: &str = "GravityGradHTerm";
+
+/// Where gravity keeps its arrays among the particles' module arrays.
+#[derive(Clone, Copy, Debug)]
+struct GravityArrays {
+    potential: ArrayId,
+    acceleration: ArrayId,
+    zeta: ArrayId,
+}
+
+/// Self-gravity in a run.
+pub struct GravityRun {
+    pub options: GravityOptions,
+    softening: Option<Softening>,
+    arrays: Option<GravityArrays>,
+    moments: Vec<Moments>,
+    scratch: PerThread<GravityScratch>,
+    /// The work of the last pass.
+    pub last: GravityStats,
+}
+
+impl GravityRun {
+    pub fn new(options: GravityOptions) -> Self {
+        GravityRun {
+            options,
+            softening: None,
+            arrays: None,
+            moments: Vec::new(),
+            scratch: PerThread::new(),
+            last: GravityStats::default(),
+        }
+    }
+
+    /// The array the density pass writes ζ/Ω into (once attached).
+    pub fn grad_h_array(&self) -> Option<ArrayId> {
+        self.arrays.map(|a| a.zeta)
+    }
+
+    /// The density pass's terms: ζ/Ω of each particle into `zeta`.
+    pub fn density_terms<'a>(&'a self, zeta: &'a mut [f64]) -> GradHTerm<'a> {
+        GradHTerm {
+            softening: self.softening.as_ref().expect("attached"),
+            out: DisjointSlice::new(zeta),
+        }
+    }
+
+    /// The softened kernel's tables (once attached).
+    pub fn softening(&self) -> Option<&Softening> {
+        self.softening.as_ref()
+    }
+}
+
+/// ζ_a/Ω_a with ζ_a = (∂h_a/∂ρ_a) Σ_b m_b ∂φ(r_ab, h_a)/∂h_a and ∂h/∂ρ = −h/(3ρ), summed over the
+/// density pass's neighbours (the particle itself included).
+pub struct GradHTerm<'a> {
+    softening: &'a Softening,
+    out: DisjointSlice<'a, f64>,
+}
+
+impl DensityTerms for GradHTerm<'_> {
+    type Sums = f64;
+
+    #[inline(always)]
+    fn add<V: Vector>(&self, sums: &mut f64, pair: &DensityPair<V>) {
+        *sums += pair.m * self.softening.dphi_dh(pair.q);
+    }
+
+    #[inline(always)]
+    unsafe fn finish(&self, sums: &f64, i: usize, h: f64, rho: f64, omega: f64) {
+        // ∂φ/∂h = dphi_dh/h², so ζ = −(h/3ρ) Σ m dphi_dh/h².
+        let zeta = -sums / (3.0 * rho * h);
+        // SAFETY: passed on from the caller.
+        unsafe { self.out.write(i, zeta / omega) };
+    }
+}
+
+impl<V: Vector> Physics<V> for GravityRun {
+    fn name(&self) -> &'static str {
+        "gravity"
+    }
+
+    fn attach(&mut self, run: &mut Stage<V>) -> Result<(), String> {
+        self.options.validate()?;
+        if V::DIM != 3 {
+            return Err(format!(
+                "self-gravity ([gravity]) needs 3D; the scene is {}D",
+                V::DIM
+            ));
+        }
+        if let Some(axis) = (0..3).find(|&k| run.domain.is_periodic(k)) {
+            return Err(format!(
+                "self-gravity ([gravity]) needs an open domain: the scene's box is periodic along \
+                 {} (periodic gravity by Ewald summation is not implemented)",
+                ["x", "y", "z"][axis]
+            ));
+        }
+        self.softening = Some(with_kernel!(run.hydro.kernel, K => Softening::of::<K>()));
+        let p = &mut *run.particles;
+        let n = p.len();
+        self.arrays = Some(GravityArrays {
+            potential: p.arrays.add(POTENTIAL, 1, n)?,
+            acceleration: p.arrays.add(GRAVITATIONAL_ACCELERATION, 3, n)?,
+            zeta: p.arrays.add(GRAD_H_TERM, 1, n)?,
+        });
+        self.scratch.ensure();
+        Ok(())
+    }
+
+    fn self_gravity(&self) -> bool {
+        true
+    }
+
+    fn add_forces(&mut self, run: &mut Stage<V>, active: Option<&Active>) {
+        let (Some(ids), Some(softening)) = (self.arrays, self.softening.as_ref()) else {
+            return;
+        };
+        self.scratch.ensure();
+        let p = &mut *run.particles;
+        moments::refit(run.tree, &p.x, &p.m, &mut self.moments);
+        let mut potential = p.arrays.take(ids.potential);
+        let mut acceleration = p.arrays.take(ids.acceleration);
+        let Particles {
+            x, m, h, a, arrays, ..
+        } = p;
+        let src = Sources {
+            x,
+            m,
+            h,
+            zeta: arrays.get(ids.zeta),
+        };
+        let out = Outputs {
+            a: DisjointSlice::new(a),
+            gravity: DisjointSlice::new(&mut acceleration),
+            potential: DisjointSlice::new(&mut potential),
+        };
+        let (tree, moments, options, scratch) =
+            (run.tree, &self.moments, &self.options, &self.scratch);
+        self.last = with_kernel!(run.hydro.kernel, K => walk::evaluate::<V, K>(
+            tree, moments, softening, options, &src, &out, active, scratch,
+        ));
+        p.arrays.put_back(ids.potential, potential);
+        p.arrays.put_back(ids.acceleration, acceleration);
+    }
+
+    /// The potential energy ½ Σ m Φ (summed in particle order: the same for any thread count).
+    fn diagnostics(&self, d: &mut Diagnostics, p: &Particles<V>, _others: &Others<V>) {
+        if let Some(ids) = self.arrays {
+            let phi = p.arrays.get(ids.potential);
+            d.potential += 0.5 * p.m.iter().zip(phi).map(|(m, f)| m * f).sum::<f64>();
+        }
+    }
+}

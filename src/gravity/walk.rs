@@ -1,0 +1,315 @@
+//! The gravity pass: one tree walk per leaf, as PHANTOM does.
+//!
+//! The walk sorts the tree's nodes, seen from a leaf, into far nodes — well separated
+//! ((s_leaf + s_node) < θ r, r between the centres of mass) and beyond the softening of every
+//! pair they hold (r > s_leaf + s_node + R max h) — and near leaves. The far nodes act through
+//! their monopole and quadrupole: summed into a Taylor series of the field about the leaf's
+//! centre of mass (the acceleration, its gradient and, for the monopoles, its second
+//! derivatives: [`FarField::Expansion`]), evaluated at each particle; or evaluated exactly at
+//! each particle ([`FarField::PerParticle`]: more accurate, dearer). The near leaves' particles
+//! act pair by pair with the kernel-softened force, its grad-h term and the softened potential,
+//! each pair's terms symmetric in the two particles (so the near field conserves momentum to
+//! rounding).
+
+use super::moments::Moments;
+use super::softening::Softening;
+use super::{FarField, GravityOptions};
+use crate::dim::{Vector, from_dvec3};
+use crate::hydro::Active;
+use crate::parallel::{DisjointSlice, PerThread};
+use crate::tree::Tree;
+use glam::{DMat3, DVec3};
+use phasma_render::KernelShape;
+use rayon::prelude::*;
+
+/// Per-thread buffers of the walk.
+#[derive(Default)]
+pub struct GravityScratch {
+    stack: Vec<u32>,
+    far: Vec<u32>,
+    near: Vec<u32>,
+    /// The near leaves' particles: position, mass, h and ζ/Ω.
+    x: Vec<DVec3>,
+    m: Vec<f64>,
+    h: Vec<f64>,
+    zeta: Vec<f64>,
+}
+
+/// What one pass did: the work per particle, for benchmarks.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct GravityStats {
+    pub particles: u64,
+    /// Far nodes summed, over the leaves (each once per leaf with the expansion, once per
+    /// particle without).
+    pub far_nodes: u64,
+    /// Particle pairs of the near field.
+    pub near_pairs: u64,
+}
+
+impl GravityStats {
+    fn merge(self, o: GravityStats) -> GravityStats {
+        GravityStats {
+            particles: self.particles + o.particles,
+            far_nodes: self.far_nodes + o.far_nodes,
+            near_pairs: self.near_pairs + o.near_pairs,
+        }
+    }
+}
+
+/// The particles' state the pass reads.
+pub struct Sources<'a, V: Vector> {
+    pub x: &'a [V],
+    pub m: &'a [f64],
+    pub h: &'a [f64],
+    /// ζ/Ω of the grad-h term, from the density pass.
+    pub zeta: &'a [f64],
+}
+
+/// Where the pass writes: the acceleration it adds to, and its own copies of the gravitational
+/// acceleration (x, y, z per particle) and the potential per unit mass.
+pub struct Outputs<'a, V: Vector> {
+    pub a: DisjointSlice<'a, V>,
+    pub gravity: DisjointSlice<'a, f64>,
+    pub potential: DisjointSlice<'a, f64>,
+}
+
+/// The far field about a leaf's centre (per unit G): acceleration, potential, the
+/// acceleration's gradient J_ij = ∂a_i/∂x_j and its second derivatives T_ijk.
+#[derive(Clone, Copy)]
+struct Expansion {
+    a: DVec3,
+    phi: f64,
+    j: DMat3,
+    t: [DMat3; 3],
+}
+
+impl Default for Expansion {
+    /// No field (glam's default matrix is the identity, not zero).
+    fn default() -> Self {
+        Expansion {
+            a: DVec3::ZERO,
+            phi: 0.0,
+            j: DMat3::ZERO,
+            t: [DMat3::ZERO; 3],
+        }
+    }
+}
+
+/// A node's acceleration and potential at offset `d` = x − com from it (per unit G).
+#[inline(always)]
+fn node_field(mo: &Moments, d: DVec3) -> (DVec3, f64) {
+    let r2 = d.length_squared();
+    let rinv = 1.0 / r2.sqrt();
+    let (r3, r5) = (rinv * rinv * rinv, rinv * rinv * rinv * rinv * rinv);
+    let qd = mo.quad_dot(d);
+    let dqd = d.dot(qd);
+    let r7 = r5 * rinv * rinv;
+    (
+        d * (-mo.mass * r3) + qd * r5 - d * (2.5 * dqd * r7),
+        -mo.mass * rinv - 0.5 * dqd * r5,
+    )
+}
+
+impl Expansion {
+    /// Adds a node seen at offset `d` = centre − com: its monopole to second order in the
+    /// offset from the centre, its quadrupole to first.
+    #[inline(always)]
+    fn add(&mut self, mo: &Moments, d: DVec3) {
+        let (a, phi) = node_field(mo, d);
+        self.a += a;
+        self.phi += phi;
+        let r2 = d.length_squared();
+        let rinv = 1.0 / r2.sqrt();
+        let rinv2 = rinv * rinv;
+        let r3 = rinv * rinv2;
+        let (r5, r7) = (r3 * rinv2, r3 * rinv2 * rinv2);
+        let r9 = r7 * rinv2;
+        let m = mo.mass;
+        let qd = mo.quad_dot(d);
+        let dqd = d.dot(qd);
+        let dd = [d.x, d.y, d.z];
+        let qdv = [qd.x, qd.y, qd.z];
+        let q = mo.quad;
+        let qm = [[q[0], q[1], q[2]], [q[1], q[3], q[4]], [q[2], q[4], q[5]]];
+        for i in 0..3 {
+            for jj in 0..3 {
+                let delta = if i == jj { 1.0 } else { 0.0 };
+                // Monopole: −M (δ_ij/r³ − 3 d_i d_j/r⁵); quadrupole: Q_ij/r⁵ −
+                // 5 (Qd_i d_j + Qd_j d_i)/r⁷ − 2.5 (dQd) δ_ij/r⁷ + 17.5 (dQd) d_i d_j/r⁹.
+                let mono = -m * (delta * r3 - 3.0 * dd[i] * dd[jj] * r5);
+                let quad = qm[i][jj] * r5
+                    - 5.0 * (qdv[i] * dd[jj] + qdv[jj] * dd[i]) * r7
+                    - 2.5 * dqd * delta * r7
+                    + 17.5 * dqd * dd[i] * dd[jj] * r9;
+                self.j.col_mut(jj)[i] += mono + quad;
+                for k in 0..3 {
+                    let djk = if jj == k { 1.0 } else { 0.0 };
+                    let dik = if i == k { 1.0 } else { 0.0 };
+                    // −M [−3 (δ_ij d_k + δ_ik d_j + δ_jk d_i)/r⁵ + 15 d_i d_j d_k/r⁷].
+                    let t = -m
+                        * (-3.0 * (delta * dd[k] + dik * dd[jj] + djk * dd[i]) * r5
+                            + 15.0 * dd[i] * dd[jj] * dd[k] * r7);
+                    self.t[i].col_mut(k)[jj] += t;
+                }
+            }
+        }
+    }
+
+    /// The field at offset `e` from the centre.
+    #[inline(always)]
+    fn at(&self, e: DVec3) -> (DVec3, f64) {
+        let je = self.j * e;
+        let te = DVec3::new(
+            e.dot(self.t[0] * e),
+            e.dot(self.t[1] * e),
+            e.dot(self.t[2] * e),
+        );
+        (
+            self.a + je + 0.5 * te,
+            self.phi - self.a.dot(e) - 0.5 * e.dot(je) - te.dot(e) / 6.0,
+        )
+    }
+}
+
+/// The gravity of every particle on every particle (or on the `active` ones) by the tree:
+/// writes the gravitational acceleration and the potential, and adds the acceleration to `a`.
+#[allow(clippy::too_many_arguments)]
+pub fn evaluate<V: Vector, K: KernelShape>(
+    tree: &Tree<V>,
+    moments: &[Moments],
+    softening: &Softening,
+    options: &GravityOptions,
+    src: &Sources<V>,
+    out: &Outputs<V>,
+    active: Option<&Active>,
+    scratch: &PerThread<GravityScratch>,
+) -> GravityStats {
+    let g = options.g;
+    let theta2 = options.opening_angle * options.opening_angle;
+    let radius = K::RADIUS;
+    let norm = K::NORM[2];
+    let leaves = active.map_or(&tree.leaves[..], |a| a.leaves);
+    leaves
+        .par_iter()
+        .map(|&leaf| {
+            scratch.with(|s| {
+                let node = &tree.nodes[leaf as usize];
+                let lm = &moments[leaf as usize];
+                let (centre, s_leaf, h_leaf) = (lm.com, lm.size, node.hmax);
+                s.far.clear();
+                s.near.clear();
+                s.stack.clear();
+                s.stack.push(0);
+                while let Some(k) = s.stack.pop() {
+                    let n = &tree.nodes[k as usize];
+                    let mo = &moments[k as usize];
+                    if mo.mass <= 0.0 {
+                        continue;
+                    }
+                    if k != leaf {
+                        let r2 = (centre - mo.com).length_squared();
+                        let sizes = s_leaf + mo.size;
+                        let reach = sizes + radius * h_leaf.max(n.hmax);
+                        if r2 * theta2 > sizes * sizes && r2 > reach * reach {
+                            s.far.push(k);
+                            continue;
+                        }
+                    }
+                    if n.is_leaf() {
+                        s.near.push(k);
+                    } else {
+                        s.stack.push(k + n.right);
+                        s.stack.push(k + 1);
+                    }
+                }
+                // The near leaves' particles, gathered into one contiguous list.
+                s.x.clear();
+                s.m.clear();
+                s.h.clear();
+                s.zeta.clear();
+                for &k in &s.near {
+                    let n = &tree.nodes[k as usize];
+                    let range = n.start as usize..n.end as usize;
+                    s.x.extend(src.x[range.clone()].iter().map(|x| x.to_dvec3()));
+                    s.m.extend_from_slice(&src.m[range.clone()]);
+                    s.h.extend_from_slice(&src.h[range.clone()]);
+                    s.zeta.extend_from_slice(&src.zeta[range]);
+                }
+                let mut expansion = Expansion::default();
+                let expand = options.far_field == FarField::Expansion;
+                if expand {
+                    for &k in &s.far {
+                        let mo = &moments[k as usize];
+                        expansion.add(mo, centre - mo.com);
+                    }
+                }
+                let mut stats = GravityStats::default();
+                for i in node.start as usize..node.end as usize {
+                    if !Active::has(active, i) {
+                        continue;
+                    }
+                    let xi = src.x[i].to_dvec3();
+                    let (hi, zi) = (src.h[i], src.zeta[i]);
+                    let (mut acc, mut phi) = if expand {
+                        expansion.at(xi - centre)
+                    } else {
+                        let mut f = (DVec3::ZERO, 0.0);
+                        for &k in &s.far {
+                            let mo = &moments[k as usize];
+                            let (a, p) = node_field(mo, xi - mo.com);
+                            f.0 += a;
+                            f.1 += p;
+                        }
+                        f
+                    };
+                    let (hinv_i, hinv_i4) = (1.0 / hi, 1.0 / (hi * hi * hi * hi));
+                    for k in 0..s.x.len() {
+                        let dx = xi - s.x[k];
+                        let r2 = dx.length_squared();
+                        let (mj, hj) = (s.m[k], s.h[k]);
+                        if r2 == 0.0 {
+                            // The particle itself (or one at the same place): its softened
+                            // potential at the centre, ψ(0)/h, and no force.
+                            let (_, p0) = softening.mass_and_potential(0.0);
+                            phi -= 0.5 * mj * p0 * (hinv_i + 1.0 / hj);
+                            continue;
+                        }
+                        let r = r2.sqrt();
+                        let rinv = 1.0 / r;
+                        let (qa, qb) = (r * hinv_i, r / hj);
+                        if qa >= radius && qb >= radius {
+                            acc -= dx * (mj * rinv * rinv * rinv);
+                            phi -= mj * rinv;
+                            continue;
+                        }
+                        let (ma, pa) = softening.mass_and_potential(qa);
+                        let (mb, pb) = softening.mass_and_potential(qb);
+                        // ∇W = F r̂ at both smoothing lengths (F ≤ 0): the grad-h terms.
+                        let fa = norm * K::df(qa) * hinv_i4;
+                        let fb = norm * K::df(qb) / (hj * hj * hj * hj);
+                        let radial =
+                            0.5 * (ma + mb) * rinv * rinv + 0.5 * (zi * fa + s.zeta[k] * fb);
+                        acc -= dx * (mj * radial * rinv);
+                        phi -= 0.5 * mj * (pa * hinv_i + pb / hj);
+                    }
+                    stats.near_pairs += s.x.len() as u64;
+                    stats.far_nodes += if expand { 0 } else { s.far.len() as u64 };
+                    stats.particles += 1;
+                    let (acc, phi) = (acc * g, phi * g);
+                    // SAFETY: this leaf owns particles start..end.
+                    unsafe {
+                        out.a.write(i, out.a.get(i) + from_dvec3::<V>(acc));
+                        out.gravity.write(3 * i, acc.x);
+                        out.gravity.write(3 * i + 1, acc.y);
+                        out.gravity.write(3 * i + 2, acc.z);
+                        out.potential.write(i, phi);
+                    }
+                }
+                if expand {
+                    stats.far_nodes += s.far.len() as u64;
+                }
+                stats
+            })
+        })
+        .reduce(GravityStats::default, GravityStats::merge)
+}
