@@ -699,6 +699,14 @@ fn summary_json(
         }
     };
     let scale = start.momentum_scale.max(end.momentum_scale).max(1e-300);
+    let energies = |d: &Diagnostics| {
+        json!({
+            "kinetic": d.kinetic,
+            "thermal": d.thermal,
+            "potential": d.potential,
+            "total": d.total_energy,
+        })
+    };
     // Updates of particles, counted as computed: N per global step, the active ones per substep.
     let updates = driven.updates as f64;
     let seconds = wall.as_secs_f64();
@@ -752,6 +760,12 @@ fn summary_json(
             "energy_relative_error": rel(end.total_energy, start.total_energy),
             "momentum_error_over_sum_m_abs_v": (end.momentum - start.momentum).length() / scale,
             "angular_momentum_change": (end.angular_momentum - start.angular_momentum).length(),
+        },
+        // The energies themselves (code units): kinetic, thermal, potential (the external and sink
+        // fields' and self-gravity's) and their sum with what accretion and mergers kept.
+        "energy": {
+            "start": energies(start),
+            "end": energies(&end),
         },
         "against_analytic": errors,
         "dust": dust,

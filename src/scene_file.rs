@@ -105,6 +105,7 @@ pub fn built_in(name: &str) -> Option<Box<dyn Scene>> {
         "dustybox" => Some(Box::new(dusty::DustyBoxScene::default())),
         "dustywave" => Some(Box::new(dusty::DustyWaveScene::default())),
         "dustyshock" => Some(Box::new(dusty::DustyShockScene::default())),
+        "freefall" => Some(Box::new(crate::scenes::freefall::Freefall::default())),
         _ => None,
     }
 }

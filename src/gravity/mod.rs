@@ -20,7 +20,7 @@ pub mod softening;
 pub mod walk;
 
 use crate::options::{Range, Visitor};
-pub use plugin::{GradHTerm, GravityRun};
+pub use plugin::{GradHTerm, GravityRun, SelfGravitySignal};
 
 /// How the far nodes' multipoles reach a leaf's particles.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

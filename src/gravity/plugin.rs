@@ -70,6 +70,37 @@ impl GravityRun {
     }
 }
 
+/// Self-gravity's part of the force pass: no sums of its own, but the conductivity's signal
+/// speed becomes |v_ab·r̂_ab| (the governing equations' choice when the gas self-gravitates:
+/// √(|ΔP|/ρ̄) would smooth the pressure gradients that balance gravity).
+pub struct SelfGravitySignal;
+
+impl crate::hydro::terms::PairTerms for SelfGravitySignal {
+    const CONDUCTIVITY_FROM_VELOCITY: bool = true;
+    type Sums = ();
+
+    #[inline(always)]
+    fn start(&self) {}
+
+    #[inline(always)]
+    fn add<V: Vector>(&self, _: &mut (), _: &crate::hydro::terms::Pair<'_, V>) {}
+
+    #[inline(always)]
+    unsafe fn finish<V: Vector>(
+        &self,
+        _: &(),
+        _: usize,
+        _: &crate::hydro::force::Neighbour<V>,
+        _: &[f64],
+        _: &mut V,
+        _: &mut f64,
+    ) {
+    }
+
+    #[inline(always)]
+    unsafe fn fixed(&self, _: usize) {}
+}
+
 /// ζ_a/Ω_a with ζ_a = (∂h_a/∂ρ_a) Σ_b m_b ∂φ(r_ab, h_a)/∂h_a and ∂h/∂ρ = −h/(3ρ), summed over the
 /// density pass's neighbours (the particle itself included).
 pub struct GradHTerm<'a> {
@@ -124,10 +155,6 @@ impl<V: Vector> Physics<V> for GravityRun {
         });
         self.scratch.ensure();
         Ok(())
-    }
-
-    fn self_gravity(&self) -> bool {
-        true
     }
 
     fn add_forces(&mut self, run: &mut Stage<V>, active: Option<&Active>) {

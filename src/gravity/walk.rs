@@ -26,7 +26,10 @@ use rayon::prelude::*;
 #[derive(Default)]
 pub struct GravityScratch {
     stack: Vec<u32>,
+    /// Nodes well separated from the whole leaf, from each of its particles, and the near
+    /// leaves.
     far: Vec<u32>,
+    each: Vec<u32>,
     near: Vec<u32>,
     /// The near leaves' particles: position, mass, h and ζ/Ω.
     x: Vec<DVec3>,
@@ -185,7 +188,7 @@ pub fn evaluate<V: Vector, K: KernelShape>(
     scratch: &PerThread<GravityScratch>,
 ) -> GravityStats {
     let g = options.g;
-    let theta2 = options.opening_angle * options.opening_angle;
+    let opening_angle = options.opening_angle;
     let radius = K::RADIUS;
     let norm = K::NORM[2];
     let leaves = active.map_or(&tree.leaves[..], |a| a.leaves);
@@ -197,6 +200,7 @@ pub fn evaluate<V: Vector, K: KernelShape>(
                 let lm = &moments[leaf as usize];
                 let (centre, s_leaf, h_leaf) = (lm.com, lm.size, node.hmax);
                 s.far.clear();
+                s.each.clear();
                 s.near.clear();
                 s.stack.clear();
                 s.stack.push(0);
@@ -207,11 +211,19 @@ pub fn evaluate<V: Vector, K: KernelShape>(
                         continue;
                     }
                     if k != leaf {
-                        let r2 = (centre - mo.com).length_squared();
+                        let r = (centre - mo.com).length();
+                        let softened = radius * h_leaf.max(n.hmax);
+                        // Well separated from the whole leaf: into its expansion.
                         let sizes = s_leaf + mo.size;
-                        let reach = sizes + radius * h_leaf.max(n.hmax);
-                        if r2 * theta2 > sizes * sizes && r2 > reach * reach {
+                        if sizes < opening_angle * r && r > sizes + softened {
                             s.far.push(k);
+                            continue;
+                        }
+                        // Well separated from each of its particles (all lie within s_leaf of
+                        // the centre): evaluated at each.
+                        let nearest = r - s_leaf;
+                        if mo.size < opening_angle * nearest && nearest > mo.size + softened {
+                            s.each.push(k);
                             continue;
                         }
                     }
@@ -253,15 +265,18 @@ pub fn evaluate<V: Vector, K: KernelShape>(
                     let (mut acc, mut phi) = if expand {
                         expansion.at(xi - centre)
                     } else {
-                        let mut f = (DVec3::ZERO, 0.0);
-                        for &k in &s.far {
-                            let mo = &moments[k as usize];
-                            let (a, p) = node_field(mo, xi - mo.com);
-                            f.0 += a;
-                            f.1 += p;
-                        }
-                        f
+                        (DVec3::ZERO, 0.0)
                     };
+                    let per_particle = if expand { &s.each[..] } else { &s.far[..] };
+                    for &k in per_particle
+                        .iter()
+                        .chain(if expand { &[][..] } else { &s.each[..] })
+                    {
+                        let mo = &moments[k as usize];
+                        let (a, p) = node_field(mo, xi - mo.com);
+                        acc += a;
+                        phi += p;
+                    }
                     let (hinv_i, hinv_i4) = (1.0 / hi, 1.0 / (hi * hi * hi * hi));
                     for k in 0..s.x.len() {
                         let dx = xi - s.x[k];
@@ -293,7 +308,7 @@ pub fn evaluate<V: Vector, K: KernelShape>(
                         phi -= 0.5 * mj * (pa * hinv_i + pb / hj);
                     }
                     stats.near_pairs += s.x.len() as u64;
-                    stats.far_nodes += if expand { 0 } else { s.far.len() as u64 };
+                    stats.far_nodes += (s.each.len() + if expand { 0 } else { s.far.len() }) as u64;
                     stats.particles += 1;
                     let (acc, phi) = (acc * g, phi * g);
                     // SAFETY: this leaf owns particles start..end.

@@ -168,7 +168,6 @@ pub fn compute<V: Vector, K: KernelShape, T: PairTerms>(
     let beta = shock.beta;
     let disc_viscosity = shock.disc_viscosity;
     let alpha_u = shock.alpha_u;
-    let conductivity_from_velocity = shock.conductivity_from_velocity;
 
     let leaves = active.map_or(&tree.leaves[..], |a| a.leaves);
     leaves
@@ -300,7 +299,7 @@ pub fn compute<V: Vector, K: KernelShape, T: PairTerms>(
                                 if evolves_u {
                                     dudt += nb.m * ga * proj;
                                     if alpha_u > 0.0 {
-                                        let vsig_u = if conductivity_from_velocity {
+                                        let vsig_u = if T::CONDUCTIVITY_FROM_VELOCITY {
                                             proj.abs()
                                         } else {
                                             ((me.p - nb.p).abs() * 2.0 / (me.rho + nb.rho)).sqrt()

@@ -61,9 +61,6 @@ pub struct ShockCapturing {
     /// receding pairs as well as approaching ones, with the q term scaled by h/r, so that it acts
     /// as a shear viscosity ν = α_AV c_s h/10 — an α-disc with α_SS = α_AV ⟨h⟩/(10 H).
     pub disc_viscosity: bool,
-    /// The conductivity's signal speed is |v_ab·r̂_ab| rather than √(|ΔP|/ρ̄): set when the gas
-    /// self-gravitates (pressure gradients balance gravity there and must not be smoothed).
-    pub conductivity_from_velocity: bool,
 }
 
 impl Default for ShockCapturing {
@@ -76,7 +73,6 @@ impl Default for ShockCapturing {
             decay: 0.1,
             divv_rate: DivvRate::SuccessiveSteps,
             disc_viscosity: false,
-            conductivity_from_velocity: false,
         }
     }
 }

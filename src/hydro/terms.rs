@@ -38,6 +38,10 @@ pub struct Pair<'a, V: Vector> {
 
 /// A module's terms in the force pass's pair loop.
 pub trait PairTerms: Sync {
+    /// The conductivity's signal speed is |v_ab·r̂_ab| instead of √(|ΔP|/ρ̄) (self-gravity's
+    /// terms ask for it); a constant, so the loop is compiled with one or the other.
+    const CONDUCTIVITY_FROM_VELOCITY: bool = false;
+
     /// One particle's running sums over its neighbours.
     type Sums;
 
@@ -100,6 +104,8 @@ impl PairTerms for NoTerms {
 
 /// Two modules' terms over the same neighbours (finished in order: `A`, then `B`).
 impl<A: PairTerms, B: PairTerms> PairTerms for (A, B) {
+    const CONDUCTIVITY_FROM_VELOCITY: bool =
+        A::CONDUCTIVITY_FROM_VELOCITY || B::CONDUCTIVITY_FROM_VELOCITY;
     type Sums = (A::Sums, B::Sums);
 
     #[inline(always)]

@@ -5,7 +5,7 @@
 use super::{Simulation, StepReport, Timestepping};
 use crate::dim::{Vector, from_dvec3};
 use crate::dust::plugin::DustRun;
-use crate::gravity::GravityRun;
+use crate::gravity::{GravityRun, SelfGravitySignal};
 use crate::hydro::density::{self, DensityStats};
 use crate::hydro::force::{self, ForceStats};
 use crate::hydro::terms::NoTerms;
@@ -152,8 +152,11 @@ impl<V: Vector> Simulation<V> {
                 ))
             };
         }
-        let stats = match (one_fluid, ds.as_deref_mut()) {
-            (Some((dust, _)), Some(ds)) => pass!(&dust.pair_terms(ds)),
+        let gravity = self.physics.get::<GravityRun>().is_some();
+        let stats = match (one_fluid, ds.as_deref_mut(), gravity) {
+            (Some((dust, _)), Some(ds), false) => pass!(&dust.pair_terms(ds)),
+            (Some((dust, _)), Some(ds), true) => pass!(&(dust.pair_terms(ds), SelfGravitySignal)),
+            (_, _, true) => pass!(&SelfGravitySignal),
             _ => pass!(&NoTerms),
         };
         if let (Some((_, id)), Some(ds)) = (one_fluid, ds) {

@@ -249,9 +249,6 @@ impl<V: Vector> Simulation<V> {
         let attached = module.attach(&mut self.stage(modules.all()));
         self.physics = modules;
         attached?;
-        if module.self_gravity() {
-            self.hydro.shock.conductivity_from_velocity = true;
-        }
         self.physics.insert(module);
         Ok(())
     }

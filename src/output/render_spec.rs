@@ -55,7 +55,9 @@ pub enum Quantity {
 }
 
 /// A module array's component as a render quantity; its names are interned (a run names a few).
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+/// Two are the same quantity when they name the same component, however spelt (`potential` is
+/// `Potential`).
+#[derive(Clone, Copy, Debug, Eq)]
 pub struct ArrayQuantity {
     /// As written: `NAME` or `NAME[k]`.
     pub text: &'static str,
@@ -75,6 +77,12 @@ fn intern(s: &str) -> &'static str {
     let n: &'static str = Box::leak(s.to_string().into_boxed_str());
     names.push(n);
     n
+}
+
+impl PartialEq for ArrayQuantity {
+    fn eq(&self, other: &Self) -> bool {
+        self.array == other.array && self.component == other.component
+    }
 }
 
 impl ArrayQuantity {
@@ -134,8 +142,16 @@ impl Quantity {
         }
     }
 
-    /// A built-in quantity's name, or a module array's `NAME` / `NAME[k]`.
+    /// A built-in quantity's name, or a module array's `NAME` / `NAME[k]`; `potential` is
+    /// self-gravity's `Potential` array (per unit mass).
     pub fn parse(text: &str) -> Option<Quantity> {
+        if text == "potential" {
+            return Some(Quantity::Array(ArrayQuantity {
+                text: "potential",
+                array: "Potential",
+                component: 0,
+            }));
+        }
         QUANTITIES
             .iter()
             .find(|q| q.0 == text)
@@ -160,6 +176,7 @@ impl Quantity {
             Quantity::DustFraction => "dust fraction ε",
             Quantity::DustDensity => "dust density ρ_d",
             Quantity::GasDensity => "gas density ρ_g",
+            Quantity::Array(a) if a.text == "potential" => "gravitational potential Φ",
             Quantity::Array(a) => a.text,
         }
     }
@@ -299,7 +316,11 @@ impl Options for RenderSpec {
             "column density, projection of a quantity, cross section, or profile against x",
         );
         let mut quantity = self.quantity.name().to_string();
-        let names: Vec<&str> = QUANTITIES.iter().map(|q| q.0).collect();
+        let names: Vec<&str> = QUANTITIES
+            .iter()
+            .map(|q| q.0)
+            .chain(["potential"])
+            .collect();
         v.text(
             "quantity",
             &mut quantity,

@@ -159,12 +159,6 @@ pub trait Physics<V: Vector>: Any + Send + Sync {
         let _ = (run, active);
     }
 
-    /// The gas gravitates (self-gravity): the conductivity's signal speed becomes |v_ab·r̂_ab|,
-    /// so that it does not smooth the pressure gradients of hydrostatic equilibrium.
-    fn self_gravity(&self) -> bool {
-        false
-    }
-
     /// After a force pass over every particle (each global step; the evaluations before the
     /// first block of individual timesteps): adds its forces to every free particle's
     /// acceleration. Returns the bound it puts on the next step.

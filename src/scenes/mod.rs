@@ -3,6 +3,7 @@
 
 pub mod disc;
 pub mod dusty;
+pub mod freefall;
 pub mod kelvin_helmholtz;
 pub mod sedov;
 pub mod sod;
@@ -272,6 +273,10 @@ pub const BUILT_IN: &[(&str, &str)] = &[
     (
         "dustywave",
         "dusty wave: linear sound wave in a gas–dust mixture (Laibe & Price 2011), 1/2/3D",
+    ),
+    (
+        "freefall",
+        "a cold uniform sphere collapsing under its own gravity in the free-fall time, 3D",
     ),
     (
         "dustyshock",

@@ -283,3 +283,47 @@ fn a_restart_refuses_to_continue_an_ev_file_whose_columns_differ() {
     assert!(err.contains("its columns are 'time step dt mass'"), "{err}");
     assert!(EvFile::open_with(&path, true, "time step dt mass").is_ok());
 }
+
+#[test]
+fn a_self_gravitating_run_renders_its_potential_and_reports_its_energies() {
+    let dir = fresh_dir("freefall-potential");
+    let summary = run(
+        "freefall",
+        &[
+            "setup.n=10",
+            "time.t_end=0.3",
+            "output.render_every=0.1",
+            "output.movie=false",
+            "render.1.name=potential",
+            "render.1.quantity=potential",
+            "render.1.log=false",
+        ],
+        &dir,
+    );
+    assert_eq!(
+        movie::frames(&dir, "potential").unwrap().len(),
+        summary.frames
+    );
+    // The summary's potential energy is the .ev's last epot, and the sphere's −(3/5) GM²/R to
+    // within its lattice edge and softening at the start.
+    let (names, rows) = timeseries::read(&dir.join("freefall.ev")).unwrap();
+    let col = |name: &str| names.iter().position(|n| n == name).unwrap();
+    let energy = &summary.json["energy"];
+    let start = energy["start"]["potential"].as_f64().unwrap();
+    let end = energy["end"]["potential"].as_f64().unwrap();
+    // (The .ev prints 13 significant digits.)
+    assert!((start - rows[0][col("epot")]).abs() <= 1e-11 * start.abs());
+    assert!((end - rows.last().unwrap()[col("epot")]).abs() <= 1e-11 * end.abs());
+    assert!((start / -0.6 - 1.0).abs() < 0.1, "E_pot(0) = {start}");
+    assert!(end < start, "the sphere did not fall: {start} → {end}");
+    // The snapshot has the module's arrays by name.
+    let last = summary.last_snapshot.clone().unwrap();
+    let p = snapshot::read_particles::<glam::DVec3>(&last).unwrap();
+    for name in ["Potential", "GravitationalAcceleration", "GravityGradHTerm"] {
+        assert!(
+            p.arrays.find(name).is_some(),
+            "no {name} in {}",
+            last.display()
+        );
+    }
+}

@@ -53,6 +53,8 @@ fn every_built_in_scene_runs_from_its_written_file() {
         ("planet-disc", &["setup.n=1000", "time.t_end=0.05"]),
         ("dusty-disc", &["setup.n=1000", "time.t_end=0.05"]),
         ("warp", &["setup.n=1000", "time.t_end=2.0"]),
+        // Self-gravity: the file holds a [gravity] section.
+        ("freefall", &["setup.n=10", "time.t_end=0.2"]),
     ];
     for (name, sets) in small {
         let dir = crate::common::fresh_dir(&format!("written-{name}"));

@@ -180,6 +180,33 @@ fn compare_final(a: &Path, b: &Path, dim: usize, label: &str) {
 }
 
 #[test]
+fn a_restart_with_self_gravity_reaches_the_same_state_with_global_and_individual_steps() {
+    // The potential, the gravitational acceleration and ζ/Ω travel in the snapshot as the
+    // module's arrays; with individual steps the inactive particles' ζ/Ω are read back.
+    for (label, stepping) in [
+        ("restart-freefall", "time.timestepping=global"),
+        (
+            "restart-freefall-individual",
+            "time.timestepping=individual",
+        ),
+    ] {
+        restart_matches(
+            label,
+            "freefall",
+            &[
+                "setup.n=10",
+                "time.t_end=0.5",
+                "output.dump_every=0.2",
+                "output.render_every=0.1",
+                "output.movie=false",
+                stepping,
+            ],
+            1,
+        );
+    }
+}
+
+#[test]
 fn a_restart_reaches_the_same_state_as_an_uninterrupted_run_sod_1d() {
     restart_matches("restart-sod", "sod", SMALL_SOD, 1);
 }
