@@ -154,6 +154,18 @@ enum BenchCommand {
         #[arg(long, default_value_t = 2)]
         threads: usize,
     },
+    /// Self-gravity: the tree's force error against direct summation for each opening angle,
+    /// and its cost per particle from 10³ to 10⁶ particles (tables, charts and CSV).
+    Gravity {
+        /// Small sizes (checks the command; not for figures).
+        #[arg(long)]
+        quick: bool,
+        /// Where gravity_error.png, gravity_cost.png and their CSV go.
+        #[arg(short, long, default_value = "bench/gravity")]
+        out: PathBuf,
+        #[arg(long, default_value_t = 2)]
+        threads: usize,
+    },
     /// Time per frame of the renderer's backends (CPU, GPU) on the same data, side by side.
     Render {
         /// Small data and images (checks the command works; not for figures).
@@ -296,6 +308,11 @@ fn main() -> ExitCode {
                 runs,
                 threads,
             } => phasma::bench::render::render_backends(quick, runs, threads),
+            BenchCommand::Gravity {
+                quick,
+                out,
+                threads,
+            } => phasma::bench::gravity::run(quick, threads, &out),
             BenchCommand::Dust {
                 quick,
                 out,

@@ -6,9 +6,11 @@
 //! - [`matrix`]: speed against accuracy over scenes × resolutions × kernels × timestepping and
 //!   renderer sizes × modes × backends (`bench matrix`);
 //! - [`render`]: time per frame of the CPU and GPU renderers on the same data (`bench render`);
-//! - [`dust`]: the dusty wave's error against stopping time for both dust methods (`bench dust`).
+//! - [`dust`]: the dusty wave's error against stopping time for both dust methods (`bench dust`);
+//! - [`gravity`]: the tree's force error against direct summation and its cost (`bench gravity`).
 
 pub mod dust;
+pub mod gravity;
 pub mod matrix;
 pub mod render;
 pub mod runs;

@@ -16,7 +16,7 @@ use super::softening::Softening;
 use super::{FarField, GravityOptions};
 use crate::dim::{Vector, from_dvec3};
 use crate::hydro::Active;
-use crate::parallel::{DisjointSlice, PerThread};
+use crate::parallel::{DisjointSlice, PerThread, with_wide_vectors};
 use crate::tree::Tree;
 use glam::{DMat3, DVec3};
 use phasma_render::KernelShape;
@@ -31,11 +31,60 @@ pub struct GravityScratch {
     far: Vec<u32>,
     each: Vec<u32>,
     near: Vec<u32>,
-    /// The near leaves' particles: position, mass, h and ζ/Ω.
+    /// The near leaves' particles that may lie within a softening length of one of the leaf's:
+    /// position, mass, h and ζ/Ω.
     x: Vec<DVec3>,
     m: Vec<f64>,
     h: Vec<f64>,
     zeta: Vec<f64>,
+    /// The rest of them, Newtonian for every particle of the leaf: x, y, z and mass, apart (the
+    /// pair loop then runs in vector lanes).
+    far_x: [Vec<f64>; 3],
+    far_m: Vec<f64>,
+}
+
+/// Independent accumulators of the Newtonian pair loop (the compiler does not reassociate
+/// floating-point sums, so the loop is written in lanes for SIMD).
+const LANES: usize = 4;
+
+/// The Newtonian pull and potential (per unit G) at `xi` of the point masses `x`, `m`.
+#[inline(always)]
+fn newtonian(xi: DVec3, x: &[Vec<f64>; 3], m: &[f64]) -> (DVec3, f64) {
+    let n = m.len();
+    let (px, py, pz) = (&x[0][..n], &x[1][..n], &x[2][..n]);
+    let mut ax = [0.0; LANES];
+    let mut ay = [0.0; LANES];
+    let mut az = [0.0; LANES];
+    let mut phi = [0.0; LANES];
+    let whole = n - n % LANES;
+    let mut k = 0;
+    while k < whole {
+        for l in 0..LANES {
+            let (dx, dy, dz) = (xi.x - px[k + l], xi.y - py[k + l], xi.z - pz[k + l]);
+            let r2 = dx * dx + dy * dy + dz * dz;
+            let rinv = 1.0 / r2.sqrt();
+            let mr = m[k + l] * rinv;
+            let mr3 = mr * rinv * rinv;
+            ax[l] -= dx * mr3;
+            ay[l] -= dy * mr3;
+            az[l] -= dz * mr3;
+            phi[l] -= mr;
+        }
+        k += LANES;
+    }
+    for k in whole..n {
+        let (dx, dy, dz) = (xi.x - px[k], xi.y - py[k], xi.z - pz[k]);
+        let r2 = dx * dx + dy * dy + dz * dz;
+        let rinv = 1.0 / r2.sqrt();
+        let mr = m[k] * rinv;
+        let mr3 = mr * rinv * rinv;
+        ax[0] -= dx * mr3;
+        ay[0] -= dy * mr3;
+        az[0] -= dz * mr3;
+        phi[0] -= mr;
+    }
+    let add = |s: [f64; LANES]| (s[0] + s[1]) + (s[2] + s[3]);
+    (DVec3::new(add(ax), add(ay), add(az)), add(phi))
 }
 
 /// What one pass did: the work per particle, for benchmarks.
@@ -196,134 +245,161 @@ pub fn evaluate<V: Vector, K: KernelShape>(
         .par_iter()
         .map(|&leaf| {
             scratch.with(|s| {
-                let node = &tree.nodes[leaf as usize];
-                let lm = &moments[leaf as usize];
-                let (centre, s_leaf, h_leaf) = (lm.com, lm.size, node.hmax);
-                s.far.clear();
-                s.each.clear();
-                s.near.clear();
-                s.stack.clear();
-                s.stack.push(0);
-                while let Some(k) = s.stack.pop() {
-                    let n = &tree.nodes[k as usize];
-                    let mo = &moments[k as usize];
-                    if mo.mass <= 0.0 {
-                        continue;
-                    }
-                    if k != leaf {
-                        let r = (centre - mo.com).length();
-                        let softened = radius * h_leaf.max(n.hmax);
-                        // Well separated from the whole leaf: into its expansion.
-                        let sizes = s_leaf + mo.size;
-                        if sizes < opening_angle * r && r > sizes + softened {
-                            s.far.push(k);
-                            continue;
+                with_wide_vectors(
+                    #[inline(always)]
+                    || {
+                        let node = &tree.nodes[leaf as usize];
+                        let lm = &moments[leaf as usize];
+                        let (centre, s_leaf, h_leaf) = (lm.com, lm.size, node.hmax);
+                        s.far.clear();
+                        s.each.clear();
+                        s.near.clear();
+                        s.stack.clear();
+                        s.stack.push(0);
+                        while let Some(k) = s.stack.pop() {
+                            let n = &tree.nodes[k as usize];
+                            let mo = &moments[k as usize];
+                            if mo.mass <= 0.0 {
+                                continue;
+                            }
+                            if k != leaf {
+                                let r = (centre - mo.com).length();
+                                let softened = radius * h_leaf.max(n.hmax);
+                                // Well separated from the whole leaf: into its expansion.
+                                let sizes = s_leaf + mo.size;
+                                if sizes < opening_angle * r && r > sizes + softened {
+                                    s.far.push(k);
+                                    continue;
+                                }
+                                // Well separated from each of its particles (all lie within s_leaf of
+                                // the centre): evaluated at each.
+                                let nearest = r - s_leaf;
+                                if mo.size < opening_angle * nearest && nearest > mo.size + softened
+                                {
+                                    s.each.push(k);
+                                    continue;
+                                }
+                            }
+                            if n.is_leaf() {
+                                s.near.push(k);
+                            } else {
+                                s.stack.push(k + n.right);
+                                s.stack.push(k + 1);
+                            }
                         }
-                        // Well separated from each of its particles (all lie within s_leaf of
-                        // the centre): evaluated at each.
-                        let nearest = r - s_leaf;
-                        if mo.size < opening_angle * nearest && nearest > mo.size + softened {
-                            s.each.push(k);
-                            continue;
+                        // The near leaves' particles in two lists: those that may be within a softening
+                        // length of some particle of the leaf (all pairs within R max(h) are), and those
+                        // Newtonian for all of them (|x − c| − s_leaf ≥ R max(h_leaf, h)).
+                        s.x.clear();
+                        s.m.clear();
+                        s.h.clear();
+                        s.zeta.clear();
+                        for c in &mut s.far_x {
+                            c.clear();
                         }
-                    }
-                    if n.is_leaf() {
-                        s.near.push(k);
-                    } else {
-                        s.stack.push(k + n.right);
-                        s.stack.push(k + 1);
-                    }
-                }
-                // The near leaves' particles, gathered into one contiguous list.
-                s.x.clear();
-                s.m.clear();
-                s.h.clear();
-                s.zeta.clear();
-                for &k in &s.near {
-                    let n = &tree.nodes[k as usize];
-                    let range = n.start as usize..n.end as usize;
-                    s.x.extend(src.x[range.clone()].iter().map(|x| x.to_dvec3()));
-                    s.m.extend_from_slice(&src.m[range.clone()]);
-                    s.h.extend_from_slice(&src.h[range.clone()]);
-                    s.zeta.extend_from_slice(&src.zeta[range]);
-                }
-                let mut expansion = Expansion::default();
-                let expand = options.far_field == FarField::Expansion;
-                if expand {
-                    for &k in &s.far {
-                        let mo = &moments[k as usize];
-                        expansion.add(mo, centre - mo.com);
-                    }
-                }
-                let mut stats = GravityStats::default();
-                for i in node.start as usize..node.end as usize {
-                    if !Active::has(active, i) {
-                        continue;
-                    }
-                    let xi = src.x[i].to_dvec3();
-                    let (hi, zi) = (src.h[i], src.zeta[i]);
-                    let (mut acc, mut phi) = if expand {
-                        expansion.at(xi - centre)
-                    } else {
-                        (DVec3::ZERO, 0.0)
-                    };
-                    let per_particle = if expand { &s.each[..] } else { &s.far[..] };
-                    for &k in per_particle
-                        .iter()
-                        .chain(if expand { &[][..] } else { &s.each[..] })
-                    {
-                        let mo = &moments[k as usize];
-                        let (a, p) = node_field(mo, xi - mo.com);
-                        acc += a;
-                        phi += p;
-                    }
-                    let (hinv_i, hinv_i4) = (1.0 / hi, 1.0 / (hi * hi * hi * hi));
-                    for k in 0..s.x.len() {
-                        let dx = xi - s.x[k];
-                        let r2 = dx.length_squared();
-                        let (mj, hj) = (s.m[k], s.h[k]);
-                        if r2 == 0.0 {
-                            // The particle itself (or one at the same place): its softened
-                            // potential at the centre, ψ(0)/h, and no force.
-                            let (_, p0) = softening.mass_and_potential(0.0);
-                            phi -= 0.5 * mj * p0 * (hinv_i + 1.0 / hj);
-                            continue;
+                        s.far_m.clear();
+                        for &k in &s.near {
+                            let n = &tree.nodes[k as usize];
+                            for j in n.start as usize..n.end as usize {
+                                let xj = src.x[j].to_dvec3();
+                                let reach = radius * h_leaf.max(src.h[j]) + s_leaf;
+                                if (xj - centre).length_squared() >= reach * reach {
+                                    s.far_x[0].push(xj.x);
+                                    s.far_x[1].push(xj.y);
+                                    s.far_x[2].push(xj.z);
+                                    s.far_m.push(src.m[j]);
+                                } else {
+                                    s.x.push(xj);
+                                    s.m.push(src.m[j]);
+                                    s.h.push(src.h[j]);
+                                    s.zeta.push(src.zeta[j]);
+                                }
+                            }
                         }
-                        let r = r2.sqrt();
-                        let rinv = 1.0 / r;
-                        let (qa, qb) = (r * hinv_i, r / hj);
-                        if qa >= radius && qb >= radius {
-                            acc -= dx * (mj * rinv * rinv * rinv);
-                            phi -= mj * rinv;
-                            continue;
+                        let mut expansion = Expansion::default();
+                        let expand = options.far_field == FarField::Expansion;
+                        if expand {
+                            for &k in &s.far {
+                                let mo = &moments[k as usize];
+                                expansion.add(mo, centre - mo.com);
+                            }
                         }
-                        let (ma, pa) = softening.mass_and_potential(qa);
-                        let (mb, pb) = softening.mass_and_potential(qb);
-                        // ∇W = F r̂ at both smoothing lengths (F ≤ 0): the grad-h terms.
-                        let fa = norm * K::df(qa) * hinv_i4;
-                        let fb = norm * K::df(qb) / (hj * hj * hj * hj);
-                        let radial =
-                            0.5 * (ma + mb) * rinv * rinv + 0.5 * (zi * fa + s.zeta[k] * fb);
-                        acc -= dx * (mj * radial * rinv);
-                        phi -= 0.5 * mj * (pa * hinv_i + pb / hj);
-                    }
-                    stats.near_pairs += s.x.len() as u64;
-                    stats.far_nodes += (s.each.len() + if expand { 0 } else { s.far.len() }) as u64;
-                    stats.particles += 1;
-                    let (acc, phi) = (acc * g, phi * g);
-                    // SAFETY: this leaf owns particles start..end.
-                    unsafe {
-                        out.a.write(i, out.a.get(i) + from_dvec3::<V>(acc));
-                        out.gravity.write(3 * i, acc.x);
-                        out.gravity.write(3 * i + 1, acc.y);
-                        out.gravity.write(3 * i + 2, acc.z);
-                        out.potential.write(i, phi);
-                    }
-                }
-                if expand {
-                    stats.far_nodes += s.far.len() as u64;
-                }
-                stats
+                        let mut stats = GravityStats::default();
+                        for i in node.start as usize..node.end as usize {
+                            if !Active::has(active, i) {
+                                continue;
+                            }
+                            let xi = src.x[i].to_dvec3();
+                            let (hi, zi) = (src.h[i], src.zeta[i]);
+                            let (mut acc, mut phi) = if expand {
+                                expansion.at(xi - centre)
+                            } else {
+                                (DVec3::ZERO, 0.0)
+                            };
+                            let per_particle = if expand { &s.each[..] } else { &s.far[..] };
+                            for &k in per_particle.iter().chain(if expand {
+                                &[][..]
+                            } else {
+                                &s.each[..]
+                            }) {
+                                let mo = &moments[k as usize];
+                                let (a, p) = node_field(mo, xi - mo.com);
+                                acc += a;
+                                phi += p;
+                            }
+                            let (hinv_i, hinv_i4) = (1.0 / hi, 1.0 / (hi * hi * hi * hi));
+                            for k in 0..s.x.len() {
+                                let dx = xi - s.x[k];
+                                let r2 = dx.length_squared();
+                                let (mj, hj) = (s.m[k], s.h[k]);
+                                if r2 == 0.0 {
+                                    // The particle itself (or one at the same place): its softened
+                                    // potential at the centre, ψ(0)/h, and no force.
+                                    let (_, p0) = softening.mass_and_potential(0.0);
+                                    phi -= 0.5 * mj * p0 * (hinv_i + 1.0 / hj);
+                                    continue;
+                                }
+                                let r = r2.sqrt();
+                                let rinv = 1.0 / r;
+                                let (qa, qb) = (r * hinv_i, r / hj);
+                                if qa >= radius && qb >= radius {
+                                    acc -= dx * (mj * rinv * rinv * rinv);
+                                    phi -= mj * rinv;
+                                    continue;
+                                }
+                                let (ma, pa) = softening.mass_and_potential(qa);
+                                let (mb, pb) = softening.mass_and_potential(qb);
+                                // ∇W = F r̂ at both smoothing lengths (F ≤ 0): the grad-h terms.
+                                let fa = norm * K::df(qa) * hinv_i4;
+                                let fb = norm * K::df(qb) / (hj * hj * hj * hj);
+                                let radial = 0.5 * (ma + mb) * rinv * rinv
+                                    + 0.5 * (zi * fa + s.zeta[k] * fb);
+                                acc -= dx * (mj * radial * rinv);
+                                phi -= 0.5 * mj * (pa * hinv_i + pb / hj);
+                            }
+                            let (a_far, phi_far) = newtonian(xi, &s.far_x, &s.far_m);
+                            acc += a_far;
+                            phi += phi_far;
+                            stats.near_pairs += (s.x.len() + s.far_m.len()) as u64;
+                            stats.far_nodes +=
+                                (s.each.len() + if expand { 0 } else { s.far.len() }) as u64;
+                            stats.particles += 1;
+                            let (acc, phi) = (acc * g, phi * g);
+                            // SAFETY: this leaf owns particles start..end.
+                            unsafe {
+                                out.a.write(i, out.a.get(i) + from_dvec3::<V>(acc));
+                                out.gravity.write(3 * i, acc.x);
+                                out.gravity.write(3 * i + 1, acc.y);
+                                out.gravity.write(3 * i + 2, acc.z);
+                                out.potential.write(i, phi);
+                            }
+                        }
+                        if expand {
+                            stats.far_nodes += s.far.len() as u64;
+                        }
+                        stats
+                    },
+                )
             })
         })
         .reduce(GravityStats::default, GravityStats::merge)

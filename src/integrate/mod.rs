@@ -506,6 +506,12 @@ impl<V: Vector> Simulation<V> {
 }
 
 impl<V: Vector> Simulation<V> {
+    /// Runs the modules' `add_forces` again over every particle of the current state (for
+    /// benchmarks of a module's pass alone: the accelerations gain its forces once more).
+    pub fn add_module_forces(&mut self) {
+        self.each_module(|m, s| m.add_forces(s, None));
+    }
+
     /// The modules' own time series rows at the current state.
     pub fn series(&self) -> Vec<crate::physics::SeriesRow> {
         self.physics
