@@ -106,6 +106,7 @@ pub fn built_in(name: &str) -> Option<Box<dyn Scene>> {
         "dustywave" => Some(Box::new(dusty::DustyWaveScene::default())),
         "dustyshock" => Some(Box::new(dusty::DustyShockScene::default())),
         "freefall" => Some(Box::new(crate::scenes::freefall::Freefall::default())),
+        "polytrope" => Some(Box::new(crate::scenes::polytrope::PolytropeScene::default())),
         _ => None,
     }
 }

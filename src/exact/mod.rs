@@ -10,6 +10,7 @@
 
 pub mod dusty;
 pub mod kelvin_helmholtz;
+pub mod lane_emden;
 pub mod riemann;
 pub mod ring;
 pub mod sedov;

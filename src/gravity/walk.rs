@@ -1,15 +1,24 @@
 //! The gravity pass: one tree walk per leaf, as PHANTOM does.
 //!
-//! The walk sorts the tree's nodes, seen from a leaf, into far nodes — well separated
-//! ((s_leaf + s_node) < θ r, r between the centres of mass) and beyond the softening of every
-//! pair they hold (r > s_leaf + s_node + R max h) — and near leaves. The far nodes act through
-//! their monopole and quadrupole: summed into a Taylor series of the field about the leaf's
-//! centre of mass (the acceleration, its gradient and, for the monopoles, its second
-//! derivatives: [`FarField::Expansion`]), evaluated at each particle; or evaluated exactly at
-//! each particle ([`FarField::PerParticle`]: more accurate, dearer). The near leaves' particles
-//! act pair by pair with the kernel-softened force, its grad-h term and the softened potential,
-//! each pair's terms symmetric in the two particles (so the near field conserves momentum to
-//! rounding).
+//! Seen from a leaf (centre of mass c, size s_leaf: every particle within it), a node at
+//! distance r from c whose size is s_node is
+//! - **in the leaf's expansion** when 2 s_leaf + s_node < θ r and every pair it holds is beyond
+//!   both softening lengths (r > s_leaf + s_node + R max h): its monopole and quadrupole are
+//!   summed into a Taylor series of the field about c (the acceleration, its gradient and the
+//!   monopoles' second derivatives), evaluated at each particle ([`FarField::Expansion`]; the
+//!   leaf's size counts twice because the expansion's error grows as (s_leaf/r)³ with a larger
+//!   coefficient than the multipole's);
+//! - **evaluated at each particle** when s_leaf + s_node < θ r (PHANTOM's criterion) and it is
+//!   beyond the softening (or always, with [`FarField::PerParticle`]);
+//! - a leaf that is well separated but holds particles whose kernels may reach the leaf's (a
+//!   sparse region's large h): its multipole all the same, and for those particles the softened
+//!   pair in place of the point mass the multipole counted;
+//! - otherwise opened; near leaves act particle by particle — those that may be within a
+//!   softening length with the kernel-softened force, its grad-h term and the softened potential,
+//!   the rest Newtonian in vector lanes. Each pair's terms are symmetric in the two particles,
+//!   so the near field conserves momentum to rounding.
+//!
+//! Errors against direct summation and costs: BENCHMARKS.md ("Self-gravity").
 
 use super::moments::Moments;
 use super::softening::Softening;
@@ -31,6 +40,13 @@ pub struct GravityScratch {
     far: Vec<u32>,
     each: Vec<u32>,
     near: Vec<u32>,
+    /// Far leaves holding particles whose kernels may reach the leaf's, and those particles
+    /// (position, mass, h, ζ/Ω): the multipole counted them as point masses.
+    corrected: Vec<u32>,
+    fix_x: Vec<DVec3>,
+    fix_m: Vec<f64>,
+    fix_h: Vec<f64>,
+    fix_zeta: Vec<f64>,
     /// The near leaves' particles that may lie within a softening length of one of the leaf's:
     /// position, mass, h and ζ/Ω.
     x: Vec<DVec3>,
@@ -46,6 +62,50 @@ pub struct GravityScratch {
 /// Independent accumulators of the Newtonian pair loop (the compiler does not reassociate
 /// floating-point sums, so the loop is written in lanes for SIMD).
 const LANES: usize = 4;
+
+/// One particle of a softened pair: position, h and ζ/Ω.
+struct Body {
+    x: DVec3,
+    h: f64,
+    zeta: f64,
+}
+
+/// The pull and potential (per unit G) on `me` of a particle of mass `m`: softened with both
+/// kernels, with the grad-h terms, Newtonian beyond both supports; at the same place only the
+/// potential of the kernels' centres.
+#[inline(always)]
+fn softened_pair<K: KernelShape>(
+    softening: &Softening,
+    me: &Body,
+    other: &Body,
+    m: f64,
+) -> (DVec3, f64) {
+    let radius = K::RADIUS;
+    let dx = me.x - other.x;
+    let r2 = dx.length_squared();
+    let (hinv_a, hinv_b) = (1.0 / me.h, 1.0 / other.h);
+    if r2 == 0.0 {
+        let (_, p0) = softening.mass_and_potential(0.0);
+        return (DVec3::ZERO, -0.5 * m * p0 * (hinv_a + hinv_b));
+    }
+    let r = r2.sqrt();
+    let rinv = 1.0 / r;
+    let (qa, qb) = (r * hinv_a, r * hinv_b);
+    if qa >= radius && qb >= radius {
+        return (dx * (-m * rinv * rinv * rinv), -m * rinv);
+    }
+    let (ma, pa) = softening.mass_and_potential(qa);
+    let (mb, pb) = softening.mass_and_potential(qb);
+    // ∇W = F r̂ at both smoothing lengths (F ≤ 0): the grad-h terms.
+    let norm = K::NORM[2];
+    let fa = norm * K::df(qa) * (hinv_a * hinv_a) * (hinv_a * hinv_a);
+    let fb = norm * K::df(qb) * (hinv_b * hinv_b) * (hinv_b * hinv_b);
+    let radial = 0.5 * (ma + mb) * rinv * rinv + 0.5 * (me.zeta * fa + other.zeta * fb);
+    (
+        dx * (-m * radial * rinv),
+        -0.5 * m * (pa * hinv_a + pb * hinv_b),
+    )
+}
 
 /// The Newtonian pull and potential (per unit G) at `xi` of the point masses `x`, `m`.
 #[inline(always)]
@@ -239,7 +299,6 @@ pub fn evaluate<V: Vector, K: KernelShape>(
     let g = options.g;
     let opening_angle = options.opening_angle;
     let radius = K::RADIUS;
-    let norm = K::NORM[2];
     let leaves = active.map_or(&tree.leaves[..], |a| a.leaves);
     leaves
         .par_iter()
@@ -254,6 +313,7 @@ pub fn evaluate<V: Vector, K: KernelShape>(
                         s.far.clear();
                         s.each.clear();
                         s.near.clear();
+                        s.corrected.clear();
                         s.stack.clear();
                         s.stack.push(0);
                         while let Some(k) = s.stack.pop() {
@@ -265,18 +325,34 @@ pub fn evaluate<V: Vector, K: KernelShape>(
                             if k != leaf {
                                 let r = (centre - mo.com).length();
                                 let softened = radius * h_leaf.max(n.hmax);
-                                // Well separated from the whole leaf: into its expansion.
+                                // Well separated from the whole leaf (into its expansion), or from
+                                // each of its particles, which all lie within s_leaf of the centre
+                                // (evaluated at each).
                                 let sizes = s_leaf + mo.size;
-                                if sizes < opening_angle * r && r > sizes + softened {
+                                let nearest = r - s_leaf;
+                                // (The expansion's error grows as (s_leaf/r)³ with a larger
+                                // coefficient than the multipole's (s_node/r)³: the leaf's size
+                                // counts twice.)
+                                let whole = sizes + s_leaf < opening_angle * r;
+                                let each = sizes < opening_angle * r;
+                                if whole && r > sizes + softened {
                                     s.far.push(k);
                                     continue;
                                 }
-                                // Well separated from each of its particles (all lie within s_leaf of
-                                // the centre): evaluated at each.
-                                let nearest = r - s_leaf;
-                                if mo.size < opening_angle * nearest && nearest > mo.size + softened
-                                {
+                                if each && nearest > mo.size + softened {
                                     s.each.push(k);
+                                    continue;
+                                }
+                                // A leaf well separated but with particles whose kernels may
+                                // reach the leaf's: its multipole all the same, and for those
+                                // particles the softened pair in place of their Newtonian one.
+                                if n.is_leaf() && (whole || each) {
+                                    if whole {
+                                        s.far.push(k);
+                                    } else {
+                                        s.each.push(k);
+                                    }
+                                    s.corrected.push(k);
                                     continue;
                                 }
                             }
@@ -316,6 +392,23 @@ pub fn evaluate<V: Vector, K: KernelShape>(
                                 }
                             }
                         }
+                        s.fix_x.clear();
+                        s.fix_m.clear();
+                        s.fix_h.clear();
+                        s.fix_zeta.clear();
+                        for &k in &s.corrected {
+                            let n = &tree.nodes[k as usize];
+                            for j in n.start as usize..n.end as usize {
+                                let xj = src.x[j].to_dvec3();
+                                let reach = radius * h_leaf.max(src.h[j]) + s_leaf;
+                                if (xj - centre).length_squared() < reach * reach {
+                                    s.fix_x.push(xj);
+                                    s.fix_m.push(src.m[j]);
+                                    s.fix_h.push(src.h[j]);
+                                    s.fix_zeta.push(src.zeta[j]);
+                                }
+                            }
+                        }
                         let mut expansion = Expansion::default();
                         let expand = options.far_field == FarField::Expansion;
                         if expand {
@@ -347,35 +440,35 @@ pub fn evaluate<V: Vector, K: KernelShape>(
                                 acc += a;
                                 phi += p;
                             }
-                            let (hinv_i, hinv_i4) = (1.0 / hi, 1.0 / (hi * hi * hi * hi));
+                            let me = Body {
+                                x: xi,
+                                h: hi,
+                                zeta: zi,
+                            };
                             for k in 0..s.x.len() {
-                                let dx = xi - s.x[k];
-                                let r2 = dx.length_squared();
-                                let (mj, hj) = (s.m[k], s.h[k]);
-                                if r2 == 0.0 {
-                                    // The particle itself (or one at the same place): its softened
-                                    // potential at the centre, ψ(0)/h, and no force.
-                                    let (_, p0) = softening.mass_and_potential(0.0);
-                                    phi -= 0.5 * mj * p0 * (hinv_i + 1.0 / hj);
-                                    continue;
-                                }
-                                let r = r2.sqrt();
-                                let rinv = 1.0 / r;
-                                let (qa, qb) = (r * hinv_i, r / hj);
-                                if qa >= radius && qb >= radius {
-                                    acc -= dx * (mj * rinv * rinv * rinv);
-                                    phi -= mj * rinv;
-                                    continue;
-                                }
-                                let (ma, pa) = softening.mass_and_potential(qa);
-                                let (mb, pb) = softening.mass_and_potential(qb);
-                                // ∇W = F r̂ at both smoothing lengths (F ≤ 0): the grad-h terms.
-                                let fa = norm * K::df(qa) * hinv_i4;
-                                let fb = norm * K::df(qb) / (hj * hj * hj * hj);
-                                let radial = 0.5 * (ma + mb) * rinv * rinv
-                                    + 0.5 * (zi * fa + s.zeta[k] * fb);
-                                acc -= dx * (mj * radial * rinv);
-                                phi -= 0.5 * mj * (pa * hinv_i + pb / hj);
+                                let other = Body {
+                                    x: s.x[k],
+                                    h: s.h[k],
+                                    zeta: s.zeta[k],
+                                };
+                                let (a, p) = softened_pair::<K>(softening, &me, &other, s.m[k]);
+                                acc += a;
+                                phi += p;
+                            }
+                            // Particles of far leaves that the multipole took as point masses
+                            // but whose kernels reach this one: their softened pair instead.
+                            for k in 0..s.fix_x.len() {
+                                let other = Body {
+                                    x: s.fix_x[k],
+                                    h: s.fix_h[k],
+                                    zeta: s.fix_zeta[k],
+                                };
+                                let mj = s.fix_m[k];
+                                let (a, p) = softened_pair::<K>(softening, &me, &other, mj);
+                                let d = xi - other.x;
+                                let rinv = 1.0 / d.length();
+                                acc += a + d * (mj * rinv * rinv * rinv);
+                                phi += p + mj * rinv;
                             }
                             let (a_far, phi_far) = newtonian(xi, &s.far_x, &s.far_m);
                             acc += a_far;

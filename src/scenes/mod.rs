@@ -5,6 +5,7 @@ pub mod disc;
 pub mod dusty;
 pub mod freefall;
 pub mod kelvin_helmholtz;
+pub mod polytrope;
 pub mod sedov;
 pub mod sod;
 
@@ -277,6 +278,10 @@ pub const BUILT_IN: &[(&str, &str)] = &[
     (
         "freefall",
         "a cold uniform sphere collapsing under its own gravity in the free-fall time, 3D",
+    ),
+    (
+        "polytrope",
+        "a polytropic star (n = 1 by default, or 3/2) in equilibrium under its own gravity, 3D",
     ),
     (
         "dustyshock",

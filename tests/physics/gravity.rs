@@ -383,3 +383,44 @@ fn the_freefall_collapse_follows_the_exact_shells_and_converges_at_the_edge() {
         "no convergence: {coarse:?} → {fine:?}"
     );
 }
+
+/// The `polytrope` scene, n = 1: after the damped relaxation the star holds the Lane–Emden
+/// profile (sin ξ/ξ) for 10 dynamical times, and its centre of mass stays put.
+#[test]
+fn a_relaxed_polytrope_keeps_its_lane_emden_profile_for_ten_dynamical_times() {
+    use phasma::scenes::Scene;
+    let scene = phasma::scenes::polytrope::PolytropeScene {
+        n: 14,
+        ..Default::default()
+    };
+    let exact = scene.exact().unwrap();
+    // The exact solution itself: n = 1 is sin ξ/ξ with ρ_c = πM/(4R³).
+    let rho_c = std::f64::consts::PI / 4.0;
+    assert!(
+        (exact.rho_c / rho_c - 1.0).abs() < 1e-6,
+        "ρ_c = {}",
+        exact.rho_c
+    );
+    for r in [0.1, 0.5, 0.9] {
+        let xi = std::f64::consts::PI * r;
+        let want = rho_c * xi.sin() / xi;
+        assert!((exact.density(r) / want - 1.0).abs() < 1e-6, "ρ({r})");
+    }
+    let mut sim = scene.build_3d().unwrap();
+    sim.initialise();
+    let start = scene.profile_error(&sim.particles, &exact);
+    sim.run_until(scene.t_end, |_, _| {});
+    let any = phasma::scenes::AnySimulation::Three(sim);
+    let errors = scene.errors(&any);
+    let get = |name: &str| errors.iter().find(|e| e.0 == name).unwrap().1;
+    let (end, offset) = (
+        get("density_profile_error_over_rho_c"),
+        get("centre_of_mass_offset_over_r"),
+    );
+    eprintln!(
+        "polytrope n = 1: profile error {start:.3e} at t = 0, {end:.3e} at 10 t_dyn; centre of mass {offset:.2e} R"
+    );
+    assert!((get("t_over_t_dyn") - 10.0).abs() < 1e-9);
+    assert!(start < 0.03 && end < 0.05, "profile error {start} → {end}");
+    assert!(offset < 1e-3, "centre of mass moved {offset} R");
+}
