@@ -90,3 +90,19 @@ pub fn close_packed(min: DVec3, n: [usize; 3], dx: f64) -> Vec<DVec3> {
     }
     out
 }
+
+/// A close-packed lattice of spacing 2 radius / `across` centred on the origin (by its mean: the
+/// rows are staggered) and cut to the sphere of `radius`: the set-up of self-gravitating spheres.
+pub fn sphere(across: usize, radius: f64) -> Vec<DVec3> {
+    let dx = 2.0 * radius / across as f64;
+    // Rows and layers are closer than dx: more of them to span the diameter.
+    let cells = across + 2;
+    let count = |spacing: f64| (cells as f64 / spacing).ceil() as usize;
+    let counts = [cells, count(CLOSE_PACKED_DY), count(CLOSE_PACKED_DZ)];
+    let x = close_packed(DVec3::splat(-0.5 * cells as f64 * dx), counts, dx);
+    let centre = x.iter().copied().sum::<DVec3>() / x.len() as f64;
+    x.into_iter()
+        .map(|x| x - centre)
+        .filter(|x| x.length() < radius)
+        .collect()
+}

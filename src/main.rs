@@ -165,6 +165,9 @@ enum BenchCommand {
         out: PathBuf,
         #[arg(long, default_value_t = 2)]
         threads: usize,
+        /// The largest sphere of the cost table.
+        #[arg(long, default_value_t = 1_000_000)]
+        max_n: usize,
     },
     /// Time per frame of the renderer's backends (CPU, GPU) on the same data, side by side.
     Render {
@@ -312,7 +315,8 @@ fn main() -> ExitCode {
                 quick,
                 out,
                 threads,
-            } => phasma::bench::gravity::run(quick, threads, &out),
+                max_n,
+            } => phasma::bench::gravity::run(quick, threads, max_n, &out),
             BenchCommand::Dust {
                 quick,
                 out,

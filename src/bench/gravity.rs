@@ -54,7 +54,7 @@ pub fn plummer(n: usize, seed: u64) -> Vec<DVec3> {
 }
 
 /// A uniform random cube [−1, 1]³.
-fn cube(n: usize, seed: u64) -> Vec<DVec3> {
+pub fn cube(n: usize, seed: u64) -> Vec<DVec3> {
     let mut u = Uniform(seed);
     (0..n)
         .map(|_| DVec3::new(u.next(), u.next(), u.next()) * 2.0 - DVec3::ONE)
@@ -139,16 +139,16 @@ fn pass_seconds(sim: &mut Simulation<DVec3>, runs: usize) -> f64 {
     )
 }
 
-pub fn run(quick: bool, threads: usize, out: &Path) -> Result<(), String> {
+pub fn run(quick: bool, threads: usize, max_n: usize, out: &Path) -> Result<(), String> {
     std::fs::create_dir_all(out).map_err(|e| format!("{}: {e}", out.display()))?;
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
         .build()
         .map_err(|e| e.to_string())?;
-    pool.install(|| accuracy_and_cost(quick, threads, out))
+    pool.install(|| accuracy_and_cost(quick, threads, max_n, out))
 }
 
-fn accuracy_and_cost(quick: bool, threads: usize, out: &Path) -> Result<(), String> {
+fn accuracy_and_cost(quick: bool, threads: usize, max_n: usize, out: &Path) -> Result<(), String> {
     let (n, thetas, sizes, direct_max): (usize, &[f64], &[usize], usize) = if quick {
         (2000, &[0.5, 1.0], &[1000, 4000], 4000)
     } else {
@@ -219,7 +219,7 @@ fn accuracy_and_cost(quick: bool, threads: usize, out: &Path) -> Result<(), Stri
         },
     };
     let img = chart(&c, 1100).map_err(|e| e.to_string())?;
-    phasma_render::output::write_png(&out.join("gravity_error.png"), &img)
+    phasma_render::output::write_png(out.join("gravity_error.png"), &img)
         .map_err(|e| e.to_string())?;
 
     println!(
@@ -231,7 +231,7 @@ fn accuracy_and_cost(quick: bool, threads: usize, out: &Path) -> Result<(), Stri
     println!("|---|---|---|---|");
     let mut csv = String::from("n,tree_ns,direct_ns,step_ns\n");
     let (mut tree, mut brute, mut whole) = (Vec::new(), Vec::new(), Vec::new());
-    for &size in sizes {
+    for &size in sizes.iter().filter(|&&s| s <= max_n) {
         let mut sim = gravitating(plummer(size, 3), GravityOptions::default())?;
         let ns_tree = 1e9 * pass_seconds(&mut sim, 3) / size as f64;
         let ns_direct = (size <= direct_max).then(|| {
@@ -291,7 +291,7 @@ fn accuracy_and_cost(quick: bool, threads: usize, out: &Path) -> Result<(), Stri
         },
     };
     let img = chart(&c, 1100).map_err(|e| e.to_string())?;
-    phasma_render::output::write_png(&out.join("gravity_cost.png"), &img)
+    phasma_render::output::write_png(out.join("gravity_cost.png"), &img)
         .map_err(|e| e.to_string())?;
     println!(
         "\nwrote {}/gravity_error.png, gravity_cost.png and their CSV",

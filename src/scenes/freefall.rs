@@ -15,7 +15,7 @@ use crate::hydro::{HydroOptions, ShockCapturing};
 use crate::integrate::Simulation;
 use crate::lattice;
 use crate::options::{Range, Section, Visitor};
-use crate::output::render_spec::{ProfileAxis, Quantity, RenderSpec};
+use crate::output::render_spec::{Quantity, RenderSpec};
 use crate::particles::Particles;
 use crate::scenes::{AnySimulation, ExactProfile};
 use glam::DVec3;
@@ -92,24 +92,8 @@ pub fn shell_factor(t: f64, t_ff: f64) -> f64 {
 const SHELLS: [f64; 3] = [0.1, 0.5, 0.9];
 
 impl Freefall {
-    /// A close-packed lattice centred on the origin (its rows are staggered: centred by its
-    /// mean), cut to the sphere.
     fn positions(&self) -> Vec<DVec3> {
-        let dx = 2.0 * self.radius / self.n as f64;
-        // Rows and layers are closer than dx: more of them to span the diameter.
-        let cells = self.n + 2;
-        let across = |spacing: f64| (cells as f64 / spacing).ceil() as usize;
-        let counts = [
-            cells,
-            across(lattice::CLOSE_PACKED_DY),
-            across(lattice::CLOSE_PACKED_DZ),
-        ];
-        let x = lattice::close_packed(DVec3::splat(-0.5 * cells as f64 * dx), counts, dx);
-        let centre = x.iter().copied().sum::<DVec3>() / x.len() as f64;
-        x.into_iter()
-            .map(|x| x - centre)
-            .filter(|x| x.length() < self.radius)
-            .collect()
+        lattice::sphere(self.n, self.radius)
     }
 
     /// The sphere's radius as its particles have it: √(5⟨r²⟩/3).
@@ -189,12 +173,7 @@ impl crate::scenes::Scene for Freefall {
     crate::scenes::scene_physics!();
 
     fn default_renders(&self) -> Vec<RenderSpec> {
-        let mut column = RenderSpec::column("column");
-        column.log = true;
-        let mut profile = RenderSpec::profile("density", Quantity::Density);
-        profile.profile_axis = ProfileAxis::Radius;
-        profile.log = true;
-        vec![column, profile]
+        crate::scenes::sphere_renders(true)
     }
 
     /// Uniform density ρ₀/cos⁶β inside R cos²β (with the lattice's R).

@@ -180,6 +180,16 @@ pub fn visit_physics(p: Physics<'_>, v: &mut Visitor) {
     );
 }
 
+/// The renders of a self-gravitating sphere: the log column density and the density against r.
+pub fn sphere_renders(log_profile: bool) -> Vec<RenderSpec> {
+    let mut column = RenderSpec::column("column");
+    column.log = true;
+    let mut profile = RenderSpec::profile("density", Quantity::Density);
+    profile.profile_axis = crate::output::render_spec::ProfileAxis::Radius;
+    profile.log = log_profile;
+    vec![column, profile]
+}
+
 /// Hydro options for a scene's kernel, with the kernel's default hfact unless the scene set one.
 pub fn hydro_options(kernel: Kernel, hfact: Option<f64>, shock: ShockCapturing) -> HydroOptions {
     let mut h = HydroOptions::new(kernel);

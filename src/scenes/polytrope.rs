@@ -18,7 +18,7 @@ use crate::hydro::ShockCapturing;
 use crate::integrate::Simulation;
 use crate::lattice;
 use crate::options::{Range, Section, Visitor};
-use crate::output::render_spec::{ProfileAxis, Quantity, RenderSpec};
+use crate::output::render_spec::{Quantity, RenderSpec};
 use crate::particles::Particles;
 use crate::scenes::{AnySimulation, ExactProfile};
 use glam::DVec3;
@@ -89,21 +89,7 @@ impl PolytropeScene {
     /// The lattice sphere, stretched so that a particle with a fraction f of the lattice's
     /// particles inside it sits where the polytrope holds f of its mass.
     fn positions(&self, exact: &Exact) -> Vec<DVec3> {
-        let dx = 2.0 / self.n as f64;
-        let cells = self.n + 2;
-        let across = |spacing: f64| (cells as f64 / spacing).ceil() as usize;
-        let counts = [
-            cells,
-            across(lattice::CLOSE_PACKED_DY),
-            across(lattice::CLOSE_PACKED_DZ),
-        ];
-        let x = lattice::close_packed(DVec3::splat(-0.5 * cells as f64 * dx), counts, dx);
-        let centre = x.iter().copied().sum::<DVec3>() / x.len() as f64;
-        let mut x: Vec<DVec3> = x
-            .into_iter()
-            .map(|x| x - centre)
-            .filter(|x| x.length() < 1.0)
-            .collect();
+        let mut x = lattice::sphere(self.n, 1.0);
         // Rank by radius: the k-th particle's share of the mass is (k + ½)/N.
         let mut order: Vec<usize> = (0..x.len()).collect();
         order.sort_by(|&a, &b| x[a].length().total_cmp(&x[b].length()));
@@ -229,11 +215,7 @@ impl crate::scenes::Scene for PolytropeScene {
     crate::scenes::scene_physics!();
 
     fn default_renders(&self) -> Vec<RenderSpec> {
-        let mut column = RenderSpec::column("column");
-        column.log = true;
-        let mut profile = RenderSpec::profile("density", Quantity::Density);
-        profile.profile_axis = ProfileAxis::Radius;
-        vec![column, profile]
+        crate::scenes::sphere_renders(false)
     }
 
     fn exact_profile(&self, quantity: Quantity) -> Option<ExactProfile> {

@@ -69,49 +69,7 @@ fn the_softened_kernel_matches_the_cubic_splines_closed_form_and_every_kernel_is
     }
 }
 
-/// A reproducible stream of uniform numbers in [0, 1) (splitmix64).
-struct Uniform(u64);
-
-impl Uniform {
-    fn next(&mut self) -> f64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
-    }
-
-    fn direction(&mut self) -> DVec3 {
-        let z = 2.0 * self.next() - 1.0;
-        let phi = 2.0 * std::f64::consts::PI * self.next();
-        let s = (1.0 - z * z).sqrt();
-        DVec3::new(s * phi.cos(), s * phi.sin(), z)
-    }
-}
-
-/// A Plummer sphere of unit mass and scale radius, cut at 10 scale radii.
-fn plummer(n: usize, seed: u64) -> Vec<DVec3> {
-    let mut u = Uniform(seed);
-    (0..n)
-        .map(|_| {
-            loop {
-                let x = u.next().max(1e-12);
-                let r = 1.0 / (x.powf(-2.0 / 3.0) - 1.0).sqrt();
-                if r < 10.0 {
-                    break u.direction() * r;
-                }
-            }
-        })
-        .collect()
-}
-
-/// A uniform random cube [−1, 1]³.
-fn cube(n: usize, seed: u64) -> Vec<DVec3> {
-    let mut u = Uniform(seed);
-    (0..n)
-        .map(|_| DVec3::new(u.next(), u.next(), u.next()) * 2.0 - DVec3::ONE)
-        .collect()
-}
+use phasma::bench::gravity::{cube, plummer};
 
 /// Cold gas at `x` (total mass 1) with self-gravity, evaluated once.
 fn gravitating(x: Vec<DVec3>, options: GravityOptions) -> Simulation<DVec3> {
@@ -345,8 +303,8 @@ fn a_collapsing_cold_sphere_conserves_energy_and_momentum() {
          |P|/Σm|v| = {momentum:.2e}",
         coarse.steps, fine.steps
     );
-    // The leapfrog's error falls as dt² (2.3e-4 → 1.4e-5 with every node opened to θ = 0.3)
-    // down to the floor the tree's force error sets (3e-5 at θ = 0.5).
+    // The leapfrog's error falls as dt² (2.5e-4 → 1.5e-5 for a step 4 times shorter) down to
+    // the floor the tree's force error sets.
     assert!(df < 1e-4, "energy drift {df:e}");
     assert!(df < dc / 4.0, "not converging with dt: {dc:e} → {df:e}");
     assert!(momentum < 1e-4, "momentum {momentum:e}");
