@@ -193,7 +193,22 @@ pub fn run(req: &RunRequest, stop: &AtomicBool) -> Result<RunSummary, String> {
     std::fs::create_dir_all(&out_dir)
         .map_err(|e| format!("cannot create the output folder {}: {e}", out_dir.display()))?;
     let scene_toml = config.to_toml();
-    crate::output::write_text_atomic(&out_dir.join(format!("{}.toml", config.name)), &scene_toml)?;
+    // The complete scene file beside the outputs; never over the user's own file (a run of
+    // DIR/NAME.toml with -o DIR), which then keeps its comments: NAME.run.toml instead.
+    let mut full_file = out_dir.join(format!("{}.toml", config.name));
+    let theirs = Path::new(&req.scene);
+    if req.restart.is_none()
+        && let (Ok(a), Ok(b)) = (theirs.canonicalize(), full_file.canonicalize())
+        && a == b
+    {
+        full_file = out_dir.join(format!("{}.run.toml", config.name));
+        tracing::info!(
+            "the complete scene file goes to {} ({} is yours)",
+            full_file.display(),
+            theirs.display()
+        );
+    }
+    crate::output::write_text_atomic(&full_file, &scene_toml)?;
     let recording = match (&req.rerun_file, &req.rerun_connect) {
         (Some(f), _) => Some(Arc::new(Recording::save(
             f,

@@ -327,3 +327,24 @@ fn a_self_gravitating_run_renders_its_potential_and_reports_its_energies() {
         );
     }
 }
+
+#[test]
+fn a_scene_file_inside_the_output_folder_is_not_overwritten() {
+    // The user's own file, with its comments, in the folder the run writes to.
+    let dir = fresh_dir("own-scene-file");
+    let mine = dir.join("mine.toml");
+    let text =
+        "# my notes\nscene = \"sod\"\n[setup]\nnx_left = 32 # coarse\n[time]\nt_end = 0.01\n";
+    std::fs::write(&mine, text).unwrap();
+    run(mine.to_str().unwrap(), &["output.movie=false"], &dir);
+    assert_eq!(
+        std::fs::read_to_string(&mine).unwrap(),
+        text,
+        "the user's file changed"
+    );
+    let full = std::fs::read_to_string(dir.join("mine.run.toml")).unwrap();
+    assert!(
+        full.contains("nx_left = 32") && full.contains("[hydro]"),
+        "{full}"
+    );
+}
