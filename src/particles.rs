@@ -446,10 +446,6 @@ impl ModuleArrays {
         self.list.iter()
     }
 
-    pub fn is_empty(&self) -> bool {
-        self.list.is_empty()
-    }
-
     /// `stored`'s arrays in this registry's order (so that its ids stay valid), checked to be the
     /// same set with the same widths and `n` particles each.
     pub fn matched(&self, stored: ModuleArrays, n: usize) -> Result<ModuleArrays, String> {

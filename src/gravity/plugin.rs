@@ -63,11 +63,6 @@ impl GravityRun {
             out: DisjointSlice::new(zeta),
         }
     }
-
-    /// The softened kernel's tables (once attached).
-    pub fn softening(&self) -> Option<&Softening> {
-        self.softening.as_ref()
-    }
 }
 
 /// Self-gravity's part of the force pass: no sums of its own, but the conductivity's signal

@@ -62,7 +62,11 @@ impl EvFile {
     }
 
     pub fn row(&mut self, d: &Diagnostics) -> Result<(), String> {
-        if d.header() != self.header {
+        // The modules' columns must be the ones the header named (compared without building
+        // the header anew each step).
+        let fixed = Diagnostics::HEADER.split_whitespace().count();
+        let names = self.header.split_whitespace().skip(fixed);
+        if !names.eq(d.columns.iter().map(|c| c.name)) {
             return Err(format!(
                 "{}: the columns changed during the run (from '{}' to '{}')",
                 self.path.display(),
