@@ -106,3 +106,21 @@ pub fn sphere(across: usize, radius: f64) -> Vec<DVec3> {
         .filter(|x| x.length() < radius)
         .collect()
 }
+
+/// A `sphere` lattice stretched radially (PHANTOM's stretch map) so that the particle with a
+/// fraction f of the particles inside it sits at `radius_of(f)`, the radius that holds a fraction
+/// f of the wanted profile's mass: equal-mass particles then follow the profile.
+pub fn stretched_sphere(across: usize, radius_of: impl Fn(f64) -> f64) -> Vec<DVec3> {
+    let mut x = sphere(across, 1.0);
+    // Rank by radius: the k-th particle's share of the mass is (k + ½)/N.
+    let mut order: Vec<usize> = (0..x.len()).collect();
+    order.sort_by(|&a, &b| x[a].length().total_cmp(&x[b].length()));
+    let n = x.len() as f64;
+    for (rank, &i) in order.iter().enumerate() {
+        let r0 = x[i].length();
+        if r0 > 0.0 {
+            x[i] *= radius_of((rank as f64 + 0.5) / n) / r0;
+        }
+    }
+    x
+}

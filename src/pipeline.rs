@@ -10,6 +10,7 @@
 use crate::diagnostics::Diagnostics;
 use crate::dim::Vector;
 use crate::integrate::Simulation;
+use crate::output::energy::EnergyHistory;
 use crate::output::frames::{self, FrameData};
 use crate::output::movie::{self, Movie};
 use crate::output::recording::Recording;
@@ -292,6 +293,21 @@ pub fn run(req: &RunRequest, stop: &AtomicBool) -> Result<RunSummary, String> {
                 movies.push(m);
             }
         }
+        // The energies against time, from the whole .ev file (a restarted run's too).
+        let energy = if config.output.energy_plot {
+            let history = EnergyHistory::read(&out_dir.join(format!("{}.ev", config.name)))?;
+            let png = out_dir.join("energy.png");
+            history.draw(&png)?;
+            tracing::info!(
+                "energies against time in {} ({} rows); largest change of the total {:.3e}",
+                png.display(),
+                history.row_count,
+                history.largest_total_change
+            );
+            Some(history)
+        } else {
+            None
+        };
         // The queued snapshots came first; the final one (written directly) last.
         let queued = std::mem::take(&mut outputs.snapshots);
         driven.snapshots.splice(0..0, queued);
@@ -307,6 +323,7 @@ pub fn run(req: &RunRequest, stop: &AtomicBool) -> Result<RunSummary, String> {
             &driven,
             &outputs,
             &movies,
+            energy.as_ref(),
             wall,
             threads_used(threads),
             req,
@@ -698,6 +715,7 @@ fn summary_json(
     driven: &Driven,
     outputs: &OutputThread,
     movies: &[Movie],
+    energy: Option<&EnergyHistory>,
     wall: Duration,
     threads: usize,
     req: &RunRequest,
@@ -781,6 +799,12 @@ fn summary_json(
         "energy": {
             "start": energies(start),
             "end": energies(&end),
+            // From every .ev row (with `[output] energy_plot`): max |E_tot(t) − E_tot(0)|, and
+            // that over |E_pot(0)| where the run starts with potential energy.
+            "largest_total_change": energy.map(|e| e.largest_total_change),
+            "largest_total_change_over_abs_initial_potential":
+                energy.filter(|e| e.first[3] != 0.0).map(|e| e.largest_change_relative()),
+            "plot": energy.map(|_| "energy.png"),
         },
         "against_analytic": errors,
         "dust": dust,

@@ -27,6 +27,8 @@ pub struct OutputOptions {
     pub fps: usize,
     /// Most particles logged as points to rerun per frame (a random subset above it).
     pub rerun_max_points: usize,
+    /// Draw the energies against time from the `.ev` file at the end (`energy.png`).
+    pub energy_plot: bool,
 }
 
 impl OutputOptions {
@@ -39,6 +41,7 @@ impl OutputOptions {
             movie: true,
             fps: 10,
             rerun_max_points: 100_000,
+            energy_plot: scene.energy_plot(),
         }
     }
 }
@@ -77,6 +80,12 @@ impl Options for OutputOptions {
             100_000_000,
             "most particles logged to rerun as points per frame (a fixed random subset above it)",
         );
+        v.flag(
+            "energy_plot",
+            &mut self.energy_plot,
+            "draw the kinetic, thermal, potential and total energy against time at the end \
+             (energy.png, from the .ev file)",
+        );
     }
 }
 
@@ -106,6 +115,7 @@ pub fn built_in(name: &str) -> Option<Box<dyn Scene>> {
         "dustywave" => Some(Box::new(dusty::DustyWaveScene::default())),
         "dustyshock" => Some(Box::new(dusty::DustyShockScene::default())),
         "freefall" => Some(Box::new(crate::scenes::freefall::Freefall::default())),
+        "evrard" => Some(Box::new(crate::scenes::evrard::Evrard::default())),
         "polytrope" => Some(Box::new(crate::scenes::polytrope::PolytropeScene::default())),
         _ => None,
     }

@@ -766,6 +766,8 @@ pub struct Chart {
     pub series: Vec<Series>,
     pub log_x: bool,
     pub log_y: bool,
+    /// Lines without a marker at each point (long time series).
+    pub lines_only: bool,
     pub annotation: Annotation,
 }
 
@@ -846,9 +848,11 @@ pub fn chart(c: &Chart, width: u32) -> Result<RgbImage> {
                 r,
             );
         }
-        for &(x, y) in pts {
-            let (px, py) = to_px(x, y);
-            disc(&mut img, px, py, 4.0 * s as f64, colour);
+        if !c.lines_only {
+            for &(x, y) in pts {
+                let (px, py) = to_px(x, y);
+                disc(&mut img, px, py, 4.0 * s as f64, colour);
+            }
         }
     }
     frame(&mut img, r, st.line, BLACK);

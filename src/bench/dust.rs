@@ -155,6 +155,7 @@ pub fn run(quick: bool, threads: usize, out: &Path) -> Result<(), String> {
         series,
         log_x: true,
         log_y: true,
+        lines_only: false,
         annotation: Annotation {
             title: format!("dusty wave, t = {t_end}: error against stopping time"),
             ..Annotation::new(

@@ -165,7 +165,7 @@ fn accuracy_and_cost(quick: bool, threads: usize, max_n: usize, out: &Path) -> R
     println!(
         "| shape | θ | far field | RMS relative error | 99th percentile | ns per particle per pass |"
     );
-    println!("|---|---|---|---|---|---|");
+    println!("|---|---|---|---|---|---|---|");
     let mut csv = String::from("shape,theta,far_field,rms,p99,ns_per_particle\n");
     let mut series = Vec::new();
     for (shape, x) in [("Plummer", plummer(n, 7)), ("uniform cube", cube(n, 11))] {
@@ -213,6 +213,7 @@ fn accuracy_and_cost(quick: bool, threads: usize, max_n: usize, out: &Path) -> R
         series,
         log_x: false,
         log_y: true,
+        lines_only: false,
         annotation: Annotation {
             title: format!("tree gravity against direct summation, {n} particles"),
             ..Annotation::new("opening angle θ", "RMS relative force error", "")
@@ -226,14 +227,16 @@ fn accuracy_and_cost(quick: bool, threads: usize, max_n: usize, out: &Path) -> R
         "\nCost on Plummer spheres, θ = 0.5 (medians of 3 passes; the step is one global step):\n"
     );
     println!(
-        "| N | tree gravity (ns per particle) | direct sum (ns per particle) | whole step (ns per particle) |"
+        "| N | tree gravity (ns per particle) | direct sum (ns per particle) | whole step (ns per particle) | near pairs per particle | of them softened | far nodes per particle |"
     );
-    println!("|---|---|---|---|");
+    println!("|---|---|---|---|---|---|---|");
     let mut csv = String::from("n,tree_ns,direct_ns,step_ns\n");
     let (mut tree, mut brute, mut whole) = (Vec::new(), Vec::new(), Vec::new());
     for &size in sizes.iter().filter(|&&s| s <= max_n) {
         let mut sim = gravitating(plummer(size, 3), GravityOptions::default())?;
         let ns_tree = 1e9 * pass_seconds(&mut sim, 3) / size as f64;
+        let work = sim.module::<GravityRun>().expect("gravity").last;
+        let per = |k: u64| k as f64 / work.particles.max(1) as f64;
         let ns_direct = (size <= direct_max).then(|| {
             let p = &sim.particles;
             let zeta = p
@@ -254,7 +257,12 @@ fn accuracy_and_cost(quick: bool, threads: usize, max_n: usize, out: &Path) -> R
         sim.step(f64::INFINITY);
         let ns_step = 1e9 * t0.elapsed().as_secs_f64() / size as f64;
         let shown = ns_direct.map_or("—".to_string(), |d| format!("{d:.0}"));
-        println!("| {size} | {ns_tree:.0} | {shown} | {ns_step:.0} |");
+        println!(
+            "| {size} | {ns_tree:.0} | {shown} | {ns_step:.0} | {:.0} | {:.0} | {:.0} |",
+            per(work.near_pairs),
+            per(work.softened_pairs),
+            per(work.far_nodes)
+        );
         let _ = writeln!(
             csv,
             "{size},{ns_tree:.1},{},{ns_step:.1}",
@@ -285,6 +293,7 @@ fn accuracy_and_cost(quick: bool, threads: usize, max_n: usize, out: &Path) -> R
         ],
         log_x: true,
         log_y: true,
+        lines_only: false,
         annotation: Annotation {
             title: format!("cost of self-gravity per particle, Plummer sphere, {threads} threads"),
             ..Annotation::new("particles N", "ns per particle", "")

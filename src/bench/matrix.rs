@@ -498,6 +498,7 @@ fn charts(rows: &[Row], dir: &Path) -> Result<Vec<PathBuf>, String> {
                 series: to_series(series),
                 log_x: true,
                 log_y: true,
+                lines_only: false,
                 annotation: Annotation {
                     title: format!(
                         "{scene}: error against wall time (each line: three resolutions)"
@@ -522,6 +523,7 @@ fn charts(rows: &[Row], dir: &Path) -> Result<Vec<PathBuf>, String> {
             series: to_series(cost),
             log_x: true,
             log_y: true,
+            lines_only: false,
             annotation: Annotation {
                 title: "cost per particle update against N (M6 quintic)".into(),
                 ..Annotation::new("particles N", "ns per particle update", "")
@@ -545,6 +547,7 @@ fn charts(rows: &[Row], dir: &Path) -> Result<Vec<PathBuf>, String> {
                 series: to_series(render),
                 log_x: true,
                 log_y: true,
+                lines_only: false,
                 annotation: Annotation {
                     title: "renderer: L1 error against time per frame (each line: image sizes)"
                         .into(),

@@ -34,6 +34,8 @@ pub struct GravityRun {
     softening: Option<Softening>,
     arrays: Option<GravityArrays>,
     moments: Vec<Moments>,
+    /// The positions as x, y and z apart (refilled each pass, kept to reuse the memory).
+    apart: [Vec<f64>; 3],
     scratch: PerThread<GravityScratch>,
     /// The work of the last pass.
     pub last: GravityStats,
@@ -46,6 +48,7 @@ impl GravityRun {
             softening: None,
             arrays: None,
             moments: Vec::new(),
+            apart: Default::default(),
             scratch: PerThread::new(),
             last: GravityStats::default(),
         }
@@ -159,6 +162,10 @@ impl<V: Vector> Physics<V> for GravityRun {
         self.scratch.ensure();
         let p = &mut *run.particles;
         moments::refit(run.tree, &p.x, &p.m, &mut self.moments);
+        for (axis, c) in self.apart.iter_mut().enumerate() {
+            c.clear();
+            c.extend(p.x.iter().map(|x| x.to_dvec3()[axis]));
+        }
         let mut potential = p.arrays.take(ids.potential);
         let mut acceleration = p.arrays.take(ids.acceleration);
         let Particles {
@@ -169,6 +176,7 @@ impl<V: Vector> Physics<V> for GravityRun {
             m,
             h,
             zeta: arrays.get(ids.zeta),
+            apart: &self.apart,
         };
         let out = Outputs {
             a: DisjointSlice::new(a),

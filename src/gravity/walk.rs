@@ -10,13 +10,18 @@
 //!   coefficient than the multipole's);
 //! - **evaluated at each particle** when s_leaf + s_node < θ r (PHANTOM's criterion) and it is
 //!   beyond the softening (or always, with [`FarField::PerParticle`]);
-//! - a leaf that is well separated but holds particles whose kernels may reach the leaf's (a
-//!   sparse region's large h): its multipole all the same, and for those particles the softened
-//!   pair in place of the point mass the multipole counted;
-//! - otherwise opened; near leaves act particle by particle — those that may be within a
-//!   softening length with the kernel-softened force, its grad-h term and the softened potential,
-//!   the rest Newtonian in vector lanes. Each pair's terms are symmetric in the two particles,
-//!   so the near field conserves momentum to rounding.
+//! - otherwise **left to each particle's own walk** when it may pass the criterion from some of
+//!   the leaf's particles (s_node < θ (r + s_leaf − s_node)), and opened for the whole leaf when
+//!   it can pass from none. From a particle at distance d, a node is a multipole when
+//!   s_node < θ (d − s_node) and every pair it holds is beyond both softening lengths; otherwise
+//!   it is opened, down to leaves, whose particles act pair by pair: Newtonian in vector lanes
+//!   where the pair is beyond both kernels (r ≥ R max(h_i, h_j)), else with the kernel-softened
+//!   force, its grad-h term ζ/Ω (Price & Monaghan 2007) and the softened potential. Each pair's
+//!   terms are symmetric in the two particles.
+//!
+//! Per particle, the near field costs what a Barnes–Hut walk costs there (the near zone scales
+//! with the node, not with the leaf's size plus the node's), while the leaf's shared walk and
+//! expansion take the far field once for all its particles.
 //!
 //! Errors against direct summation and costs: BENCHMARKS.md ("Self-gravity").
 
@@ -36,27 +41,12 @@ use rayon::prelude::*;
 pub struct GravityScratch {
     stack: Vec<u32>,
     /// Nodes well separated from the whole leaf, from each of its particles, and the near
-    /// leaves.
+    /// nodes, which each particle walks on its own.
     far: Vec<u32>,
     each: Vec<u32>,
     near: Vec<u32>,
-    /// Far leaves holding particles whose kernels may reach the leaf's, and those particles
-    /// (position, mass, h, ζ/Ω): the multipole counted them as point masses.
-    corrected: Vec<u32>,
-    fix_x: Vec<DVec3>,
-    fix_m: Vec<f64>,
-    fix_h: Vec<f64>,
-    fix_zeta: Vec<f64>,
-    /// The near leaves' particles that may lie within a softening length of one of the leaf's:
-    /// position, mass, h and ζ/Ω.
-    x: Vec<DVec3>,
-    m: Vec<f64>,
-    h: Vec<f64>,
-    zeta: Vec<f64>,
-    /// The rest of them, Newtonian for every particle of the leaf: x, y, z and mass, apart (the
-    /// pair loop then runs in vector lanes).
-    far_x: [Vec<f64>; 3],
-    far_m: Vec<f64>,
+    /// The stack of one particle's own walk through the near nodes.
+    own: Vec<u32>,
 }
 
 /// Independent accumulators of the Newtonian pair loop (the compiler does not reassociate
@@ -107,44 +97,59 @@ fn softened_pair<K: KernelShape>(
     )
 }
 
-/// The Newtonian pull and potential (per unit G) at `xi` of the point masses `x`, `m`.
+/// The Newtonian pull and potential (per unit G) at `xi` of the point masses `x`, `m` that lie
+/// beyond both kernels (r ≥ R max(h_i, h_j), with `reach` = R h_i and R the kernel's radius),
+/// and how many do not: those are left to the softened pair.
 #[inline(always)]
-fn newtonian(xi: DVec3, x: &[Vec<f64>; 3], m: &[f64]) -> (DVec3, f64) {
+fn newtonian(
+    xi: DVec3,
+    reach: f64,
+    radius: f64,
+    x: [&[f64]; 3],
+    m: &[f64],
+    h: &[f64],
+) -> (DVec3, f64, usize) {
     let n = m.len();
-    let (px, py, pz) = (&x[0][..n], &x[1][..n], &x[2][..n]);
+    let (px, py, pz, h) = (&x[0][..n], &x[1][..n], &x[2][..n], &h[..n]);
     let mut ax = [0.0; LANES];
     let mut ay = [0.0; LANES];
     let mut az = [0.0; LANES];
     let mut phi = [0.0; LANES];
+    let mut inside = [0usize; LANES];
+    // Branch-free, so that it runs in vector lanes: a pair within reach adds nothing here.
+    let mut lane = |l: usize, k: usize| {
+        let (dx, dy, dz) = (xi.x - px[k], xi.y - py[k], xi.z - pz[k]);
+        let r2 = dx * dx + dy * dy + dz * dz;
+        let reach = reach.max(radius * h[k]);
+        let beyond = r2 >= reach * reach;
+        let r2 = if beyond { r2 } else { 1.0 };
+        let mk = if beyond { m[k] } else { 0.0 };
+        inside[l] += usize::from(!beyond);
+        let rinv = 1.0 / r2.sqrt();
+        let mr = mk * rinv;
+        let mr3 = mr * rinv * rinv;
+        ax[l] -= dx * mr3;
+        ay[l] -= dy * mr3;
+        az[l] -= dz * mr3;
+        phi[l] -= mr;
+    };
     let whole = n - n % LANES;
     let mut k = 0;
     while k < whole {
         for l in 0..LANES {
-            let (dx, dy, dz) = (xi.x - px[k + l], xi.y - py[k + l], xi.z - pz[k + l]);
-            let r2 = dx * dx + dy * dy + dz * dz;
-            let rinv = 1.0 / r2.sqrt();
-            let mr = m[k + l] * rinv;
-            let mr3 = mr * rinv * rinv;
-            ax[l] -= dx * mr3;
-            ay[l] -= dy * mr3;
-            az[l] -= dz * mr3;
-            phi[l] -= mr;
+            lane(l, k + l);
         }
         k += LANES;
     }
     for k in whole..n {
-        let (dx, dy, dz) = (xi.x - px[k], xi.y - py[k], xi.z - pz[k]);
-        let r2 = dx * dx + dy * dy + dz * dz;
-        let rinv = 1.0 / r2.sqrt();
-        let mr = m[k] * rinv;
-        let mr3 = mr * rinv * rinv;
-        ax[0] -= dx * mr3;
-        ay[0] -= dy * mr3;
-        az[0] -= dz * mr3;
-        phi[0] -= mr;
+        lane(0, k);
     }
     let add = |s: [f64; LANES]| (s[0] + s[1]) + (s[2] + s[3]);
-    (DVec3::new(add(ax), add(ay), add(az)), add(phi))
+    (
+        DVec3::new(add(ax), add(ay), add(az)),
+        add(phi),
+        inside.iter().sum(),
+    )
 }
 
 /// What one pass did: the work per particle, for benchmarks.
@@ -156,6 +161,8 @@ pub struct GravityStats {
     pub far_nodes: u64,
     /// Particle pairs of the near field.
     pub near_pairs: u64,
+    /// Those of them within reach of a kernel, computed softened.
+    pub softened_pairs: u64,
 }
 
 impl GravityStats {
@@ -164,6 +171,7 @@ impl GravityStats {
             particles: self.particles + o.particles,
             far_nodes: self.far_nodes + o.far_nodes,
             near_pairs: self.near_pairs + o.near_pairs,
+            softened_pairs: self.softened_pairs + o.softened_pairs,
         }
     }
 }
@@ -175,6 +183,8 @@ pub struct Sources<'a, V: Vector> {
     pub h: &'a [f64],
     /// ζ/Ω of the grad-h term, from the density pass.
     pub zeta: &'a [f64],
+    /// The positions again as x, y and z apart, for the Newtonian pair loop's vector lanes.
+    pub apart: &'a [Vec<f64>; 3],
 }
 
 /// Where the pass writes: the acceleration it adds to, and its own copies of the gravitational
@@ -313,7 +323,6 @@ pub fn evaluate<V: Vector, K: KernelShape>(
                         s.far.clear();
                         s.each.clear();
                         s.near.clear();
-                        s.corrected.clear();
                         s.stack.clear();
                         s.stack.push(0);
                         while let Some(k) = s.stack.pop() {
@@ -322,8 +331,8 @@ pub fn evaluate<V: Vector, K: KernelShape>(
                             if mo.mass <= 0.0 {
                                 continue;
                             }
+                            let r = (centre - mo.com).length();
                             if k != leaf {
-                                let r = (centre - mo.com).length();
                                 let softened = radius * h_leaf.max(n.hmax);
                                 // Well separated from the whole leaf (into its expansion), or from
                                 // each of its particles, which all lie within s_leaf of the centre
@@ -343,70 +352,19 @@ pub fn evaluate<V: Vector, K: KernelShape>(
                                     s.each.push(k);
                                     continue;
                                 }
-                                // A leaf well separated but with particles whose kernels may
-                                // reach the leaf's: its multipole all the same, and for those
-                                // particles the softened pair in place of their Newtonian one.
-                                if n.is_leaf() && (whole || each) {
-                                    if whole {
-                                        s.far.push(k);
-                                    } else {
-                                        s.each.push(k);
-                                    }
-                                    s.corrected.push(k);
-                                    continue;
-                                }
                             }
-                            if n.is_leaf() {
+                            // Left to each particle's own walk where the node may pass the
+                            // criterion from some of them (the leaf's farthest particle is within
+                            // r + s_leaf of the node); opened here where it passes for none.
+                            let farthest = r + s_leaf;
+                            if n.is_leaf()
+                                || k == leaf
+                                || mo.size < opening_angle * (farthest - mo.size)
+                            {
                                 s.near.push(k);
                             } else {
                                 s.stack.push(k + n.right);
                                 s.stack.push(k + 1);
-                            }
-                        }
-                        // The near leaves' particles in two lists: those that may be within a softening
-                        // length of some particle of the leaf (all pairs within R max(h) are), and those
-                        // Newtonian for all of them (|x − c| − s_leaf ≥ R max(h_leaf, h)).
-                        s.x.clear();
-                        s.m.clear();
-                        s.h.clear();
-                        s.zeta.clear();
-                        for c in &mut s.far_x {
-                            c.clear();
-                        }
-                        s.far_m.clear();
-                        for &k in &s.near {
-                            let n = &tree.nodes[k as usize];
-                            for j in n.start as usize..n.end as usize {
-                                let xj = src.x[j].to_dvec3();
-                                let reach = radius * h_leaf.max(src.h[j]) + s_leaf;
-                                if (xj - centre).length_squared() >= reach * reach {
-                                    s.far_x[0].push(xj.x);
-                                    s.far_x[1].push(xj.y);
-                                    s.far_x[2].push(xj.z);
-                                    s.far_m.push(src.m[j]);
-                                } else {
-                                    s.x.push(xj);
-                                    s.m.push(src.m[j]);
-                                    s.h.push(src.h[j]);
-                                    s.zeta.push(src.zeta[j]);
-                                }
-                            }
-                        }
-                        s.fix_x.clear();
-                        s.fix_m.clear();
-                        s.fix_h.clear();
-                        s.fix_zeta.clear();
-                        for &k in &s.corrected {
-                            let n = &tree.nodes[k as usize];
-                            for j in n.start as usize..n.end as usize {
-                                let xj = src.x[j].to_dvec3();
-                                let reach = radius * h_leaf.max(src.h[j]) + s_leaf;
-                                if (xj - centre).length_squared() < reach * reach {
-                                    s.fix_x.push(xj);
-                                    s.fix_m.push(src.m[j]);
-                                    s.fix_h.push(src.h[j]);
-                                    s.fix_zeta.push(src.zeta[j]);
-                                }
                             }
                         }
                         let mut expansion = Expansion::default();
@@ -445,37 +403,80 @@ pub fn evaluate<V: Vector, K: KernelShape>(
                                 h: hi,
                                 zeta: zi,
                             };
-                            for k in 0..s.x.len() {
-                                let other = Body {
-                                    x: s.x[k],
-                                    h: s.h[k],
-                                    zeta: s.zeta[k],
-                                };
-                                let (a, p) = softened_pair::<K>(softening, &me, &other, s.m[k]);
-                                acc += a;
-                                phi += p;
+                            // The near nodes, each particle on its own: a node whose size is
+                            // below θ times its distance and which lies beyond both softening
+                            // lengths as a multipole, a leaf beyond them as Newtonian point
+                            // masses (in vector lanes), the rest pair by pair, softened.
+                            let mut pairs = 0;
+                            let mut softened = 0;
+                            let mut nodes = 0;
+                            s.own.clear();
+                            s.own.extend_from_slice(&s.near);
+                            while let Some(k) = s.own.pop() {
+                                let n = &tree.nodes[k as usize];
+                                let mo = &moments[k as usize];
+                                if mo.mass <= 0.0 {
+                                    continue;
+                                }
+                                let d = xi - mo.com;
+                                let dist = d.length();
+                                let beyond = dist - mo.size - radius * hi.max(n.hmax);
+                                if k != leaf
+                                    && mo.size < opening_angle * (dist - mo.size)
+                                    && beyond > 0.0
+                                {
+                                    let (a, p) = node_field(mo, d);
+                                    acc += a;
+                                    phi += p;
+                                    nodes += 1;
+                                } else if n.is_leaf() {
+                                    let range = n.start as usize..n.end as usize;
+                                    pairs += range.len();
+                                    let x = [
+                                        &src.apart[0][range.clone()],
+                                        &src.apart[1][range.clone()],
+                                        &src.apart[2][range.clone()],
+                                    ];
+                                    let (a, p, inside) = newtonian(
+                                        xi,
+                                        radius * hi,
+                                        radius,
+                                        x,
+                                        &src.m[range.clone()],
+                                        &src.h[range.clone()],
+                                    );
+                                    acc += a;
+                                    phi += p;
+                                    if inside == 0 {
+                                        continue;
+                                    }
+                                    softened += inside;
+                                    for j in range {
+                                        let xj = src.x[j].to_dvec3();
+                                        let reach = radius * hi.max(src.h[j]);
+                                        if (xi - xj).length_squared() >= reach * reach {
+                                            continue;
+                                        }
+                                        let other = Body {
+                                            x: xj,
+                                            h: src.h[j],
+                                            zeta: src.zeta[j],
+                                        };
+                                        let (a, p) =
+                                            softened_pair::<K>(softening, &me, &other, src.m[j]);
+                                        acc += a;
+                                        phi += p;
+                                    }
+                                } else {
+                                    s.own.push(k + n.right);
+                                    s.own.push(k + 1);
+                                }
                             }
-                            // Particles of far leaves that the multipole took as point masses
-                            // but whose kernels reach this one: their softened pair instead.
-                            for k in 0..s.fix_x.len() {
-                                let other = Body {
-                                    x: s.fix_x[k],
-                                    h: s.fix_h[k],
-                                    zeta: s.fix_zeta[k],
-                                };
-                                let mj = s.fix_m[k];
-                                let (a, p) = softened_pair::<K>(softening, &me, &other, mj);
-                                let d = xi - other.x;
-                                let rinv = 1.0 / d.length();
-                                acc += a + d * (mj * rinv * rinv * rinv);
-                                phi += p + mj * rinv;
-                            }
-                            let (a_far, phi_far) = newtonian(xi, &s.far_x, &s.far_m);
-                            acc += a_far;
-                            phi += phi_far;
-                            stats.near_pairs += (s.x.len() + s.far_m.len()) as u64;
+                            stats.near_pairs += pairs as u64;
+                            stats.softened_pairs += softened as u64;
                             stats.far_nodes +=
-                                (s.each.len() + if expand { 0 } else { s.far.len() }) as u64;
+                                (nodes + s.each.len() + if expand { 0 } else { s.far.len() })
+                                    as u64;
                             stats.particles += 1;
                             let (acc, phi) = (acc * g, phi * g);
                             // SAFETY: this leaf owns particles start..end.

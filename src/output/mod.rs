@@ -1,6 +1,7 @@
 //! Everything a run writes: render specs and frames, HDF5 snapshots, the time series, movies and
 //! the rerun log. The pipeline (`crate::pipeline`) decides when; these modules decide how.
 
+pub mod energy;
 pub mod frames;
 pub mod movie;
 pub mod recording;

@@ -172,6 +172,10 @@ impl crate::scenes::Scene for Freefall {
     }
     crate::scenes::scene_physics!();
 
+    fn energy_plot(&self) -> bool {
+        true
+    }
+
     fn default_renders(&self) -> Vec<RenderSpec> {
         crate::scenes::sphere_renders(true)
     }

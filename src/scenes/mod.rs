@@ -3,6 +3,7 @@
 
 pub mod disc;
 pub mod dusty;
+pub mod evrard;
 pub mod freefall;
 pub mod kelvin_helmholtz;
 pub mod polytrope;
@@ -52,6 +53,11 @@ pub trait Scene: Send + Sync {
     /// 21 frames over the run.
     fn default_cadence(&self) -> (f64, f64) {
         (self.t_end() / 4.0, self.t_end() / 20.0)
+    }
+    /// Whether a scene file of this scene starts with `[output] energy_plot` on: the kinetic,
+    /// thermal, potential and total energy against time, drawn from the `.ev` file at the end.
+    fn energy_plot(&self) -> bool {
+        false
     }
     /// The analytic solution of `quantity` as a function of (x or r, t), for profiles.
     fn exact_profile(&self, _quantity: Quantity) -> Option<ExactProfile> {
@@ -292,6 +298,10 @@ pub const BUILT_IN: &[(&str, &str)] = &[
     (
         "polytrope",
         "a polytropic star (n = 1 by default, or 3/2) in equilibrium under its own gravity, 3D",
+    ),
+    (
+        "evrard",
+        "the adiabatic collapse of a cold gas sphere, ρ ∝ 1/r (Evrard 1988): energies and bounce, 3D",
     ),
     (
         "dustyshock",

@@ -86,24 +86,6 @@ impl PolytropeScene {
         Ok(())
     }
 
-    /// The lattice sphere, stretched so that a particle with a fraction f of the lattice's
-    /// particles inside it sits where the polytrope holds f of its mass.
-    fn positions(&self, exact: &Exact) -> Vec<DVec3> {
-        let mut x = lattice::sphere(self.n, 1.0);
-        // Rank by radius: the k-th particle's share of the mass is (k + ½)/N.
-        let mut order: Vec<usize> = (0..x.len()).collect();
-        order.sort_by(|&a, &b| x[a].length().total_cmp(&x[b].length()));
-        let n = x.len() as f64;
-        for (rank, &i) in order.iter().enumerate() {
-            let r0 = x[i].length();
-            if r0 > 0.0 {
-                let r = exact.radius_of_mass_fraction((rank as f64 + 0.5) / n);
-                x[i] *= r / r0;
-            }
-        }
-        x
-    }
-
     pub fn build(&self) -> Result<AnySimulation, String> {
         self.build_3d().map(AnySimulation::Three)
     }
@@ -119,7 +101,7 @@ impl PolytropeScene {
     pub fn build_3d(&self) -> Result<Simulation<DVec3>, String> {
         self.validate()?;
         let exact = self.exact()?;
-        let x = self.positions(&exact);
+        let x = lattice::stretched_sphere(self.n, |f| exact.radius_of_mass_fraction(f));
         let n = x.len();
         let m = self.mass / n as f64;
         let hfact = crate::scenes::hydro_options(self.kernel, self.hfact, self.shock).hfact;
@@ -213,6 +195,10 @@ impl crate::scenes::Scene for PolytropeScene {
         vec![&mut self.gravity]
     }
     crate::scenes::scene_physics!();
+
+    fn energy_plot(&self) -> bool {
+        true
+    }
 
     fn default_renders(&self) -> Vec<RenderSpec> {
         crate::scenes::sphere_renders(false)

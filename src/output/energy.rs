@@ -1,0 +1,119 @@
+//! The energies of a run against time, read back from its `.ev` file at the end (so a restarted
+//! run's figure covers the whole run): `energy.png`, and the largest change of the total over
+//! the run in units of the initial potential energy, which summary.json reports.
+
+use phasma_render::plot::{Annotation, Chart, Series, chart};
+use std::io::{BufRead, BufReader};
+use std::path::Path;
+
+/// Points kept per curve: every row enters the figures, one in every few the plot.
+const MAX_POINTS: usize = 2000;
+
+/// The energies read from a `.ev` file.
+pub struct EnergyHistory {
+    /// (time, kinetic, thermal, potential, total), thinned to at most `MAX_POINTS` rows.
+    pub rows: Vec<[f64; 5]>,
+    /// The first row's energies (the run's start).
+    pub first: [f64; 5],
+    /// max |E_tot(t) − E_tot(0)| over every row.
+    pub largest_total_change: f64,
+    pub row_count: usize,
+}
+
+impl EnergyHistory {
+    /// Reads the columns time, ekin, etherm, epot and etot of the `.ev` file at `path`, one line
+    /// at a time (memory stays bounded however long the run was).
+    pub fn read(path: &Path) -> Result<EnergyHistory, String> {
+        let what = |e: std::io::Error| format!("cannot read {}: {e}", path.display());
+        let file = std::fs::File::open(path).map_err(what)?;
+        let mut lines = BufReader::new(file).lines();
+        let header = lines
+            .next()
+            .transpose()
+            .map_err(what)?
+            .ok_or_else(|| format!("{} is empty", path.display()))?;
+        let names: Vec<&str> = header.trim_start_matches('#').split_whitespace().collect();
+        let column = |name: &str| {
+            names
+                .iter()
+                .position(|&n| n == name)
+                .ok_or_else(|| format!("{} has no column '{name}'", path.display()))
+        };
+        let cols = [
+            column("time")?,
+            column("ekin")?,
+            column("etherm")?,
+            column("epot")?,
+            column("etot")?,
+        ];
+        let mut all = Vec::new();
+        let mut stride = 1;
+        let mut first = None;
+        let mut largest = 0.0f64;
+        let mut count = 0;
+        for (k, line) in lines.enumerate() {
+            let line = line.map_err(what)?;
+            let fields: Vec<&str> = line.split_whitespace().collect();
+            let mut row = [0.0f64; 5];
+            for (v, &c) in row.iter_mut().zip(&cols) {
+                *v = fields.get(c).and_then(|f| f.parse().ok()).ok_or_else(|| {
+                    format!("{}: line {} is not a full row", path.display(), k + 2)
+                })?;
+            }
+            let first = *first.get_or_insert(row);
+            largest = largest.max((row[4] - first[4]).abs());
+            if count % stride == 0 {
+                all.push(row);
+                if all.len() > MAX_POINTS {
+                    // Keep every other point, and from now on every other one of those.
+                    all = all.into_iter().step_by(2).collect();
+                    stride *= 2;
+                }
+            }
+            count += 1;
+        }
+        let first = first.ok_or_else(|| format!("{} has no rows", path.display()))?;
+        Ok(EnergyHistory {
+            rows: all,
+            first,
+            largest_total_change: largest,
+            row_count: count,
+        })
+    }
+
+    /// The largest change of the total energy over |E_pot(0)| (over |E_tot(0)| where the run
+    /// starts without potential energy).
+    pub fn largest_change_relative(&self) -> f64 {
+        let scale = if self.first[3] != 0.0 {
+            self.first[3].abs()
+        } else {
+            self.first[4].abs()
+        };
+        if scale > 0.0 {
+            self.largest_total_change / scale
+        } else {
+            self.largest_total_change
+        }
+    }
+
+    /// The four energies against time, one curve each, as a PNG.
+    pub fn draw(&self, png: &Path) -> Result<(), String> {
+        let curve = |label: &str, k: usize| Series {
+            label: label.into(),
+            points: self.rows.iter().map(|r| (r[0], r[k])).collect(),
+        };
+        let c = Chart {
+            series: vec![
+                curve("kinetic", 1),
+                curve("thermal", 2),
+                curve("potential", 3),
+                curve("total", 4),
+            ],
+            lines_only: true,
+            annotation: Annotation::new("time", "energy", ""),
+            ..Chart::default()
+        };
+        let img = chart(&c, 1100).map_err(|e| e.to_string())?;
+        phasma_render::output::write_png(png, &img).map_err(|e| e.to_string())
+    }
+}
