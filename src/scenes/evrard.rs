@@ -14,7 +14,7 @@ use crate::boundary::Domain;
 use crate::eos::Eos;
 use crate::gravity::{GravityOptions, GravityRun};
 use crate::hydro::ShockCapturing;
-use crate::integrate::{Simulation, Timestepping};
+use crate::integrate::Simulation;
 use crate::lattice;
 use crate::options::{Range, Section, Visitor};
 use crate::output::render_spec::RenderSpec;
@@ -144,10 +144,6 @@ impl crate::scenes::Scene for Evrard {
         vec![&mut self.gravity]
     }
     crate::scenes::scene_physics!();
-
-    fn default_timestepping(&self) -> Timestepping {
-        Timestepping::Individual
-    }
 
     /// Snapshots every 0.2 (t = 0.8, where the profiles are compared, among them), 61 frames.
     fn default_cadence(&self) -> (f64, f64) {

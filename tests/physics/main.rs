@@ -6,6 +6,7 @@ mod density;
 mod disc;
 mod dust;
 mod dusty_wave;
+mod evrard;
 mod gravity;
 mod kelvin_helmholtz;
 mod kernels;

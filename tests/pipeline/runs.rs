@@ -316,6 +316,23 @@ fn a_self_gravitating_run_renders_its_potential_and_reports_its_energies() {
     assert!((end - rows.last().unwrap()[col("epot")]).abs() <= 1e-11 * end.abs());
     assert!((start / -0.6 - 1.0).abs() < 0.1, "E_pot(0) = {start}");
     assert!(end < start, "the sphere did not fall: {start} → {end}");
+    // The energy plot (on by default for gravity scenes), and the largest change of the total
+    // as the .ev's rows have it.
+    assert!(dir.join("energy.png").exists());
+    let total: Vec<f64> = rows.iter().map(|r| r[col("etot")]).collect();
+    let largest = total
+        .iter()
+        .map(|e| (e - total[0]).abs())
+        .fold(0.0, f64::max);
+    let reported = energy["largest_total_change"].as_f64().unwrap();
+    assert!(
+        (reported - largest).abs() <= 1e-12 + 1e-9 * largest,
+        "{reported} against {largest}"
+    );
+    let relative = energy["largest_total_change_over_abs_initial_potential"]
+        .as_f64()
+        .unwrap();
+    assert!((relative - largest / rows[0][col("epot")].abs()).abs() <= 1e-9 * relative.max(1e-30));
     // The snapshot has the module's arrays by name.
     let last = summary.last_snapshot.clone().unwrap();
     let p = snapshot::read_particles::<glam::DVec3>(&last).unwrap();

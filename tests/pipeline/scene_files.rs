@@ -55,6 +55,7 @@ fn every_built_in_scene_runs_from_its_written_file() {
         ("warp", &["setup.n=1000", "time.t_end=2.0"]),
         // Self-gravity: the file holds a [gravity] section.
         ("freefall", &["setup.n=10", "time.t_end=0.2"]),
+        ("evrard", &["setup.n=10", "time.t_end=0.1"]),
     ];
     for (name, sets) in small {
         let dir = crate::common::fresh_dir(&format!("written-{name}"));
