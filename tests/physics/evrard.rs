@@ -207,14 +207,14 @@ fn profile_errors(
     let mut sums = [[0.0f64; 6]; BINS];
     let mut count = [0.0f64; BINS];
     let u = p.u.as_ref().expect("adiabatic gas has u");
-    for i in 0..p.len() {
+    for (i, &u) in u.iter().enumerate() {
         let r = p.x[i].length();
         if r <= r_min || r >= r_max {
             continue;
         }
         let b = ((r / r_min).ln() / (r_max / r_min).ln() * BINS as f64) as usize;
         let vr = p.v[i].dot(p.x[i]) / r;
-        let pressure = (gamma - 1.0) * p.rho[i] * u[i];
+        let pressure = (gamma - 1.0) * p.rho[i] * u;
         let (rho_ref, v_ref, p_ref) = reference.profile(r);
         let row = [p.rho[i], vr, pressure, rho_ref, v_ref, p_ref];
         for (s, v) in sums[b].iter_mut().zip(row) {
