@@ -116,6 +116,7 @@ pub fn built_in(name: &str) -> Option<Box<dyn Scene>> {
         "dustyshock" => Some(Box::new(dusty::DustyShockScene::default())),
         "freefall" => Some(Box::new(crate::scenes::freefall::Freefall::default())),
         "evrard" => Some(Box::new(crate::scenes::evrard::Evrard::default())),
+        "plummer" => Some(Box::new(crate::scenes::plummer::Plummer::default())),
         "polytrope" => Some(Box::new(crate::scenes::polytrope::PolytropeScene::default())),
         _ => None,
     }

@@ -15,6 +15,7 @@ use crate::gravity::{FarField, GravityOptions, GravityRun};
 use crate::hydro::HydroOptions;
 use crate::integrate::Simulation;
 use crate::particles::Particles;
+use crate::scenes::plummer::{Uniform, plummer_positions};
 use glam::DVec3;
 use phasma_render::{Annotation, Chart, CubicM4, Kernel, KernelShape, Series, chart};
 use rayon::prelude::*;
@@ -22,35 +23,9 @@ use std::fmt::Write as _;
 use std::path::Path;
 use std::time::Instant;
 
-/// A reproducible stream of uniform numbers in [0, 1) (splitmix64).
-struct Uniform(u64);
-
-impl Uniform {
-    fn next(&mut self) -> f64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
-    }
-}
-
 /// A Plummer sphere of unit mass and scale radius, cut at 10 scale radii.
 pub fn plummer(n: usize, seed: u64) -> Vec<DVec3> {
-    let mut u = Uniform(seed);
-    (0..n)
-        .map(|_| {
-            loop {
-                let r = 1.0 / (u.next().max(1e-12).powf(-2.0 / 3.0) - 1.0).sqrt();
-                let z = 2.0 * u.next() - 1.0;
-                let phi = 2.0 * std::f64::consts::PI * u.next();
-                if r < 10.0 {
-                    let s = (1.0 - z * z).sqrt();
-                    break DVec3::new(s * phi.cos(), s * phi.sin(), z) * r;
-                }
-            }
-        })
-        .collect()
+    plummer_positions(n, &mut Uniform(seed))
 }
 
 /// A uniform random cube [−1, 1]³.

@@ -6,6 +6,7 @@ pub mod dusty;
 pub mod evrard;
 pub mod freefall;
 pub mod kelvin_helmholtz;
+pub mod plummer;
 pub mod polytrope;
 pub mod sedov;
 pub mod sod;
@@ -302,6 +303,10 @@ pub const BUILT_IN: &[(&str, &str)] = &[
     (
         "evrard",
         "the adiabatic collapse of a cold gas sphere, ρ ∝ 1/r (Evrard 1988): energies and bounce, 3D",
+    ),
+    (
+        "plummer",
+        "a Plummer sphere in virial equilibrium, collisionless (no pressure): Lagrangian radii, 3D",
     ),
     (
         "dustyshock",

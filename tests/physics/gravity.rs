@@ -382,3 +382,84 @@ fn a_relaxed_polytrope_keeps_its_lane_emden_profile_for_ten_dynamical_times() {
     assert!(start < 0.03 && end < 0.05, "profile error {start} → {end}");
     assert!(offset < 1e-3, "centre of mass moved {offset} R");
 }
+
+/// The N-body part alone (no pressure, no viscosity): a Plummer sphere in virial equilibrium
+/// keeps its Lagrangian radii (a stationary solution) and its energy over several crossing
+/// times, with global and with individual timesteps.
+#[test]
+fn a_collisionless_plummer_sphere_keeps_its_lagrangian_radii() {
+    use phasma::integrate::Timestepping;
+    // Measured: 4.6e-4 with global steps, 6.4e-3 with individual ones (bins of a factor 2
+    // each: the outskirts' long steps see the core's pull change within a step).
+    for (timestepping, allowed) in [
+        (Timestepping::Global, 1e-3),
+        (Timestepping::Individual, 1e-2),
+    ] {
+        let de = plummer_run(timestepping);
+        assert!(
+            de < allowed,
+            "{timestepping:?}: energy changed by {de:.2e} of |W(0)|"
+        );
+    }
+}
+
+/// The largest change of the energy over |W(0)| of a 2000-particle Plummer sphere run to t = 20,
+/// its Lagrangian radii and virial ratio checked on the way.
+fn plummer_run(timestepping: phasma::integrate::Timestepping) -> f64 {
+    use phasma::scenes::plummer::Plummer;
+    let scene = Plummer {
+        particles: 2000,
+        ..Plummer::default()
+    };
+    let mut sim = scene.build_3d().unwrap();
+    sim.set_timestep(phasma::integrate::TimestepOptions {
+        timestepping,
+        ..Default::default()
+    })
+    .unwrap();
+    sim.initialise();
+    let start = Plummer::lagrangian_radii(&sim.particles);
+    let first = sim.diagnostics();
+    // The sample's radii are the exact ones to within its noise (√N ≈ 45).
+    for (f, r) in plummer_fractions().iter().zip(start) {
+        let exact = scene.lagrangian_radius_exact(*f);
+        assert!((r / exact - 1.0).abs() < 0.06, "{f}: {r} against {exact}");
+    }
+    assert!((2.0 * first.kinetic / first.potential.abs() - 1.0).abs() < 1e-3);
+    let mut largest = 0.0f64;
+    for t in [5.0, 10.0, 15.0, 20.0] {
+        while sim.time < t {
+            sim.step(t);
+            let d = sim.diagnostics();
+            largest = largest.max((d.total_energy - first.total_energy).abs());
+        }
+        let now = Plummer::lagrangian_radii(&sim.particles);
+        let d = sim.diagnostics();
+        let q = 2.0 * d.kinetic / d.potential.abs();
+        println!(
+            "t = {t}: Lagrangian radii {:?} (start {:?}), 2K/|W| = {q:.3}",
+            now, start
+        );
+        // Sampling noise of a radius holding a fraction f of N particles:
+        // σ = √(f(1 − f)/N) / (f dlnM/dlnr), dlnM/dlnr = 3/(1 + r²/a²); two samples differ by
+        // √2 σ, and are allowed 3 of that.
+        let n = sim.particles.len() as f64;
+        for ((r, r0), f) in now.iter().zip(start).zip(plummer_fractions()) {
+            let slope = 3.0 / (1.0 + r0 * r0);
+            let sigma = (f * (1.0 - f) / n).sqrt() / (f * slope);
+            let allowed = 3.0 * 2f64.sqrt() * sigma;
+            assert!(
+                (r / r0 - 1.0).abs() < allowed,
+                "t = {t}: the {f} radius moved from {r0} to {r} (noise allows {allowed:.3})"
+            );
+        }
+        assert!((q - 1.0).abs() < 0.05, "t = {t}: virial ratio {q}");
+    }
+    let de = largest / first.potential.abs();
+    println!("{timestepping:?} steps: largest energy change {de:.2e} of |W(0)|");
+    de
+}
+
+fn plummer_fractions() -> [f64; 3] {
+    phasma::scenes::plummer::FRACTIONS
+}
