@@ -32,7 +32,7 @@ pub fn plummer(n: usize, seed: u64) -> Vec<DVec3> {
 pub fn cube(n: usize, seed: u64) -> Vec<DVec3> {
     let mut u = Uniform(seed);
     (0..n)
-        .map(|_| DVec3::new(u.next(), u.next(), u.next()) * 2.0 - DVec3::ONE)
+        .map(|_| DVec3::new(u.sample(), u.sample(), u.sample()) * 2.0 - DVec3::ONE)
         .collect()
 }
 

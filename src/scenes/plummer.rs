@@ -26,7 +26,7 @@ use std::f64::consts::PI;
 pub struct Uniform(pub u64);
 
 impl Uniform {
-    pub fn next(&mut self) -> f64 {
+    pub fn sample(&mut self) -> f64 {
         self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
         let mut z = self.0;
         z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
@@ -36,8 +36,8 @@ impl Uniform {
 
     /// A direction uniform on the unit sphere.
     pub fn direction(&mut self) -> DVec3 {
-        let z = 2.0 * self.next() - 1.0;
-        let phi = 2.0 * PI * self.next();
+        let z = 2.0 * self.sample() - 1.0;
+        let phi = 2.0 * PI * self.sample();
         let s = (1.0 - z * z).sqrt();
         DVec3::new(s * phi.cos(), s * phi.sin(), z)
     }
@@ -51,7 +51,7 @@ pub fn plummer_positions(n: usize, u: &mut Uniform) -> Vec<DVec3> {
     (0..n)
         .map(|_| {
             loop {
-                let r = 1.0 / (u.next().max(1e-12).powf(-2.0 / 3.0) - 1.0).sqrt();
+                let r = 1.0 / (u.sample().max(1e-12).powf(-2.0 / 3.0) - 1.0).sqrt();
                 if r < CUT {
                     break u.direction() * r;
                 }
@@ -164,7 +164,7 @@ impl Plummer {
             .map(|x| {
                 let v_esc = 2f64.sqrt() * (1.0 + x.length_squared()).powf(-0.25);
                 let q = loop {
-                    let (q, y) = (u.next(), 0.1 * u.next());
+                    let (q, y) = (u.sample(), 0.1 * u.sample());
                     if y < q * q * (1.0 - q * q).powf(3.5) {
                         break q;
                     }
