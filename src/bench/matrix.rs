@@ -34,6 +34,9 @@ struct SolverCase {
     resolution: usize,
     kernel: &'static str,
     timestepping: &'static str,
+    /// A method's setting beside kernel and timestepping (the gravity scene's opening angle),
+    /// written in the `mode` column.
+    variant: String,
     sets: Vec<String>,
 }
 
@@ -199,10 +202,39 @@ fn solver_cases(quick: bool) -> Vec<SolverCase> {
                         resolution,
                         kernel,
                         timestepping,
+                        variant: String::new(),
                         sets,
                     });
                 }
             }
+        }
+    }
+    // Self-gravity: the polytrope's profile against Lane–Emden after two dynamical times, for
+    // three opening angles at two resolutions (cubic kernel, global steps).
+    let (resolutions, t_end) = if quick {
+        ([10, 12], 0.2)
+    } else {
+        ([16, 24], 2.0)
+    };
+    for theta in [0.3, 0.5, 0.7] {
+        for resolution in resolutions {
+            out.push(SolverCase {
+                scene: "polytrope",
+                resolution,
+                kernel: "cubic",
+                timestepping: "global",
+                variant: format!("θ = {theta}"),
+                sets: vec![
+                    format!("setup.n={resolution}"),
+                    format!("gravity.opening_angle={theta}"),
+                    format!("time.t_end={t_end}"),
+                    "time.timestepping=global".into(),
+                    "output.render_every=0".into(),
+                    "output.dump_every=0".into(),
+                    "output.movie=false".into(),
+                    "output.energy_plot=false".into(),
+                ],
+            });
         }
     }
     out
@@ -300,6 +332,10 @@ fn solver_rows(quick: bool, threads: usize, dir: &Path) -> Result<Vec<Row>, Stri
                     .map(|q| num(&a[format!("L1_{q}_over_amplitude")]))
                     .fold(0.0, f64::max),
             ),
+            "polytrope" => (
+                "density_profile_error_over_rho_c",
+                num(&a["density_profile_error_over_rho_c"]),
+            ),
             _ => ("growth_rate_error", f64::NAN),
         };
         amplitudes.push((num(&a["mode_amplitude"]), num(&j["time"])));
@@ -310,7 +346,7 @@ fn solver_rows(quick: bool, threads: usize, dir: &Path) -> Result<Vec<Row>, Stri
             particles: j["particles"].as_u64().unwrap_or(0),
             kernel: c.kernel.into(),
             timestepping: c.timestepping.into(),
-            mode: String::new(),
+            mode: c.variant.clone(),
             backend: "cpu".into(),
             image: 0,
             wall_seconds: num(&j["wall_seconds"]),
@@ -488,8 +524,13 @@ fn charts(rows: &[Row], dir: &Path) -> Result<Vec<PathBuf>, String> {
         let mut error_name = String::new();
         for r in rows.iter().filter(|r| &r.scene == scene) {
             error_name = r.error_name.clone();
+            let variant = if r.mode.is_empty() {
+                String::new()
+            } else {
+                format!(", {}", r.mode)
+            };
             series
-                .entry(format!("{}, {}", r.kernel, r.timestepping))
+                .entry(format!("{}, {}{variant}", r.kernel, r.timestepping))
                 .or_default()
                 .push((r.wall_seconds, r.error));
         }
@@ -500,9 +541,7 @@ fn charts(rows: &[Row], dir: &Path) -> Result<Vec<PathBuf>, String> {
                 log_y: true,
                 lines_only: false,
                 annotation: Annotation {
-                    title: format!(
-                        "{scene}: error against wall time (each line: three resolutions)"
-                    ),
+                    title: format!("{scene}: error against wall time (each line: its resolutions)"),
                     ..Annotation::new("wall time [s]", &error_name, "")
                 },
             },

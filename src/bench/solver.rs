@@ -9,6 +9,8 @@
 use crate::hydro::{DivvRate, ShockCapturing};
 use crate::integrate::{Simulation, Timings};
 use crate::scenes::AnySimulation;
+use crate::scenes::evrard::Evrard;
+use crate::scenes::polytrope::PolytropeScene;
 use crate::scenes::sedov::Sedov;
 use crate::scenes::sod::Sod;
 use crate::with_simulation;
@@ -40,6 +42,18 @@ fn cases(quick: bool) -> Vec<Case> {
                     Sedov {
                         nx: 16,
                         ..Sedov::default()
+                    }
+                    .build()
+                },
+            },
+            Case {
+                name: "evrard-12",
+                what: "Evrard collapse, self-gravity θ = 0.5, 12 across",
+                steps: 3,
+                build: || {
+                    Evrard {
+                        n: 12,
+                        ..Evrard::default()
                     }
                     .build()
                 },
@@ -81,6 +95,43 @@ fn cases(quick: bool) -> Vec<Case> {
             },
         },
         Case {
+            name: "evrard-1e4",
+            what: "Evrard collapse at t = 0, self-gravity θ = 0.5, M4 hfact 1.2, 24 across",
+            steps: 10,
+            build: || {
+                Evrard {
+                    n: 24,
+                    ..Evrard::default()
+                }
+                .build()
+            },
+        },
+        Case {
+            name: "evrard-1e5",
+            what: "the same, 52 across",
+            steps: 4,
+            build: || {
+                Evrard {
+                    n: 52,
+                    ..Evrard::default()
+                }
+                .build()
+            },
+        },
+        Case {
+            name: "polytrope-1e5",
+            what: "n = 1 polytrope (unrelaxed), self-gravity θ = 0.5, M4 hfact 1.2, 52 across",
+            steps: 4,
+            build: || {
+                PolytropeScene {
+                    n: 52,
+                    relax_time: 0.0,
+                    ..PolytropeScene::default()
+                }
+                .build()
+            },
+        },
+        Case {
             name: "sedov3d-1e6",
             what: "Sedov 3D, M4 hfact 1.2, close-packed, 89 across",
             steps: 4,
@@ -103,6 +154,8 @@ struct Measurement {
     tree: f64,
     density: f64,
     force: f64,
+    /// The part of `force` in the modules' forces (self-gravity).
+    module_forces: f64,
     neighbours: f64,
     h_iterations: f64,
     peak_bytes_per_particle: f64,
@@ -111,7 +164,7 @@ struct Measurement {
 impl Measurement {
     fn to_line(&self) -> String {
         format!(
-            "RESULT {} {:.3} {:.4} {:.4} {:.4} {:.3} {:.4} {:.1}",
+            "RESULT {} {:.3} {:.4} {:.4} {:.4} {:.3} {:.4} {:.1} {:.4}",
             self.particles,
             self.ns_per_particle_step,
             self.tree,
@@ -119,7 +172,8 @@ impl Measurement {
             self.force,
             self.neighbours,
             self.h_iterations,
-            self.peak_bytes_per_particle
+            self.peak_bytes_per_particle,
+            self.module_forces
         )
     }
 
@@ -135,6 +189,7 @@ impl Measurement {
             neighbours: num(5)?,
             h_iterations: num(6)?,
             peak_bytes_per_particle: num(7)?,
+            module_forces: num(8)?,
         })
     }
 }
@@ -166,6 +221,7 @@ fn measure<V: crate::dim::Vector>(sim: &mut Simulation<V>, steps: usize) -> Meas
         tree: share(t.tree, before.tree),
         density: share(t.density, before.density),
         force: share(t.force, before.force),
+        module_forces: share(t.module_forces, before.module_forces),
         neighbours: neighbours as f64 / counted.max(1) as f64,
         h_iterations: iterations as f64 / counted.max(1) as f64,
         peak_bytes_per_particle: crate::memory::peak_rss_bytes().unwrap_or(f64::NAN) / n as f64,
@@ -196,9 +252,9 @@ pub fn run_case(name: &str, threads: usize, quick: bool) -> Result<(), String> {
 pub fn run_all(quick: bool) -> Result<(), String> {
     let exe = std::env::current_exe().map_err(|e| format!("cannot find this executable: {e}"))?;
     println!(
-        "| case | N | threads | ns / particle / step | tree | density | force | neighbours | h iterations | peak bytes / particle |"
+        "| case | N | threads | ns / particle / step | tree | density | force | of it gravity | neighbours | h iterations | peak bytes / particle |"
     );
-    println!("|---|---|---|---|---|---|---|---|---|---|");
+    println!("|---|---|---|---|---|---|---|---|---|---|---|");
     for case in cases(quick) {
         for threads in [1usize, 2] {
             let mut cmd = Command::new(&exe);
@@ -222,7 +278,7 @@ pub fn run_all(quick: bool) -> Result<(), String> {
                     )
                 })?;
             println!(
-                "| {} ({}) | {} | {} | {:.0} | {:.1}% | {:.1}% | {:.1}% | {:.1} | {:.2} | {:.0} |",
+                "| {} ({}) | {} | {} | {:.0} | {:.1}% | {:.1}% | {:.1}% | {:.1}% | {:.1} | {:.2} | {:.0} |",
                 case.name,
                 case.what,
                 m.particles,
@@ -231,6 +287,7 @@ pub fn run_all(quick: bool) -> Result<(), String> {
                 100.0 * m.tree,
                 100.0 * m.density,
                 100.0 * m.force,
+                100.0 * m.module_forces,
                 m.neighbours,
                 m.h_iterations,
                 m.peak_bytes_per_particle

@@ -162,7 +162,9 @@ impl<V: Vector> Simulation<V> {
         if let (Some((_, id)), Some(ds)) = (one_fluid, ds) {
             self.particles.arrays.put_back(id, ds);
         }
+        let t0 = Instant::now();
         self.each_module(|m, s| m.add_forces(s, active));
+        self.timings.module_forces += t0.elapsed();
         stats
     }
 

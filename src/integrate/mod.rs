@@ -46,6 +46,8 @@ pub struct Timings {
     pub density: Duration,
     pub force: Duration,
     pub integrate: Duration,
+    /// The part of `force` in the modules' own forces (`add_forces`: self-gravity).
+    pub module_forces: Duration,
 }
 
 impl Timings {

@@ -64,12 +64,13 @@ fn the_quick_matrix_writes_finite_results_and_charts() {
         }
     }
     // 4 scenes × 3 resolutions × 3 kernels × 2 modes, less the 6 Kelvin–Helmholtz references, and
-    // the dusty wave for each dust method × 3 resolutions × 3 kernels (global step only);
+    // the dusty wave for each dust method × 3 resolutions × 3 kernels (global step only), and the
+    // polytrope for 3 opening angles × 2 resolutions;
     // 2 particle counts × (2 sizes × 2 modes − the exact reference) on the CPU, and where there
     // is a GPU adapter (lavapipe in CI) 2 × 2 × 2 on it.
     let required = std::env::var("PHASMA_REQUIRE_GPU").is_ok_and(|v| v == "1");
     assert!(gpu == 8 || (gpu == 0 && !required), "{gpu} GPU rows");
-    assert_eq!((solver, render - gpu), (84, 6));
+    assert_eq!((solver, render - gpu), (90, 6));
     for chart in [
         "pareto_sod-1d.png",
         "pareto_sod-3d.png",
@@ -77,6 +78,7 @@ fn the_quick_matrix_writes_finite_results_and_charts() {
         "pareto_kelvin-helmholtz.png",
         "pareto_dustywave-one-fluid.png",
         "pareto_dustywave-two-fluid.png",
+        "pareto_polytrope.png",
         "pareto_renderer.png",
         "cost_per_update.png",
     ] {
