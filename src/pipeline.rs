@@ -446,6 +446,8 @@ fn drive<V: Vector>(sim: &mut Simulation<V>, ctx: &Context) -> Result<Driven, St
         // Rows after the snapshot (a later part of the old run) give way to the new ones.
         crate::output::timeseries::truncate_after(&ev_path, sim.time)?;
     }
+    // Each step's diagnostics go to the .ev file: the simulation keeps only the first and last.
+    sim.keep_history = false;
     sim.initialise();
     let start = sim.diagnostics();
     let mut ev = EvFile::open(&ev_path, restarted, &start)?;

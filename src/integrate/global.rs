@@ -105,7 +105,7 @@ impl<V: Vector> Simulation<V> {
         report.substeps = 1;
         report.updates = self.particles.len() as u64;
         self.last = StepReport { dt, ..report };
-        self.history.push(self.diagnostics());
+        self.record_diagnostics();
         self.last
     }
 

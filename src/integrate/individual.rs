@@ -265,7 +265,7 @@ impl<V: Vector> Simulation<V> {
         report.dt = delta;
         report.woken = self.block_state.woken_total;
         self.last = report;
-        self.history.push(self.diagnostics());
+        self.record_diagnostics();
         report
     }
 

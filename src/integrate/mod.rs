@@ -112,9 +112,11 @@ pub struct Simulation<V: Vector> {
     pub last: StepReport,
     /// Sum of the density-pass counters over the run.
     pub density_totals: DensityStats,
-    /// The diagnostics after the initial evaluation and after every step: the run's time series
-    /// (the pipeline writes it out).
+    /// The diagnostics after the initial evaluation and after every step (with `keep_history`),
+    /// or after the initial evaluation and the last step only (without: a long run's memory
+    /// stays flat; the pipeline writes each step's row to the .ev file instead).
     pub history: Vec<Diagnostics>,
+    pub keep_history: bool,
     tree: Tree<V>,
     permute_scratch: PermuteScratch<V>,
     density_scratch: PerThread<DensityScratch<V>>,
@@ -217,6 +219,7 @@ impl<V: Vector> Simulation<V> {
             last: StepReport::default(),
             density_totals: DensityStats::default(),
             history: Vec::new(),
+            keep_history: true,
             tree: Tree::new(DEFAULT_LEAF_SIZE),
             permute_scratch: PermuteScratch::default(),
             density_scratch: PerThread::new(),
@@ -356,7 +359,17 @@ impl<V: Vector> Simulation<V> {
         self.last = self.evaluate();
         self.add_precession();
         self.initialised = true;
-        self.history.push(self.diagnostics());
+        self.record_diagnostics();
+    }
+
+    /// Appends the current diagnostics to `history` (replacing the last step's without
+    /// `keep_history`).
+    pub(crate) fn record_diagnostics(&mut self) {
+        if !self.keep_history && self.history.len() >= 2 {
+            self.history.truncate(1);
+        }
+        let d = self.diagnostics();
+        self.history.push(d);
     }
 
     fn wrap_positions(&mut self) {
@@ -478,7 +491,7 @@ impl<V: Vector> Simulation<V> {
         self.dt_switch = state.dt_switch;
         self.initialised = true;
         self.history.clear();
-        self.history.push(self.diagnostics());
+        self.record_diagnostics();
         Ok(())
     }
 

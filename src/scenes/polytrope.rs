@@ -112,6 +112,7 @@ impl PolytropeScene {
         let mut p = Particles::new(x, vec![m; n], h);
         p.u = Some(vec![0.0; n]);
         let mut sim = self.simulation(p)?;
+        sim.keep_history = false;
         sim.initialise();
         let isentropic = |sim: &mut Simulation<DVec3>| {
             let p = &mut sim.particles;

@@ -102,3 +102,23 @@ fn diagnostics_time_series_is_kept_every_step() {
     assert!(last.max_alpha > 0.0 && last.max_alpha <= 1.0);
     assert!(last.dt > 0.0);
 }
+
+/// Without `keep_history` (as the pipeline runs) the simulation keeps the first and the last
+/// diagnostics only, the same ones it keeps with it: memory stays flat over a long run.
+#[test]
+fn without_keep_history_only_the_first_and_last_diagnostics_are_kept() {
+    let sedov = Sedov {
+        nx: 10,
+        t_end: 0.005,
+        ..Sedov::default()
+    };
+    let mut full = sedov.build_3d().unwrap();
+    full.run_until(sedov.t_end, |_, _| {});
+    let mut flat = sedov.build_3d().unwrap();
+    flat.keep_history = false;
+    flat.run_until(sedov.t_end, |_, _| {});
+    assert!(full.history.len() > 2, "{} steps", full.steps);
+    assert_eq!(flat.history.len(), 2);
+    assert_eq!(flat.history[0], full.history[0]);
+    assert_eq!(flat.history[1], *full.history.last().unwrap());
+}
