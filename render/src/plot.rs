@@ -958,6 +958,7 @@ mod chart_tests {
             }],
             log_x: true,
             log_y: true,
+            lines_only: false,
             annotation: Annotation::new("x", "y", ""),
         };
         let img = chart(&c, 800).unwrap();
@@ -969,6 +970,19 @@ mod chart_tests {
         let px = r[0] + 0.06 / 1.12 * (r[2] - r[0]);
         let py = r[3] - 0.06 / 1.12 * (r[3] - r[1]);
         assert_eq!(img.get_pixel(px as u32, py as u32).0, TAB10[0]);
+        // Beside the point, across the line: inside its marker, outside the line's width.
+        let beside = (px as u32 + 2, py as u32 + 2);
+        assert_eq!(img.get_pixel(beside.0, beside.1).0, TAB10[0]);
+        let bare = chart(
+            &Chart {
+                lines_only: true,
+                ..c.clone()
+            },
+            800,
+        )
+        .unwrap();
+        assert_eq!(bare.get_pixel(px as u32, py as u32).0, TAB10[0]);
+        assert_eq!(bare.get_pixel(beside.0, beside.1).0, WHITE);
         let empty = Chart {
             series: vec![Series {
                 label: "none".into(),

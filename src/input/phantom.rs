@@ -356,11 +356,20 @@ fn tags(payload: &[u8]) -> Vec<String> {
 impl Dump {
     /// Reads a dump file.
     pub fn read(path: &Path) -> Result<Dump, DumpError> {
-        let bytes = std::fs::read(path).map_err(|e| DumpError {
+        let error = |message: String| DumpError {
             path: path.to_path_buf(),
             offset: 0,
-            message: format!("cannot read: {e}"),
-        })?;
+            message,
+        };
+        // A dump is read whole: a device or a pipe (/dev/zero) would never end.
+        let meta = std::fs::metadata(path).map_err(|e| error(format!("cannot read: {e}")))?;
+        if !meta.is_file() {
+            return Err(error(
+                "not a regular file (a device, pipe or folder): a dump is read whole from a file"
+                    .into(),
+            ));
+        }
+        let bytes = std::fs::read(path).map_err(|e| error(format!("cannot read: {e}")))?;
         Dump::parse(path, &bytes)
     }
 

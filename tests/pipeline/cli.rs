@@ -312,3 +312,16 @@ fn bad_dust_options_are_errors_naming_the_key() {
         assert!(stderr(&o).contains(message), "{sets:?}: {}", stderr(&o));
     }
 }
+
+/// A device or pipe given as a dump is refused at once, naming it (it would be read forever).
+#[test]
+fn render_refuses_a_file_that_is_not_a_regular_file() {
+    let out = fresh_dir("cli-dev-zero");
+    let o = phasma(&["render", "/dev/zero", "-o", out.to_str().unwrap()]);
+    assert!(!o.status.success());
+    let err = stderr(&o);
+    assert!(
+        err.contains("/dev/zero") && err.contains("not a regular file"),
+        "{err}"
+    );
+}
