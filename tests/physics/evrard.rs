@@ -280,19 +280,11 @@ fn collapse(n: usize, t_end: f64, reference: &Lagrangian) -> Collapse {
     }
 }
 
-/// The time of a cold shell's fall from r₀ to r₀ cos²β around a mass M: √(r₀³/(2GM)) (β + sin β cos β).
+/// A cold shell's radius at t after falling from r₀ around a mass M (the exact solution the
+/// freefall scene has: r₀ cos²β, its free-fall time (π/2) √(r₀³/(2GM))).
 fn free_fall_radius(r0: f64, mass: f64, t: f64) -> f64 {
-    let target = t / (r0.powi(3) / (2.0 * mass)).sqrt();
-    let (mut lo, mut hi) = (0.0f64, 0.5 * PI);
-    for _ in 0..100 {
-        let b = 0.5 * (lo + hi);
-        if b + b.sin() * b.cos() < target {
-            lo = b;
-        } else {
-            hi = b;
-        }
-    }
-    r0 * (0.5 * (lo + hi)).cos().powi(2)
+    use phasma::scenes::freefall::{free_fall_time, shell_factor};
+    r0 * shell_factor(t, free_fall_time(r0, mass, 1.0))
 }
 
 /// The reference itself: energy conserved, the exact free fall where it is cold, and converged
