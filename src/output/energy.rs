@@ -2,8 +2,8 @@
 //! run's figure covers the whole run): `energy.png`, and the largest change of the total over
 //! the run in units of the initial potential energy, which summary.json reports.
 
+use crate::output::timeseries::each_row;
 use phasma_render::plot::{Annotation, Chart, Series, chart};
-use std::io::{BufRead, BufReader};
 use std::path::Path;
 
 /// Points kept per curve: every row enters the figures, one in every few the plot.
@@ -24,54 +24,43 @@ impl EnergyHistory {
     /// Reads the columns time, ekin, etherm, epot and etot of the `.ev` file at `path`, one line
     /// at a time (memory stays bounded however long the run was).
     pub fn read(path: &Path) -> Result<EnergyHistory, String> {
-        let what = |e: std::io::Error| format!("cannot read {}: {e}", path.display());
-        let file = std::fs::File::open(path).map_err(what)?;
-        let mut lines = BufReader::new(file).lines();
-        let header = lines
-            .next()
-            .transpose()
-            .map_err(what)?
-            .ok_or_else(|| format!("{} is empty", path.display()))?;
-        let names: Vec<&str> = header.trim_start_matches('#').split_whitespace().collect();
-        let column = |name: &str| {
-            names
-                .iter()
-                .position(|&n| n == name)
-                .ok_or_else(|| format!("{} has no column '{name}'", path.display()))
+        let columns = |names: &[String]| -> Result<[usize; 5], String> {
+            let mut out = [0; 5];
+            for (o, c) in out
+                .iter_mut()
+                .zip(["time", "ekin", "etherm", "epot", "etot"])
+            {
+                *o = names
+                    .iter()
+                    .position(|n| n == c)
+                    .ok_or_else(|| format!("{} has no column '{c}'", path.display()))?;
+            }
+            Ok(out)
         };
-        let cols = [
-            column("time")?,
-            column("ekin")?,
-            column("etherm")?,
-            column("epot")?,
-            column("etot")?,
-        ];
+        let mut cols: Option<Result<[usize; 5], String>> = None;
         let mut all = Vec::new();
         let mut stride = 1;
-        let mut first = None;
+        let mut first: Option<[f64; 5]> = None;
         let mut largest = 0.0f64;
         let mut count = 0;
-        for (k, line) in lines.enumerate() {
-            let line = line.map_err(what)?;
-            let fields: Vec<&str> = line.split_whitespace().collect();
-            let mut row = [0.0f64; 5];
-            for (v, &c) in row.iter_mut().zip(&cols) {
-                *v = fields.get(c).and_then(|f| f.parse().ok()).ok_or_else(|| {
-                    format!("{}: line {} is not a full row", path.display(), k + 2)
-                })?;
-            }
+        let names = each_row(path, |names, values| {
+            let Ok(cols) = cols.get_or_insert_with(|| columns(names)) else {
+                return;
+            };
+            let row = cols.map(|c| values[c]);
             let first = *first.get_or_insert(row);
             largest = largest.max((row[4] - first[4]).abs());
             if count % stride == 0 {
                 all.push(row);
                 if all.len() > MAX_POINTS {
                     // Keep every other point, and from now on every other one of those.
-                    all = all.into_iter().step_by(2).collect();
+                    all = all.iter().copied().step_by(2).collect();
                     stride *= 2;
                 }
             }
             count += 1;
-        }
+        })?;
+        cols.unwrap_or_else(|| columns(&names))?;
         let first = first.ok_or_else(|| format!("{} has no rows", path.display()))?;
         Ok(EnergyHistory {
             rows: all,

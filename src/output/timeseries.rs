@@ -160,23 +160,38 @@ fn header_of(path: &Path) -> Result<Vec<String>, String> {
 
 /// Reads an .ev file back: the column names and the rows.
 pub fn read(path: &Path) -> Result<(Vec<String>, Vec<Vec<f64>>), String> {
-    let text = std::fs::read_to_string(path)
-        .map_err(|e| format!("cannot read {}: {e}", path.display()))?;
-    let mut lines = text.lines();
-    let header = lines
-        .next()
-        .and_then(|l| l.strip_prefix('#'))
-        .ok_or_else(|| {
-            format!(
-                "{}: the first line must be '# column names'",
-                path.display()
-            )
-        })?;
-    let names: Vec<String> = header.split_whitespace().map(str::to_string).collect();
     let mut rows = Vec::new();
+    let names = each_row(path, |_, row| rows.push(row.to_vec()))?;
+    Ok((names, rows))
+}
+
+/// Reads an .ev file one line at a time (memory stays bounded however long the run was):
+/// `each(names, row)` for every row; returns the column names.
+pub fn each_row(
+    path: &Path,
+    mut each: impl FnMut(&[String], &[f64]),
+) -> Result<Vec<String>, String> {
+    use std::io::BufRead;
+    let what = |e: std::io::Error| format!("cannot read {}: {e}", path.display());
+    let mut lines = std::io::BufReader::new(File::open(path).map_err(what)?).lines();
+    let first = lines.next().transpose().map_err(what)?.unwrap_or_default();
+    let header = first.strip_prefix('#').ok_or_else(|| {
+        format!(
+            "{}: the first line must be '# column names'",
+            path.display()
+        )
+    })?;
+    let names: Vec<String> = header.split_whitespace().map(str::to_string).collect();
+    let mut row = Vec::with_capacity(names.len());
     for (k, line) in lines.enumerate() {
-        let row: Result<Vec<f64>, _> = line.split_whitespace().map(str::parse::<f64>).collect();
-        let row = row.map_err(|e| format!("{} line {}: {e}", path.display(), k + 2))?;
+        let line = line.map_err(what)?;
+        row.clear();
+        for field in line.split_whitespace() {
+            let v = field
+                .parse::<f64>()
+                .map_err(|e| format!("{} line {}: {e}", path.display(), k + 2))?;
+            row.push(v);
+        }
         if row.len() != names.len() {
             return Err(format!(
                 "{} line {}: {} columns, the header names {}",
@@ -186,9 +201,9 @@ pub fn read(path: &Path) -> Result<(Vec<String>, Vec<Vec<f64>>), String> {
                 names.len()
             ));
         }
-        rows.push(row);
+        each(&names, &row);
     }
-    Ok((names, rows))
+    Ok(names)
 }
 
 /// Drops the rows of an existing .ev file whose time is later than `t` (a restart from an
