@@ -14,6 +14,7 @@
 //!
 //! [`plugin`] is its part in a run ([`GravityRun`]).
 
+mod lanes;
 pub mod moments;
 pub mod plugin;
 pub mod softening;

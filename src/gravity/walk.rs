@@ -2,22 +2,29 @@
 //!
 //! Seen from a leaf (centre of mass c, size s_leaf: every particle within it), a node at
 //! distance r from c whose size is s_node is
-//! - **in the leaf's expansion** when 2 s_leaf + s_node < θ r and every pair it holds is beyond
-//!   both softening lengths (r > s_leaf + s_node + R max h): its monopole and quadrupole are
-//!   summed into a Taylor series of the field about c (the acceleration, its gradient and the
-//!   monopoles' second derivatives), evaluated at each particle ([`FarField::Expansion`]; the
-//!   leaf's size counts twice because the expansion's error grows as (s_leaf/r)³ with a larger
-//!   coefficient than the multipole's);
-//! - **evaluated at each particle** when s_leaf + s_node < θ r (PHANTOM's criterion) and it is
-//!   beyond the softening (or always, with [`FarField::PerParticle`]);
+//! - **in the leaf's expansion** when 2 s_leaf + s_node < θ r and it lies beyond the leaf's
+//!   kernels (r > s_leaf + s_node + R h_leaf): its monopole and quadrupole are summed into a
+//!   Taylor series of the field about c (the acceleration, its gradient and the monopoles'
+//!   second derivatives), evaluated at each particle ([`FarField::Expansion`]; the leaf's size
+//!   counts twice because the expansion's error grows as (s_leaf/r)³ with a larger coefficient
+//!   than the multipole's);
+//! - **evaluated at each particle** (four particles at a time) when s_leaf + s_node < θ r
+//!   (PHANTOM's criterion) and beyond the leaf's kernels (or always, with
+//!   [`FarField::PerParticle`]);
 //! - otherwise **left to each particle's own walk** when it may pass the criterion from some of
 //!   the leaf's particles (s_node < θ (r + s_leaf − s_node)), and opened for the whole leaf when
 //!   it can pass from none. From a particle at distance d, a node is a multipole when
-//!   s_node < θ (d − s_node) and every pair it holds is beyond both softening lengths; otherwise
-//!   it is opened, down to leaves, whose particles act pair by pair: Newtonian in vector lanes
-//!   where the pair is beyond both kernels (r ≥ R max(h_i, h_j)), else with the kernel-softened
-//!   force, its grad-h term ζ/Ω (Price & Monaghan 2007) and the softened potential. Each pair's
-//!   terms are symmetric in the two particles.
+//!   s_node < θ (d − s_node) and d − s_node > R h_i (the accepted nodes are summed four at a
+//!   time after the walk); otherwise it is opened, down to leaves, whose particles act pair by
+//!   pair: Newtonian in vector lanes where the pair is beyond both kernels
+//!   (r ≥ R max(h_i, h_j)), else with the kernel-softened force, its grad-h term ζ/Ω (Price &
+//!   Monaghan 2007) and the softened potential. Each pair's terms are symmetric in the two
+//!   particles.
+//!
+//! A node taken as a multipole may still hold a particle whose own kernel reaches the particle
+//! (its largest h says so): those pairs get what softening changes in them, found by descending
+//! only where a node's largest h reaches ([`soften_inside`]). Opening such nodes instead would
+//! open every node that holds one wide particle (the sparse halo of a Plummer sphere).
 //!
 //! Per particle, the near field costs what a Barnes–Hut walk costs there (the near zone scales
 //! with the node, not with the leaf's size plus the node's), while the leaf's shared walk and
@@ -25,6 +32,7 @@
 //!
 //! Errors against direct summation and costs: BENCHMARKS.md ("Self-gravity").
 
+use super::lanes::{newtonian, node_field, nodes_at_particle, nodes_at_particles};
 use super::moments::Moments;
 use super::softening::Softening;
 use super::{FarField, GravityOptions};
@@ -47,11 +55,19 @@ pub struct GravityScratch {
     near: Vec<u32>,
     /// The stack of one particle's own walk through the near nodes.
     own: Vec<u32>,
+    /// Nodes taken as multipoles by the whole leaf where some particle's kernel in them may
+    /// still reach the leaf: each particle looks in them for the pairs to soften.
+    patch: Vec<u32>,
+    /// The stack of one particle's walk through those.
+    patching: Vec<u32>,
+    /// The nodes one particle's own walk took as multipoles, summed in lanes after it.
+    accepted: Vec<u32>,
+    /// The leaf's particles the pass computes (the active ones), their positions x, y and z
+    /// apart, and the field of the leaf's per-particle nodes at each (x, y, z, potential).
+    members: Vec<usize>,
+    at: [Vec<f64>; 3],
+    field: [Vec<f64>; 4],
 }
-
-/// Independent accumulators of the Newtonian pair loop (the compiler does not reassociate
-/// floating-point sums, so the loop is written in lanes for SIMD).
-const LANES: usize = 4;
 
 /// One particle of a softened pair: position, h and ζ/Ω.
 struct Body {
@@ -97,59 +113,58 @@ fn softened_pair<K: KernelShape>(
     )
 }
 
-/// The Newtonian pull and potential (per unit G) at `xi` of the point masses `x`, `m` that lie
-/// beyond both kernels (r ≥ R max(h_i, h_j), with `reach` = R h_i and R the kernel's radius),
-/// and how many do not: those are left to the softened pair.
+/// What softening changes, per unit G, in the pull and potential on `me` of the particles of
+/// node `k` that a multipole has taken as point masses: the pairs within a kernel of theirs
+/// (r < R h_j; the multipole was accepted beyond `me`'s own), found by descending only where a
+/// node's largest h reaches `me`. A node of the tree whose hmax comes from one wide particle
+/// (the halo of a Plummer sphere) is taken as a multipole and corrected here, not opened for it.
 #[inline(always)]
-fn newtonian(
-    xi: DVec3,
-    reach: f64,
-    radius: f64,
-    x: [&[f64]; 3],
-    m: &[f64],
-    h: &[f64],
+fn soften_inside<V: Vector, K: KernelShape>(
+    tree: &Tree<V>,
+    moments: &[Moments],
+    softening: &Softening,
+    src: &Sources<V>,
+    me: &Body,
+    k: u32,
+    stack: &mut Vec<u32>,
 ) -> (DVec3, f64, usize) {
-    let n = m.len();
-    let (px, py, pz, h) = (&x[0][..n], &x[1][..n], &x[2][..n], &h[..n]);
-    let mut ax = [0.0; LANES];
-    let mut ay = [0.0; LANES];
-    let mut az = [0.0; LANES];
-    let mut phi = [0.0; LANES];
-    let mut inside = [0usize; LANES];
-    // Branch-free, so that it runs in vector lanes: a pair within reach adds nothing here.
-    let mut lane = |l: usize, k: usize| {
-        let (dx, dy, dz) = (xi.x - px[k], xi.y - py[k], xi.z - pz[k]);
-        let r2 = dx * dx + dy * dy + dz * dz;
-        let reach = reach.max(radius * h[k]);
-        let beyond = r2 >= reach * reach;
-        let r2 = if beyond { r2 } else { 1.0 };
-        let mk = if beyond { m[k] } else { 0.0 };
-        inside[l] += usize::from(!beyond);
-        let rinv = 1.0 / r2.sqrt();
-        let mr = mk * rinv;
-        let mr3 = mr * rinv * rinv;
-        ax[l] -= dx * mr3;
-        ay[l] -= dy * mr3;
-        az[l] -= dz * mr3;
-        phi[l] -= mr;
-    };
-    let whole = n - n % LANES;
-    let mut k = 0;
-    while k < whole {
-        for l in 0..LANES {
-            lane(l, k + l);
+    let radius = K::RADIUS;
+    let (mut acc, mut phi, mut pairs) = (DVec3::ZERO, 0.0, 0);
+    stack.clear();
+    stack.push(k);
+    while let Some(k) = stack.pop() {
+        let n = &tree.nodes[k as usize];
+        let mo = &moments[k as usize];
+        if (me.x - mo.com).length() - mo.size >= radius * n.hmax {
+            continue;
         }
-        k += LANES;
+        if !n.is_leaf() {
+            stack.push(k + n.right);
+            stack.push(k + 1);
+            continue;
+        }
+        for j in n.start as usize..n.end as usize {
+            let xj = src.x[j].to_dvec3();
+            let dx = me.x - xj;
+            let r2 = dx.length_squared();
+            let reach = radius * src.h[j];
+            if r2 >= reach * reach {
+                continue;
+            }
+            let other = Body {
+                x: xj,
+                h: src.h[j],
+                zeta: src.zeta[j],
+            };
+            let m = src.m[j];
+            let (a, p) = softened_pair::<K>(softening, me, &other, m);
+            let rinv = 1.0 / r2.sqrt();
+            acc += a + dx * (m * rinv * rinv * rinv);
+            phi += p + m * rinv;
+            pairs += 1;
+        }
     }
-    for k in whole..n {
-        lane(0, k);
-    }
-    let add = |s: [f64; LANES]| (s[0] + s[1]) + (s[2] + s[3]);
-    (
-        DVec3::new(add(ax), add(ay), add(az)),
-        add(phi),
-        inside.iter().sum(),
-    )
+    (acc, phi, pairs)
 }
 
 /// What one pass did: the work per particle, for benchmarks.
@@ -215,21 +230,6 @@ impl Default for Expansion {
             t: [DMat3::ZERO; 3],
         }
     }
-}
-
-/// A node's acceleration and potential at offset `d` = x − com from it (per unit G).
-#[inline(always)]
-fn node_field(mo: &Moments, d: DVec3) -> (DVec3, f64) {
-    let r2 = d.length_squared();
-    let rinv = 1.0 / r2.sqrt();
-    let (r3, r5) = (rinv * rinv * rinv, rinv * rinv * rinv * rinv * rinv);
-    let qd = mo.quad_dot(d);
-    let dqd = d.dot(qd);
-    let r7 = r5 * rinv * rinv;
-    (
-        d * (-mo.mass * r3) + qd * r5 - d * (2.5 * dqd * r7),
-        -mo.mass * rinv - 0.5 * dqd * r5,
-    )
 }
 
 impl Expansion {
@@ -309,6 +309,8 @@ pub fn evaluate<V: Vector, K: KernelShape>(
     let g = options.g;
     let opening_angle = options.opening_angle;
     let radius = K::RADIUS;
+    // A node of size s is far enough from a particle at d > s (1 + 1/θ).
+    let accept = 1.0 + 1.0 / opening_angle;
     let leaves = active.map_or(&tree.leaves[..], |a| a.leaves);
     leaves
         .par_iter()
@@ -323,6 +325,7 @@ pub fn evaluate<V: Vector, K: KernelShape>(
                         s.far.clear();
                         s.each.clear();
                         s.near.clear();
+                        s.patch.clear();
                         s.stack.clear();
                         s.stack.push(0);
                         while let Some(k) = s.stack.pop() {
@@ -333,23 +336,26 @@ pub fn evaluate<V: Vector, K: KernelShape>(
                             }
                             let r = (centre - mo.com).length();
                             if k != leaf {
-                                let softened = radius * h_leaf.max(n.hmax);
                                 // Well separated from the whole leaf (into its expansion), or from
                                 // each of its particles, which all lie within s_leaf of the centre
-                                // (evaluated at each).
+                                // (evaluated at each), and beyond the leaf's kernels.
                                 let sizes = s_leaf + mo.size;
-                                let nearest = r - s_leaf;
+                                let own = radius * h_leaf;
                                 // (The expansion's error grows as (s_leaf/r)³ with a larger
                                 // coefficient than the multipole's (s_node/r)³: the leaf's size
                                 // counts twice.)
-                                let whole = sizes + s_leaf < opening_angle * r;
-                                let each = sizes < opening_angle * r;
-                                if whole && r > sizes + softened {
-                                    s.far.push(k);
-                                    continue;
-                                }
-                                if each && nearest > mo.size + softened {
-                                    s.each.push(k);
+                                let whole = sizes + s_leaf < opening_angle * r && r > sizes + own;
+                                let each = sizes < opening_angle * r && r > sizes + own;
+                                if whole || each {
+                                    if whole {
+                                        s.far.push(k);
+                                    } else {
+                                        s.each.push(k);
+                                    }
+                                    // A kernel of the node's may still reach the leaf.
+                                    if r <= sizes + radius * n.hmax {
+                                        s.patch.push(k);
+                                    }
                                     continue;
                                 }
                             }
@@ -376,10 +382,33 @@ pub fn evaluate<V: Vector, K: KernelShape>(
                             }
                         }
                         let mut stats = GravityStats::default();
-                        for i in node.start as usize..node.end as usize {
-                            if !Active::has(active, i) {
-                                continue;
+                        s.members.clear();
+                        s.members.extend(
+                            (node.start as usize..node.end as usize)
+                                .filter(|&i| Active::has(active, i)),
+                        );
+                        for (c, at) in s.at.iter_mut().enumerate() {
+                            at.clear();
+                            at.extend(s.members.iter().map(|&i| src.apart[c][i]));
+                        }
+                        for f in s.field.iter_mut() {
+                            f.clear();
+                            f.resize(s.members.len(), 0.0);
+                        }
+                        // The nodes every particle of the leaf sees, four particles at a time.
+                        {
+                            let [fx, fy, fz, fp] = &mut s.field;
+                            let at = [&s.at[0][..], &s.at[1][..], &s.at[2][..]];
+                            let lists: [&[u32]; 2] = if expand {
+                                [&s.each, &[]]
+                            } else {
+                                [&s.far, &s.each]
+                            };
+                            for list in lists {
+                                nodes_at_particles(list, moments, at, [fx, fy, fz, fp]);
                             }
+                        }
+                        for (t, &i) in s.members.iter().enumerate() {
                             let xi = src.x[i].to_dvec3();
                             let (hi, zi) = (src.h[i], src.zeta[i]);
                             let (mut acc, mut phi) = if expand {
@@ -387,48 +416,62 @@ pub fn evaluate<V: Vector, K: KernelShape>(
                             } else {
                                 (DVec3::ZERO, 0.0)
                             };
-                            let per_particle = if expand { &s.each[..] } else { &s.far[..] };
-                            for &k in per_particle.iter().chain(if expand {
-                                &[][..]
-                            } else {
-                                &s.each[..]
-                            }) {
-                                let mo = &moments[k as usize];
-                                let (a, p) = node_field(mo, xi - mo.com);
-                                acc += a;
-                                phi += p;
-                            }
+                            acc += DVec3::new(s.field[0][t], s.field[1][t], s.field[2][t]);
+                            phi += s.field[3][t];
                             let me = Body {
                                 x: xi,
                                 h: hi,
                                 zeta: zi,
                             };
+                            let mut softened = 0;
+                            for &k in &s.patch {
+                                let (a, p, inside) = soften_inside::<V, K>(
+                                    tree,
+                                    moments,
+                                    softening,
+                                    src,
+                                    &me,
+                                    k,
+                                    &mut s.patching,
+                                );
+                                acc += a;
+                                phi += p;
+                                softened += inside;
+                            }
                             // The near nodes, each particle on its own: a node whose size is
                             // below θ times its distance and which lies beyond both softening
                             // lengths as a multipole, a leaf beyond them as Newtonian point
                             // masses (in vector lanes), the rest pair by pair, softened.
                             let mut pairs = 0;
-                            let mut softened = 0;
-                            let mut nodes = 0;
                             s.own.clear();
                             s.own.extend_from_slice(&s.near);
+                            s.accepted.clear();
                             while let Some(k) = s.own.pop() {
                                 let n = &tree.nodes[k as usize];
                                 let mo = &moments[k as usize];
                                 if mo.mass <= 0.0 {
                                     continue;
                                 }
-                                let d = xi - mo.com;
-                                let dist = d.length();
-                                let beyond = dist - mo.size - radius * hi.max(n.hmax);
-                                if k != leaf
-                                    && mo.size < opening_angle * (dist - mo.size)
-                                    && beyond > 0.0
-                                {
-                                    let (a, p) = node_field(mo, d);
-                                    acc += a;
-                                    phi += p;
-                                    nodes += 1;
+                                // size < θ (d − size) and d − size > R h_i, in squares.
+                                let d2 = (xi - mo.com).length_squared();
+                                let needed = (mo.size * accept).max(mo.size + radius * hi);
+                                if k != leaf && d2 > needed * needed {
+                                    s.accepted.push(k);
+                                    let wide = mo.size + radius * n.hmax;
+                                    if d2 < wide * wide {
+                                        let (a, p, inside) = soften_inside::<V, K>(
+                                            tree,
+                                            moments,
+                                            softening,
+                                            src,
+                                            &me,
+                                            k,
+                                            &mut s.patching,
+                                        );
+                                        acc += a;
+                                        phi += p;
+                                        softened += inside;
+                                    }
                                 } else if n.is_leaf() {
                                     let range = n.start as usize..n.end as usize;
                                     pairs += range.len();
@@ -472,6 +515,10 @@ pub fn evaluate<V: Vector, K: KernelShape>(
                                     s.own.push(k + 1);
                                 }
                             }
+                            let (a, p) = nodes_at_particle(xi, moments, &s.accepted);
+                            acc += a;
+                            phi += p;
+                            let nodes = s.accepted.len();
                             stats.near_pairs += pairs as u64;
                             stats.softened_pairs += softened as u64;
                             stats.far_nodes +=
