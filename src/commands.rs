@@ -34,14 +34,22 @@ pub fn run(req: RunRequest) -> Result<ExitCode, String> {
         j["ns_per_particle_update"].as_f64().unwrap_or(f64::NAN),
         j["threads"]
     );
-    let c = &j["conservation"];
-    println!(
-        "conservation: energy {:.3e}, momentum {:.3e} (relative)",
-        c["energy_relative_error"].as_f64().unwrap_or(f64::NAN),
-        c["momentum_error_over_sum_m_abs_v"]
-            .as_f64()
-            .unwrap_or(f64::NAN)
-    );
+    let figure = |v: &serde_json::Value| v.as_f64().map_or("n/a".into(), |x| format!("{x:.3e}"));
+    if let Some(kept) = j["conservation"].as_object() {
+        let figures: Vec<String> = kept
+            .iter()
+            .map(|(k, v)| format!("{k} {}", figure(v)))
+            .collect();
+        println!("conservation: {}", figures.join(", "));
+    }
+    if let Some(broken) = j["not_conserved"].as_object() {
+        for (law, v) in broken {
+            println!(
+                "not conserved by these equations: {law} ({})",
+                v["reason"].as_str().unwrap_or("?")
+            );
+        }
+    }
     if let Some(errors) = j["against_analytic"].as_object() {
         for (k, v) in errors {
             println!("{k}: {v}");

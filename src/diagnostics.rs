@@ -26,6 +26,9 @@ pub struct Diagnostics {
     pub momentum_scale: f64,
     /// Angular momentum Σ m x × v about the origin.
     pub angular_momentum: DVec3,
+    /// Σ m |x × v| (and the sinks' spins): the scale against which angular momentum
+    /// conservation is judged.
+    pub angular_momentum_scale: f64,
     /// The timestep the next step will take.
     pub dt: f64,
     pub max_alpha: f64,
@@ -77,7 +80,9 @@ impl Diagnostics {
             }
             d.momentum += v.to_dvec3() * m;
             d.momentum_scale += m * v.length();
-            d.angular_momentum += p.x[i].cross3(v) * m;
+            let l = p.x[i].cross3(v) * m;
+            d.angular_momentum += l;
+            d.angular_momentum_scale += l.length();
         }
     }
 
@@ -125,5 +130,54 @@ impl Diagnostics {
             self.dust_mass,
             self.potential
         )
+    }
+}
+
+/// A conservation law whose error a run's summary can report.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Law {
+    Mass,
+    Energy,
+    Momentum,
+    AngularMomentum,
+}
+
+impl Law {
+    pub const ALL: [Law; 4] = [Law::Mass, Law::Energy, Law::Momentum, Law::AngularMomentum];
+
+    /// The name in summary.json.
+    pub fn name(self) -> &'static str {
+        match self {
+            Law::Mass => "mass",
+            Law::Energy => "energy",
+            Law::Momentum => "momentum",
+            Law::AngularMomentum => "angular_momentum",
+        }
+    }
+}
+
+/// Which conservation laws a run's equations keep: every law holds unless something in the run
+/// breaks it, and each broken one carries the reason (the equation of state, the boundaries, a
+/// module's fixed external field), so that a change the physics makes is never reported as a
+/// conservation error.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Laws {
+    broken: Vec<(Law, String)>,
+}
+
+impl Laws {
+    /// Records that `law` does not hold, and why (the first reason given is kept).
+    pub fn breaks(&mut self, law: Law, why: impl Into<String>) {
+        if self.why_not(law).is_none() {
+            self.broken.push((law, why.into()));
+        }
+    }
+
+    /// Why `law` does not hold in this run; `None` when the equations keep it.
+    pub fn why_not(&self, law: Law) -> Option<&str> {
+        self.broken
+            .iter()
+            .find(|(l, _)| *l == law)
+            .map(|(_, why)| why.as_str())
     }
 }

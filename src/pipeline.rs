@@ -7,7 +7,7 @@
 //! first step at or after each render time, so renders never change the run. A stop request
 //! (Ctrl-C) or a non-finite value ends the run after a final snapshot.
 
-use crate::diagnostics::Diagnostics;
+use crate::diagnostics::{Diagnostics, Law, Laws};
 use crate::dim::Vector;
 use crate::integrate::Simulation;
 use crate::output::energy::EnergyHistory;
@@ -20,6 +20,7 @@ use crate::output::timeseries::{EvFile, ModuleSeries};
 use crate::scene_file::SceneFile;
 use crate::scenes::{AnySimulation, ExactProfile, Scene};
 use crate::with_simulation;
+use glam::DVec3;
 use indicatif::{ProgressBar, ProgressStyle};
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
@@ -168,6 +169,10 @@ pub fn run(req: &RunRequest, stop: &AtomicBool) -> Result<RunSummary, String> {
             spec.backend = b;
         }
         frames::check_spec(spec, dim)?;
+    }
+    // Where the scene's set-up puts a method outside its valid range before t_end.
+    for w in config.scene.warnings() {
+        tracing::warn!("{w}");
     }
     let threads = req.threads.unwrap_or(config.threads);
     let pool = rayon::ThreadPoolBuilder::new()
@@ -710,6 +715,65 @@ fn progress_bar(wanted: bool, t_end: f64, t: f64) -> ProgressBar {
     bar
 }
 
+/// The `conservation` and `not_conserved` sections of summary.json: for each law the run's
+/// equations keep, its change from `start` to `end` over the scale its name gives; for each
+/// other one, why it is not kept and its values at both ends.
+fn conservation_figures(
+    laws: &Laws,
+    start: &Diagnostics,
+    end: &Diagnostics,
+) -> (serde_json::Value, serde_json::Value) {
+    use serde_json::json;
+    let over = |change: f64, scale: f64| (scale > 0.0).then(|| change / scale);
+    let v3 = |v: DVec3| json!([v.x, v.y, v.z]);
+    let (mut kept, mut broken) = (serde_json::Map::new(), serde_json::Map::new());
+    for law in Law::ALL {
+        let (name, figure, values) = match law {
+            Law::Mass => (
+                "mass_change_over_initial",
+                over((end.mass - start.mass).abs(), start.mass.abs()),
+                (json!(start.mass), json!(end.mass)),
+            ),
+            Law::Energy => (
+                "energy_change_over_abs_initial",
+                over(
+                    (end.total_energy - start.total_energy).abs(),
+                    start.total_energy.abs(),
+                ),
+                (json!(start.total_energy), json!(end.total_energy)),
+            ),
+            Law::Momentum => (
+                "momentum_change_over_sum_m_abs_v",
+                over(
+                    (end.momentum - start.momentum).length(),
+                    start.momentum_scale.max(end.momentum_scale),
+                ),
+                (v3(start.momentum), v3(end.momentum)),
+            ),
+            Law::AngularMomentum => (
+                "angular_momentum_change_over_sum_m_abs_r_cross_v",
+                over(
+                    (end.angular_momentum - start.angular_momentum).length(),
+                    start.angular_momentum_scale.max(end.angular_momentum_scale),
+                ),
+                (v3(start.angular_momentum), v3(end.angular_momentum)),
+            ),
+        };
+        match laws.why_not(law) {
+            None => {
+                kept.insert(name.into(), json!(figure));
+            }
+            Some(why) => {
+                broken.insert(
+                    law.name().into(),
+                    json!({"reason": why, "start": values.0, "end": values.1}),
+                );
+            }
+        }
+    }
+    (kept.into(), broken.into())
+}
+
 #[allow(clippy::too_many_arguments)]
 fn summary_json(
     config: &SceneFile,
@@ -726,14 +790,10 @@ fn summary_json(
     let n = sim.len();
     let end = with_simulation!(sim, s => s.diagnostics());
     let start = &driven.start;
-    let rel = |a: f64, b: f64| {
-        if b != 0.0 {
-            (a - b).abs() / b.abs()
-        } else {
-            (a - b).abs()
-        }
-    };
-    let scale = start.momentum_scale.max(end.momentum_scale).max(1e-300);
+    // |a − b| / |b|; null where b is zero (no scale to judge the change by).
+    let rel = |a: f64, b: f64| (b != 0.0).then(|| (a - b).abs() / b.abs());
+    let laws = with_simulation!(sim, s => s.laws());
+    let (conservation, not_conserved) = conservation_figures(&laws, start, &end);
     let energies = |d: &Diagnostics| {
         json!({
             "kinetic": d.kinetic,
@@ -761,7 +821,7 @@ fn summary_json(
     // Dust: the dust mass kept, and the method's validity check over the run.
     let dust = with_simulation!(sim, s => s.dust_advice().map(|(last, worst)| json!({
         "method": last.method.name(),
-        "dust_mass_relative_error": rel(end.dust_mass, start.dust_mass),
+        "dust_mass_change_over_initial": rel(end.dust_mass, start.dust_mass),
         "validity": {
             "criterion": last.criterion(),
             "fraction_outside_at_end": last.fraction(),
@@ -790,12 +850,10 @@ fn summary_json(
             "woken_by_limiter": driven.woken,
             "particles_per_bin_each_block": driven.bins,
         },
-        "conservation": {
-            "mass_relative_error": rel(end.mass, start.mass),
-            "energy_relative_error": rel(end.total_energy, start.total_energy),
-            "momentum_error_over_sum_m_abs_v": (end.momentum - start.momentum).length() / scale,
-            "angular_momentum_change": (end.angular_momentum - start.angular_momentum).length(),
-        },
+        // The changes of what the equations keep, each over the scale its name gives; the rest
+        // with the reason they are not kept and their values at the start and the end.
+        "conservation": conservation,
+        "not_conserved": not_conserved,
         // The energies themselves (code units): kinetic, thermal, potential (the external and sink
         // fields' and self-gravity's) and their sum with what accretion and mergers kept.
         "energy": {
@@ -809,6 +867,7 @@ fn summary_json(
             "plot": energy.map(|_| "energy.png"),
         },
         "against_analytic": errors,
+        "warnings": scene.warnings(),
         "dust": dust,
         "outputs": {
             "directory": outputs.dir.display().to_string(),

@@ -562,18 +562,22 @@ pub struct LinePlot<'a> {
     pub x: &'a [f64],
     pub y: &'a [f64],
     pub style: Style1D,
-    /// The analytic solution, drawn as a line; the L1 error mean |y − f(x)| is shown.
+    /// The analytic solution, drawn as a line; the L1 error ([`l1_error`]) is shown.
     pub exact: Option<&'a dyn Fn(f64) -> f64>,
     pub annotation: Annotation,
 }
 
-/// The L1 error (1/N) Σ |y_b − f(x_b)|.
+/// The L1 error relative to the curve's largest value, Σ |y_b − f(x_b)| / (N max_b |f(x_b)|)
+/// (Phasma's one definition of an L1 norm); the plain mean where the curve is zero throughout.
 pub fn l1_error(x: &[f64], y: &[f64], f: &dyn Fn(f64) -> f64) -> f64 {
-    x.iter()
-        .zip(y)
-        .map(|(&x, &y)| (y - f(x)).abs())
-        .sum::<f64>()
-        / x.len().max(1) as f64
+    let (mut sum, mut largest) = (0.0, 0.0f64);
+    for (&x, &y) in x.iter().zip(y) {
+        let e = f(x);
+        sum += (y - e).abs();
+        largest = largest.max(e.abs());
+    }
+    let mean = sum / x.len().max(1) as f64;
+    if largest > 0.0 { mean / largest } else { mean }
 }
 
 /// Antialiased disc of radius r at (cx, cy).

@@ -125,10 +125,10 @@ pub fn timesteps(scene: &str, sets: &[String], runs: usize, threads: usize) -> R
             j["timestepping"]["substeps"],
             j["particle_updates"],
             j["ns_per_particle_update"].as_f64().unwrap_or(f64::NAN),
-            j["conservation"]["energy_relative_error"]
+            j["conservation"]["energy_change_over_abs_initial"]
                 .as_f64()
                 .unwrap_or(f64::NAN),
-            j["conservation"]["momentum_error_over_sum_m_abs_v"]
+            j["conservation"]["momentum_change_over_sum_m_abs_v"]
                 .as_f64()
                 .unwrap_or(f64::NAN),
         );

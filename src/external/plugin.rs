@@ -3,7 +3,7 @@
 //! radius.
 
 use super::ExternalForces;
-use crate::diagnostics::Diagnostics;
+use crate::diagnostics::{Diagnostics, Law, Laws};
 use crate::dim::{Vector, from_dvec3};
 use crate::physics::{Others, Physics, Record, Stage, Value};
 use glam::DVec3;
@@ -178,6 +178,29 @@ impl<V: Vector> Physics<V> for ExternalRun {
         d.dust_mass += acc.dust_mass;
         d.momentum += acc.momentum;
         d.angular_momentum += acc.angular_momentum;
+        d.angular_momentum_scale += acc.angular_momentum.length();
+    }
+
+    /// The central mass is held in place: its pull has no reaction, so the gas's momentum is
+    /// not kept; about the origin the angular momentum is, unless the mass sits elsewhere or
+    /// spins (Lense–Thirring precession torques the gas).
+    fn laws(&self, laws: &mut Laws) {
+        laws.breaks(
+            Law::Momentum,
+            "the external point mass is held fixed: its pull on the gas has no reaction",
+        );
+        if self.forces.centre != DVec3::ZERO {
+            laws.breaks(
+                Law::AngularMomentum,
+                "the external point mass sits off the origin, about which angular momentum is measured",
+            );
+        }
+        if self.forces.spin.is_some() {
+            laws.breaks(
+                Law::AngularMomentum,
+                "the external mass's spin (Lense–Thirring precession) torques the gas",
+            );
+        }
     }
 
     fn kept_energy(&self) -> f64 {

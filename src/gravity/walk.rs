@@ -60,8 +60,10 @@ pub struct GravityScratch {
     patch: Vec<u32>,
     /// The stack of one particle's walk through those.
     patching: Vec<u32>,
-    /// The nodes one particle's own walk took as multipoles, summed in lanes after it.
+    /// The nodes one particle's own walk took as multipoles, summed in lanes after it, and
+    /// those of them that hold a kernel reaching the particle.
     accepted: Vec<u32>,
+    wide: Vec<u32>,
     /// The leaf's particles the pass computes (the active ones), their positions x, y and z
     /// apart, and the field of the leaf's per-particle nodes at each (x, y, z, potential).
     members: Vec<usize>,
@@ -424,20 +426,6 @@ pub fn evaluate<V: Vector, K: KernelShape>(
                                 zeta: zi,
                             };
                             let mut softened = 0;
-                            for &k in &s.patch {
-                                let (a, p, inside) = soften_inside::<V, K>(
-                                    tree,
-                                    moments,
-                                    softening,
-                                    src,
-                                    &me,
-                                    k,
-                                    &mut s.patching,
-                                );
-                                acc += a;
-                                phi += p;
-                                softened += inside;
-                            }
                             // The near nodes, each particle on its own: a node whose size is
                             // below θ times its distance and which lies beyond both softening
                             // lengths as a multipole, a leaf beyond them as Newtonian point
@@ -446,6 +434,7 @@ pub fn evaluate<V: Vector, K: KernelShape>(
                             s.own.clear();
                             s.own.extend_from_slice(&s.near);
                             s.accepted.clear();
+                            s.wide.clear();
                             while let Some(k) = s.own.pop() {
                                 let n = &tree.nodes[k as usize];
                                 let mo = &moments[k as usize];
@@ -459,18 +448,7 @@ pub fn evaluate<V: Vector, K: KernelShape>(
                                     s.accepted.push(k);
                                     let wide = mo.size + radius * n.hmax;
                                     if d2 < wide * wide {
-                                        let (a, p, inside) = soften_inside::<V, K>(
-                                            tree,
-                                            moments,
-                                            softening,
-                                            src,
-                                            &me,
-                                            k,
-                                            &mut s.patching,
-                                        );
-                                        acc += a;
-                                        phi += p;
-                                        softened += inside;
+                                        s.wide.push(k);
                                     }
                                 } else if n.is_leaf() {
                                     let range = n.start as usize..n.end as usize;
@@ -518,6 +496,22 @@ pub fn evaluate<V: Vector, K: KernelShape>(
                             let (a, p) = nodes_at_particle(xi, moments, &s.accepted);
                             acc += a;
                             phi += p;
+                            // The multipoles (the leaf's and this particle's) that hold a kernel
+                            // reaching it: what softening changes in those pairs.
+                            for &k in s.patch.iter().chain(&s.wide) {
+                                let (a, p, inside) = soften_inside::<V, K>(
+                                    tree,
+                                    moments,
+                                    softening,
+                                    src,
+                                    &me,
+                                    k,
+                                    &mut s.patching,
+                                );
+                                acc += a;
+                                phi += p;
+                                softened += inside;
+                            }
                             let nodes = s.accepted.len();
                             stats.near_pairs += pairs as u64;
                             stats.softened_pairs += softened as u64;

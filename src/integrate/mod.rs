@@ -14,7 +14,7 @@ pub mod global;
 pub mod individual;
 
 use crate::boundary::Domain;
-use crate::diagnostics::Diagnostics;
+use crate::diagnostics::{Diagnostics, Law, Laws};
 use crate::dim::Vector;
 use crate::dust::DustOptions;
 use crate::dust::advice::Advice;
@@ -493,6 +493,38 @@ impl<V: Vector> Simulation<V> {
         self.history.clear();
         self.record_diagnostics();
         Ok(())
+    }
+
+    /// The conservation laws this run's equations keep, and why each other one does not: the
+    /// equation of state, the boundaries, then each module.
+    pub fn laws(&self) -> Laws {
+        let mut laws = Laws::default();
+        match self.eos {
+            Eos::Adiabatic { .. } => {}
+            Eos::Isothermal { .. } | Eos::LocallyIsothermal { .. } => laws.breaks(
+                Law::Energy,
+                "the isothermal equation of state holds u fixed: the work of pressure and the \
+                 viscous heating leave the gas",
+            ),
+        }
+        if V::DIM == 1 {
+            laws.breaks(Law::AngularMomentum, "in one dimension there is none");
+        }
+        if (0..self.particles.len()).any(|i| self.particles.is_fixed(i)) {
+            let why = "fixed boundary particles (walls) push the gas";
+            laws.breaks(Law::Momentum, why);
+            laws.breaks(Law::AngularMomentum, why);
+        }
+        if self.domain.periodic[..V::DIM].iter().any(|&p| p) {
+            laws.breaks(
+                Law::AngularMomentum,
+                "periodic axes: a periodic box is not symmetric under rotation",
+            );
+        }
+        for m in self.physics.iter() {
+            m.laws(&mut laws);
+        }
+        laws
     }
 
     /// Conserved quantities and other global figures of the current state: the particles', then

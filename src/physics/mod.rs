@@ -37,7 +37,7 @@
 //! ```
 
 use crate::boundary::Domain;
-use crate::diagnostics::Diagnostics;
+use crate::diagnostics::{Diagnostics, Laws};
 use crate::dim::Vector;
 use crate::eos::Eos;
 use crate::hydro::{Active, HydroOptions};
@@ -277,6 +277,12 @@ pub trait Physics<V: Vector>: Any + Send + Sync {
     /// mergers).
     fn kept_energy(&self) -> f64 {
         0.0
+    }
+
+    /// Marks the conservation laws the module's terms break, with the reason (a fixed external
+    /// field breaks momentum conservation). Most modules keep every law.
+    fn laws(&self, laws: &mut Laws) {
+        let _ = laws;
     }
 }
 

@@ -7,6 +7,7 @@
 //! Particles sit on a square lattice with masses m = ρ(y) dx², so the smoothing length is uniform.
 
 use crate::boundary::Domain;
+use crate::diagnostics::{Column, Diagnostics};
 use crate::eos::Eos;
 use crate::exact::kelvin_helmholtz as kh;
 use crate::hydro::ShockCapturing;
@@ -15,6 +16,7 @@ use crate::lattice;
 use crate::options::Visitor;
 use crate::output::render_spec::RenderSpec;
 use crate::particles::Particles;
+use crate::physics::{Others, Physics, Record, Stage};
 use crate::scenes::AnySimulation;
 use glam::DVec2;
 use phasma_render::Kernel;
@@ -89,7 +91,115 @@ impl KelvinHelmholtz {
                 .map(|q| eos.u_from_pressure(ic.density(q.y), ic.pressure(q.y)))
                 .collect(),
         );
-        Simulation::new(p, Domain::periodic(DVec2::ZERO, DVec2::ONE), hydro, eos)
+        let mut sim = Simulation::new(p, Domain::periodic(DVec2::ZERO, DVec2::ONE), hydro, eos)?;
+        sim.add_physics(Box::new(ModeMonitor::default()))?;
+        Ok(sim)
+    }
+}
+
+/// The measured growth of the seeded mode, from its amplitude at every step.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct GrowthFit {
+    /// The steepest least-squares slope of ln A(t) over any window [`FIT_WINDOW`] long between
+    /// the amplitude's minimum (the seed's initial transient) and its maximum (saturation).
+    pub rate: f64,
+    /// Where that window starts.
+    pub window_start: f64,
+    /// The largest amplitude and when it came (the end of the run if still growing).
+    pub saturation_amplitude: f64,
+    pub saturation_time: f64,
+}
+
+/// The width in time of the growth-rate fit: a bit more than one e-folding at the linear
+/// theory's rate for the default profile (σ = 2.83).
+pub const FIT_WINDOW: f64 = 0.4;
+
+/// Fits the growth of `series` (time, amplitude) by the rule of [`GrowthFit::rate`]; `None`
+/// when the growing phase is shorter than the window.
+pub fn growth_fit(series: &[(f64, f64)]) -> Option<GrowthFit> {
+    let peak = series
+        .iter()
+        .enumerate()
+        .max_by(|a, b| a.1.1.total_cmp(&b.1.1))?
+        .0;
+    let low = series[..=peak]
+        .iter()
+        .enumerate()
+        .min_by(|a, b| a.1.1.total_cmp(&b.1.1))?
+        .0;
+    let growing = &series[low..=peak];
+    let slope = |pts: &[(f64, f64)]| {
+        let n = pts.len() as f64;
+        let (mt, my) = pts
+            .iter()
+            .fold((0.0, 0.0), |a, p| (a.0 + p.0 / n, a.1 + p.1.ln() / n));
+        let (num, den) = pts.iter().fold((0.0, 0.0), |a, p| {
+            (a.0 + (p.0 - mt) * (p.1.ln() - my), a.1 + (p.0 - mt).powi(2))
+        });
+        num / den
+    };
+    let mut best: Option<(f64, f64)> = None;
+    for (k, &(t0, _)) in growing.iter().enumerate() {
+        let end = growing[k..].partition_point(|&(t, _)| t <= t0 + FIT_WINDOW);
+        // The window must lie inside the growing phase (a sample past its end exists).
+        if k + end >= growing.len() || end < 4 {
+            break;
+        }
+        let rate = slope(&growing[k..k + end]);
+        if best.is_none_or(|(b, _)| rate > b) {
+            best = Some((rate, t0));
+        }
+    }
+    best.map(|(rate, window_start)| GrowthFit {
+        rate,
+        window_start,
+        saturation_amplitude: series[peak].1,
+        saturation_time: series[peak].0,
+    })
+}
+
+/// Tracks the seeded mode's amplitude: a column of the .ev file, and every step's value kept
+/// (16 bytes a step) for the growth rate measured at the end.
+#[derive(Clone, Debug, Default)]
+pub struct ModeMonitor {
+    pub history: Vec<(f64, f64)>,
+}
+
+const MONITOR_GROUP: &str = "Phasma/KelvinHelmholtzMode";
+
+impl Physics<DVec2> for ModeMonitor {
+    fn name(&self) -> &'static str {
+        "mode monitor"
+    }
+
+    fn end_step(&mut self, run: &mut Stage<DVec2>) -> bool {
+        self.history.push((run.time, mode_amplitude(run.particles)));
+        false
+    }
+
+    fn diagnostics(&self, d: &mut Diagnostics, p: &Particles<DVec2>, _others: &Others<DVec2>) {
+        d.columns.push(Column {
+            name: "mode_amplitude",
+            value: mode_amplitude(p),
+        });
+    }
+
+    fn save(&self) -> Option<Record> {
+        let mut r = Record::new("mode monitor", MONITOR_GROUP);
+        r.put_reals("History", self.history.iter().flat_map(|&(t, a)| [t, a]));
+        Some(r)
+    }
+
+    fn load(&mut self, record: Option<&Record>) -> Result<(), String> {
+        self.history = match record.and_then(|r| r.rows("History").map(|n| (r, n))) {
+            Some((r, n)) => r
+                .reals("History", 1, n)?
+                .chunks_exact(2)
+                .map(|c| (c[0], c[1]))
+                .collect(),
+            None => Vec::new(),
+        };
+        Ok(())
     }
 }
 
@@ -149,10 +259,30 @@ impl crate::scenes::Scene for KelvinHelmholtz {
 
     fn errors(&self, sim: &AnySimulation) -> Vec<(String, f64)> {
         match sim {
-            AnySimulation::Two(s) => vec![
-                ("mode_amplitude".into(), mode_amplitude(&s.particles)),
-                ("linear_growth_rate".into(), self.linear_growth_rate()),
-            ],
+            AnySimulation::Two(s) => {
+                let theory = self.linear_growth_rate();
+                let mut e = vec![
+                    ("mode_amplitude".into(), mode_amplitude(&s.particles)),
+                    ("growth_rate_linear_theory".into(), theory),
+                ];
+                let history = s.module::<ModeMonitor>().map_or(&[][..], |m| &m.history);
+                // Null (NaN) where the mode never grew for a window's length (too coarse, or
+                // too short a run).
+                let fit = growth_fit(history).unwrap_or(GrowthFit {
+                    rate: f64::NAN,
+                    window_start: f64::NAN,
+                    saturation_amplitude: f64::NAN,
+                    saturation_time: f64::NAN,
+                });
+                e.extend([
+                    ("growth_rate_measured".into(), fit.rate),
+                    ("growth_rate_measured_over_theory".into(), fit.rate / theory),
+                    ("growth_fit_window_start".into(), fit.window_start),
+                    ("saturation_amplitude".into(), fit.saturation_amplitude),
+                    ("saturation_time".into(), fit.saturation_time),
+                ]);
+                e
+            }
             _ => Vec::new(),
         }
     }

@@ -69,6 +69,11 @@ pub trait Scene: Send + Sync {
     fn errors(&self, _sim: &AnySimulation) -> Vec<(String, f64)> {
         Vec::new()
     }
+    /// What the set-up makes of the comparison before it starts (a wave that will reach a fixed
+    /// wall before `t_end`): logged at the start of the run and kept in `summary.json`.
+    fn warnings(&self) -> Vec<String> {
+        Vec::new()
+    }
 }
 
 pub use crate::output::frames::ExactProfile;

@@ -8,7 +8,7 @@
 use crate::boundary::Domain;
 use crate::dim::V1;
 use crate::eos::Eos;
-use crate::exact::riemann::{PrimitiveState, RiemannProblem, RiemannSolution};
+use crate::exact::riemann::{PrimitiveState, RiemannProblem, RiemannSolution, Wave};
 use crate::hydro::{HydroOptions, ShockCapturing};
 use crate::integrate::Simulation;
 use crate::lattice::{self, CLOSE_PACKED_DY, CLOSE_PACKED_DZ};
@@ -119,6 +119,57 @@ impl Sod {
         Ok(())
     }
 
+    /// The lattice spacings of the left and right states along the tube.
+    fn spacings(&self) -> (f64, f64) {
+        let dx_l = 0.5 / self.nx_left as f64;
+        let ratio = self.left.0 / self.right.0;
+        let dx_r = match self.dim {
+            1 => dx_l * ratio,
+            _ => dx_l * ratio.cbrt().round().max(1.0),
+        };
+        (dx_l, dx_r)
+    }
+
+    /// Where the gas ends at each side: the fixed walls' inner faces (the tube's free ends
+    /// without walls).
+    pub fn gas_ends(&self) -> (f64, f64) {
+        let (dx_l, dx_r) = self.spacings();
+        let layers = self.boundary_layers as f64;
+        (-0.5 + layers * dx_l, 0.5 - layers * dx_r)
+    }
+
+    /// The tube's cross-section (1 in 1D; the periodic y–z extent in 3D).
+    pub fn cross_section_area(&self) -> f64 {
+        match self.dim {
+            1 => 1.0,
+            _ => {
+                let dx_l = 0.5 / self.nx_left as f64;
+                let [ny, nz] = self.cross_section;
+                (ny as f64 * dx_l * CLOSE_PACKED_DY) * (nz as f64 * dx_l * CLOSE_PACKED_DZ)
+            }
+        }
+    }
+
+    /// When the exact solution's outermost waves reach the ends of the gas: (left, right), from
+    /// the rarefaction heads' and shocks' speeds (infinite for a wave that moves away).
+    pub fn wave_arrivals(&self) -> (f64, f64) {
+        let exact = self.exact();
+        let front = |w: Wave| match w {
+            Wave::Shock { speed } => speed,
+            Wave::Rarefaction { head, .. } => head,
+        };
+        let (left_speed, right_speed) = (front(exact.left_wave()), front(exact.right_wave()));
+        let (xl, xr) = self.gas_ends();
+        let arrival = |distance: f64, speed: f64| {
+            if speed * distance > 0.0 {
+                distance / speed
+            } else {
+                f64::INFINITY
+            }
+        };
+        (arrival(xl, left_speed), arrival(xr, right_speed))
+    }
+
     pub fn build(&self) -> Result<AnySimulation, String> {
         self.validate()?;
         match self.dim {
@@ -226,7 +277,8 @@ impl Sod {
 }
 
 /// L1 errors of density, velocity and thermal energy against the exact solution, over the gas
-/// particles: L1(q) = Σ |q_i − q_exact(x_i)| / (N max |q_exact|).
+/// particles: L1(q) = Σ |q_i − q_exact(x_i)| / (N max |q_exact|), the maximum over the particles
+/// (for v, at least the star region's |v*|, which the particles may not sample early on).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct SodErrors {
     pub rho: f64,
@@ -261,7 +313,9 @@ pub fn l1_errors<V: crate::dim::Vector>(sim: &Simulation<V>, exact: &RiemannSolu
     let nf = n.max(1) as f64;
     SodErrors {
         rho: er / (nf * mr),
-        v: ev / (nf * mv.max(f64::MIN_POSITIVE)),
+        // The largest |v| of the solution is the star region's (the particles may not sample
+        // it yet, early on).
+        v: ev / (nf * mv.max(exact.v_star().abs()).max(f64::MIN_POSITIVE)),
         u: eu / (nf * mu),
         gas_particles: n,
     }
@@ -359,10 +413,48 @@ impl crate::scenes::Scene for Sod {
     fn errors(&self, sim: &AnySimulation) -> Vec<(String, f64)> {
         let exact = self.exact();
         let e = crate::with_simulation!(sim, s => l1_errors(s, &exact));
+        // The walls' push: the gas's momentum along the tube, against (P_L − P_R) A t, which
+        // holds while no wave has reached a wall (the pressure at each wall is still the
+        // initial one).
+        let impulse = crate::with_simulation!(sim, s => {
+            let p = &s.particles;
+            (0..p.len())
+                .filter(|&i| !p.is_fixed(i))
+                .map(|i| p.m[i] * p.v[i][0])
+                .sum::<f64>()
+        });
+        let t = crate::with_simulation!(sim, s => s.time);
         vec![
             ("L1_density".into(), e.rho),
             ("L1_velocity".into(), e.v),
             ("L1_thermal_energy".into(), e.u),
+            ("wall_impulse".into(), impulse),
+            (
+                "wall_impulse_exact".into(),
+                (self.left.1 - self.right.1) * self.cross_section_area() * t,
+            ),
         ]
+    }
+
+    fn warnings(&self) -> Vec<String> {
+        let (xl, xr) = self.gas_ends();
+        let (tl, tr) = self.wave_arrivals();
+        let end = if self.boundary_layers > 0 {
+            "fixed wall"
+        } else {
+            "free end of the tube"
+        };
+        [("left", xl, tl), ("right", xr, tr)]
+            .into_iter()
+            .filter(|&(_, _, t)| t < self.t_end)
+            .map(|(side, x, t)| {
+                format!(
+                    "sod: the exact solution's {side}-moving wave reaches the {side} {end} \
+                     (x = {x:.4}) at t = {t:.4}, before t_end = {}: the figures after that \
+                     include its reflection, which the exact solution does not have",
+                    self.t_end
+                )
+            })
+            .collect()
     }
 }

@@ -236,6 +236,7 @@ impl<V: Vector> Physics<V> for SinkRun {
             d.momentum += k.v * k.m;
             d.momentum_scale += k.m * k.v.length();
             d.angular_momentum += k.x.cross(k.v) * k.m + k.spin;
+            d.angular_momentum_scale += (k.x.cross(k.v) * k.m).length() + k.spin.length();
             d.dust_mass += k.accreted_dust_mass;
         }
         d.potential += self.own_potential(central(others));

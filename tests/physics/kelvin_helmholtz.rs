@@ -2,7 +2,7 @@
 //! smoothed profile, energy is conserved, and nothing blows up.
 
 use phasma::integrate::Simulation;
-use phasma::scenes::kelvin_helmholtz::{KelvinHelmholtz, mode_amplitude};
+use phasma::scenes::kelvin_helmholtz::{KelvinHelmholtz, ModeMonitor, growth_fit, mode_amplitude};
 
 /// Steps to `t_end` recording (t, mode amplitude) every step.
 fn amplitudes(sim: &mut Simulation<glam::DVec2>, t_end: f64) -> Vec<(f64, f64)> {
@@ -78,7 +78,21 @@ fn kelvin_helmholtz_grows_at_the_linear_rate() {
     let mut sim = kh128.build_2d().unwrap();
     let series = amplitudes(&mut sim, 1.0);
     let rate128 = max_growth_rate(&series, 0.3, 1.0, 0.4);
-    println!("KH 128²: growth rate {rate128:.3}");
+    // The run's own measurement (summary.json's growth_rate_measured: the monitor's amplitude at
+    // every step, fitted by the library's rule) agrees with this test's at the default size.
+    let monitor = sim
+        .module::<ModeMonitor>()
+        .expect("the scene tracks its mode");
+    let fit = growth_fit(&monitor.history).expect("a growing phase");
+    println!(
+        "KH 128²: growth rate {rate128:.3}; the run's measurement {:.3} from t = {:.2}",
+        fit.rate, fit.window_start
+    );
+    assert!(
+        (fit.rate / sigma - 1.0).abs() < 0.1,
+        "measured at 128² {} vs linear theory {sigma}",
+        fit.rate
+    );
     assert!(
         (rate128 / sigma - 1.0).abs() < 0.1,
         "growth rate at 128² {rate128} vs linear theory {sigma}"

@@ -11,3 +11,4 @@ mod render_command;
 mod runs;
 mod scene_files;
 mod snapshots;
+mod summaries;

@@ -64,7 +64,7 @@ fn a_short_run_writes_the_expected_frames_snapshots_and_rows() {
     // Energy: the .ev's total agrees with the summary's conservation figure.
     let etot = names.iter().position(|n| n == "etot").unwrap();
     let drift = (rows.last().unwrap()[etot] / rows[0][etot] - 1.0).abs();
-    let reported = summary.json["conservation"]["energy_relative_error"]
+    let reported = summary.json["conservation"]["energy_change_over_abs_initial"]
         .as_f64()
         .unwrap();
     assert!(

@@ -57,7 +57,8 @@ fn one_dimensional_plot_reports_the_l1_error() {
     };
     let (img, l1) = line_plot(&plot, 800).unwrap();
     assert_eq!((img.width(), img.height()), (800, 600));
-    assert!((l1.unwrap() - 0.01).abs() < 1e-12);
+    // Relative to the curve's largest value, 0.99².
+    assert!((l1.unwrap() - 0.01 / (0.99 * 0.99)).abs() < 1e-12);
     // 1D particles cannot make an image.
     let h = vec![0.02; 100];
     let p = Particles {
