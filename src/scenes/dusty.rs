@@ -868,6 +868,41 @@ impl DustyShockScene {
         g.simulate(p, Domain::open())
     }
 
+    /// Where the gas ends at each side: the fixed walls' inner faces.
+    pub fn gas_ends(&self) -> (f64, f64) {
+        let dx_l = 0.5 / self.nx_left as f64;
+        let dx_r = dx_l * self.gas.rho_gas / self.rho_gas_right;
+        let layers = self.boundary_layers as f64;
+        (-0.5 + layers * dx_l, 0.5 - layers * dx_r)
+    }
+
+    /// When the exact solution's outermost waves reach the ends of the gas: the rarefaction's
+    /// head at the mixture's sound speed, the shock at ρ* v*/(ρ* − ρ_R) (mass conservation
+    /// across it, the right state at rest); infinite for a wave moving away.
+    pub fn wave_arrivals(&self) -> (f64, f64) {
+        let exact = self.exact();
+        let c = exact.mixture_sound_speed();
+        let (rho_star, v_star) = exact.star();
+        let rho_r = exact.rho_gas_right * (1.0 + exact.dust_to_gas);
+        let rho_l = exact.rho_gas_left * (1.0 + exact.dust_to_gas);
+        // Each side's outer wave: a shock where the star density exceeds that side's.
+        let left = if rho_star > rho_l {
+            rho_star * v_star / (rho_star - rho_l)
+        } else {
+            -c
+        };
+        let right = if rho_star > rho_r {
+            rho_star * v_star / (rho_star - rho_r)
+        } else {
+            c
+        };
+        let (xl, xr) = self.gas_ends();
+        (
+            crate::scenes::arrival(xl, left),
+            crate::scenes::arrival(xr, right),
+        )
+    }
+
     /// Equal-mass particles at density ρ_l | ρ_r with fixed walls, shifted by `shift` spacings.
     fn tube(&self, rho_l: f64, rho_r: f64, shift: f64) -> Particles<V1> {
         let g = &self.gas;
@@ -928,7 +963,8 @@ impl DustyShockScene {
         ShockErrors {
             rho_gas: e.rho_gas / (ng * max.rho_gas),
             rho_dust: e.rho_dust / (nd * max.rho_dust.max(f64::MIN_POSITIVE)),
-            v: e.v / (nf * max.v.max(f64::MIN_POSITIVE)),
+            // The star region's |v*| is the largest, even before the particles sample it.
+            v: e.v / (nf * max.v.max(exact.star().1.abs()).max(f64::MIN_POSITIVE)),
         }
     }
 }
@@ -982,6 +1018,16 @@ impl crate::scenes::Scene for DustyShockScene {
             _ => return None,
         };
         Some(f)
+    }
+
+    fn warnings(&self) -> Vec<String> {
+        crate::scenes::tube_warnings(
+            "dustyshock",
+            self.gas_ends(),
+            self.wave_arrivals(),
+            self.gas.t_end,
+            self.boundary_layers > 0,
+        )
     }
 
     fn errors(&self, sim: &AnySimulation) -> Vec<(String, f64)> {

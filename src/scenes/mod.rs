@@ -78,6 +78,44 @@ pub trait Scene: Send + Sync {
 
 pub use crate::output::frames::ExactProfile;
 
+/// When a wave leaving x = 0 at `speed` reaches the end of the gas at `end` (infinite for one
+/// that moves away from it).
+pub fn arrival(end: f64, speed: f64) -> f64 {
+    if speed * end > 0.0 {
+        end / speed
+    } else {
+        f64::INFINITY
+    }
+}
+
+/// A shock tube's warnings: each end of the gas (`ends`, reached at `arrivals`, from the exact
+/// solution's outermost waves) that a wave reaches before `t_end`; `walls` says whether the ends
+/// are fixed walls or the tube's free ends.
+pub fn tube_warnings(
+    scene: &str,
+    ends: (f64, f64),
+    arrivals: (f64, f64),
+    t_end: f64,
+    walls: bool,
+) -> Vec<String> {
+    let end = if walls {
+        "fixed wall"
+    } else {
+        "free end of the tube"
+    };
+    [("left", ends.0, arrivals.0), ("right", ends.1, arrivals.1)]
+        .into_iter()
+        .filter(|&(_, _, t)| t < t_end)
+        .map(|(side, x, t)| {
+            format!(
+                "{scene}: the exact solution's {side}-moving wave reaches the {side} {end} \
+                 (x = {x:.4}) at t = {t:.4}, before t_end = {t_end}: the figures after that \
+                 include its reflection, which the exact solution does not have"
+            )
+        })
+        .collect()
+}
+
 /// The choices of a dimension allowed by a scene, as a visitor check.
 pub(crate) fn check_dimension(v: &mut Visitor, scene: &str, dim: usize, allowed: &[usize]) {
     if !allowed.contains(&dim) {

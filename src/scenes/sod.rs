@@ -160,14 +160,10 @@ impl Sod {
         };
         let (left_speed, right_speed) = (front(exact.left_wave()), front(exact.right_wave()));
         let (xl, xr) = self.gas_ends();
-        let arrival = |distance: f64, speed: f64| {
-            if speed * distance > 0.0 {
-                distance / speed
-            } else {
-                f64::INFINITY
-            }
-        };
-        (arrival(xl, left_speed), arrival(xr, right_speed))
+        (
+            crate::scenes::arrival(xl, left_speed),
+            crate::scenes::arrival(xr, right_speed),
+        )
     }
 
     pub fn build(&self) -> Result<AnySimulation, String> {
@@ -437,24 +433,12 @@ impl crate::scenes::Scene for Sod {
     }
 
     fn warnings(&self) -> Vec<String> {
-        let (xl, xr) = self.gas_ends();
-        let (tl, tr) = self.wave_arrivals();
-        let end = if self.boundary_layers > 0 {
-            "fixed wall"
-        } else {
-            "free end of the tube"
-        };
-        [("left", xl, tl), ("right", xr, tr)]
-            .into_iter()
-            .filter(|&(_, _, t)| t < self.t_end)
-            .map(|(side, x, t)| {
-                format!(
-                    "sod: the exact solution's {side}-moving wave reaches the {side} {end} \
-                     (x = {x:.4}) at t = {t:.4}, before t_end = {}: the figures after that \
-                     include its reflection, which the exact solution does not have",
-                    self.t_end
-                )
-            })
-            .collect()
+        crate::scenes::tube_warnings(
+            "sod",
+            self.gas_ends(),
+            self.wave_arrivals(),
+            self.t_end,
+            self.boundary_layers > 0,
+        )
     }
 }

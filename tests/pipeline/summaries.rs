@@ -199,6 +199,45 @@ fn a_tube_warns_when_a_wave_will_reach_a_wall_before_t_end() {
     );
     // At 64 across the walls are nearer the ends: nothing reaches them by t = 0.2.
     assert!(Sod::phantom_3d(64).warnings().is_empty());
+    // The dusty shock: the waves' fronts found in the exact solution's own profile at t = 0.1
+    // (where the state first departs from each side's), against the arrival times.
+    use phasma::scenes::dusty::DustyShockScene;
+    let shock = DustyShockScene::default();
+    let exact = shock.exact();
+    let t = 0.1;
+    let front = |from: f64, to: f64| {
+        let undisturbed = exact.state(from, t).rho_gas;
+        let (mut a, mut b) = (from, to);
+        for _ in 0..60 {
+            let m = 0.5 * (a + b);
+            if (exact.state(m, t).rho_gas - undisturbed).abs() < 1e-12 {
+                a = m;
+            } else {
+                b = m;
+            }
+        }
+        0.5 * (a + b)
+    };
+    let (xl, xr) = shock.gas_ends();
+    let (tl, tr) = shock.wave_arrivals();
+    let (left_speed, right_speed) = (front(-0.45, 0.0) / t, front(0.45, 0.0) / t);
+    assert!(
+        (tl / (xl / left_speed) - 1.0).abs() < 1e-6,
+        "{tl} vs {}",
+        xl / left_speed
+    );
+    assert!(
+        (tr / (xr / right_speed) - 1.0).abs() < 1e-6,
+        "{tr} vs {}",
+        xr / right_speed
+    );
+    // Its default run (t_end = 0.2) stays clear of the walls.
+    assert!(tl > 0.2 && tr > 0.2, "{tl} {tr}");
+    assert!(shock.warnings().is_empty());
+    // Run long enough, it warns.
+    let mut long = DustyShockScene::default();
+    long.gas.t_end = 2.0;
+    assert!(!long.warnings().is_empty());
 }
 
 #[test]
