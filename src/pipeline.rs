@@ -170,6 +170,11 @@ pub fn run(req: &RunRequest, stop: &AtomicBool) -> Result<RunSummary, String> {
         }
         frames::check_spec(spec, dim)?;
     }
+    // A set-up the machine cannot hold is refused before anything is allocated.
+    if restart_header.is_none() {
+        let (particles, options) = config.scene.size();
+        crate::memory::check_particles(particles, &options, crate::memory::available_bytes())?;
+    }
     // Where the scene's set-up puts a method outside its valid range before t_end.
     for w in config.scene.warnings() {
         tracing::warn!("{w}");

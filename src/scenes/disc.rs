@@ -810,6 +810,10 @@ impl crate::scenes::Scene for DiscScene {
             DiscKind::Warp => "warp",
         }
     }
+    fn size(&self) -> (f64, String) {
+        // Two-fluid dust adds as many dust particles as gas.
+        (2.0 * self.n as f64, format!("setup.n = {}", self.n))
+    }
     fn dimension(&self) -> usize {
         3
     }

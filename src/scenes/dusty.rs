@@ -426,6 +426,17 @@ impl crate::scenes::Scene for DustyBoxScene {
     fn name(&self) -> &'static str {
         "dustybox"
     }
+    fn size(&self) -> (f64, String) {
+        // Gas and, with two-fluid dust, as many dust particles.
+        let cross = (self.cross_section as f64).powi(self.dim as i32 - 1);
+        (
+            2.0 * self.nx as f64 * cross,
+            format!(
+                "setup.nx = {} and setup.cross_section = {}",
+                self.nx, self.cross_section
+            ),
+        )
+    }
     fn dimension(&self) -> usize {
         self.dim
     }
@@ -714,6 +725,17 @@ impl crate::scenes::Scene for DustyWaveScene {
     fn name(&self) -> &'static str {
         "dustywave"
     }
+    fn size(&self) -> (f64, String) {
+        // Gas and, with two-fluid dust, as many dust particles.
+        let cross = (self.cross_section as f64).powi(self.dim as i32 - 1);
+        (
+            2.0 * self.nx as f64 * cross,
+            format!(
+                "setup.nx = {} and setup.cross_section = {}",
+                self.nx, self.cross_section
+            ),
+        )
+    }
     fn dimension(&self) -> usize {
         self.dim
     }
@@ -972,6 +994,16 @@ impl DustyShockScene {
 impl crate::scenes::Scene for DustyShockScene {
     fn name(&self) -> &'static str {
         "dustyshock"
+    }
+    fn size(&self) -> (f64, String) {
+        let per_phase = self.nx_left as f64 * (1.0 + self.rho_gas_right / self.gas.rho_gas);
+        (
+            2.0 * per_phase,
+            format!(
+                "setup.nx_left = {} and setup.rho_gas_right = {:e}",
+                self.nx_left, self.rho_gas_right
+            ),
+        )
     }
     fn dimension(&self) -> usize {
         1

@@ -120,6 +120,10 @@ impl crate::scenes::Scene for Evrard {
     fn name(&self) -> &'static str {
         "evrard"
     }
+    fn size(&self) -> (f64, String) {
+        // A close-packed sphere n spacings across: under n³.
+        ((self.n as f64).powi(3), format!("setup.n = {}", self.n))
+    }
     fn dimension(&self) -> usize {
         3
     }

@@ -147,6 +147,10 @@ impl crate::scenes::Scene for Freefall {
     fn name(&self) -> &'static str {
         "freefall"
     }
+    fn size(&self) -> (f64, String) {
+        // A close-packed sphere n spacings across: under n³.
+        ((self.n as f64).powi(3), format!("setup.n = {}", self.n))
+    }
     fn dimension(&self) -> usize {
         3
     }

@@ -229,6 +229,13 @@ impl crate::scenes::Scene for KelvinHelmholtz {
     fn name(&self) -> &'static str {
         "kelvin-helmholtz"
     }
+    fn size(&self) -> (f64, String) {
+        // n² in the light half, twice that in the dense one.
+        (
+            1.5 * (self.n as f64).powi(2),
+            format!("setup.n = {}", self.n),
+        )
+    }
     fn dimension(&self) -> usize {
         2
     }

@@ -34,6 +34,10 @@ pub trait Scene: Send + Sync {
     /// The built-in name (`phasma scenes`).
     fn name(&self) -> &'static str;
     fn dimension(&self) -> usize;
+    /// About how many particles the set-up makes (an upper estimate, from its resolution
+    /// options before anything is allocated), and the options that set it: checked against the
+    /// machine's memory before the build.
+    fn size(&self) -> (f64, String);
     /// The `[setup]` options: initial conditions and resolution.
     fn visit_setup(&mut self, v: &mut Visitor);
     fn physics(&mut self) -> Physics<'_>;

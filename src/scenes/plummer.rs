@@ -214,6 +214,12 @@ impl crate::scenes::Scene for Plummer {
     fn name(&self) -> &'static str {
         "plummer"
     }
+    fn size(&self) -> (f64, String) {
+        (
+            self.particles as f64,
+            format!("setup.particles = {}", self.particles),
+        )
+    }
     fn dimension(&self) -> usize {
         3
     }

@@ -239,6 +239,13 @@ impl crate::scenes::Scene for Sedov {
     fn name(&self) -> &'static str {
         "sedov"
     }
+    fn size(&self) -> (f64, String) {
+        // A close-packed lattice nx across the box (at most √2 more particles than cubic).
+        (
+            1.5 * (self.nx as f64).powi(self.dim as i32),
+            format!("setup.nx = {} in {}D", self.nx, self.dim),
+        )
+    }
     fn dimension(&self) -> usize {
         self.dim
     }

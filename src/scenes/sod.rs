@@ -321,6 +321,30 @@ impl crate::scenes::Scene for Sod {
     fn name(&self) -> &'static str {
         "sod"
     }
+    fn size(&self) -> (f64, String) {
+        // The right half holds ρ_R/ρ_L as many particles as the left (equal masses).
+        let per_half = match self.dim {
+            1 => self.nx_left as f64,
+            _ => {
+                let [ny, nz] = self.cross_section;
+                self.nx_left as f64 * ny as f64 * nz as f64
+            }
+        };
+        (
+            per_half * (1.0 + self.right.0 / self.left.0),
+            format!(
+                "setup.nx_left = {}{}, setup.left_density = {:e} and setup.right_density = {:e}",
+                self.nx_left,
+                if self.dim == 3 {
+                    format!(", setup.cross_section = {:?}", self.cross_section)
+                } else {
+                    String::new()
+                },
+                self.left.0,
+                self.right.0
+            ),
+        )
+    }
     fn dimension(&self) -> usize {
         self.dim
     }

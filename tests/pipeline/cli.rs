@@ -325,3 +325,52 @@ fn render_refuses_a_file_that_is_not_a_regular_file() {
         "{err}"
     );
 }
+
+/// Resolutions inside the options' ranges that the machine cannot hold are refused before
+/// anything is allocated, naming the options and the estimate (they used to panic with
+/// "capacity overflow", abort allocating terabytes or be killed for memory).
+#[test]
+fn a_set_up_too_large_for_the_machine_is_refused_naming_its_options() {
+    let dir = crate::common::fresh_dir("too-large");
+    for (args, names) in [
+        (
+            &[
+                "sod",
+                "--set",
+                "setup.nx_left=32",
+                "--set",
+                "setup.left_density=1e-300",
+            ][..],
+            "setup.left_density = 1e-300",
+        ),
+        (
+            &["sod", "--set", "setup.right_density=1e10"][..],
+            "setup.right_density = 1e10",
+        ),
+        (
+            &["sedov", "--set", "setup.nx=10000"][..],
+            "setup.nx = 10000",
+        ),
+        (
+            &["kelvin-helmholtz", "--set", "setup.n=20000"][..],
+            "setup.n = 20000",
+        ),
+        (
+            &["disc", "--set", "setup.n=100000000"][..],
+            "setup.n = 100000000",
+        ),
+    ] {
+        let mut all = vec!["run"];
+        all.extend_from_slice(args);
+        let out = dir.join(args[0]);
+        all.extend(["-o", out.to_str().unwrap()]);
+        let o = phasma(&all);
+        let err = stderr(&o);
+        assert_eq!(o.status.code(), Some(1), "{args:?}: {err}");
+        assert!(
+            err.contains(names) && err.contains("particles"),
+            "{args:?}: {err}"
+        );
+        assert!(!err.contains("panicked"), "{err}");
+    }
+}
