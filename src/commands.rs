@@ -71,7 +71,7 @@ pub fn run(req: RunRequest) -> Result<ExitCode, String> {
                     .last_snapshot
                     .map_or("(none)".into(), |p| p.display().to_string())
             );
-            ExitCode::from(130)
+            ExitCode::from(crate::pipeline::interrupted_exit_code())
         }
     })
 }

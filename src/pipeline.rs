@@ -24,7 +24,7 @@ use glam::DVec3;
 use indicatif::{ProgressBar, ProgressStyle};
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicI32, Ordering};
 use std::sync::mpsc::{Receiver, SyncSender, sync_channel};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
@@ -899,8 +899,21 @@ fn summary_json(
     })
 }
 
-/// Installs the Ctrl-C handler: the first press asks the run to stop after a final snapshot; a
-/// second one exits at once.
+/// The signal that stopped the run (2 for Ctrl-C, 15 for SIGTERM), 0 if none did.
+static STOPPED_BY: AtomicI32 = AtomicI32::new(0);
+
+/// The exit status of a run a signal stopped: 128 + the signal (130 for Ctrl-C, 143 for SIGTERM).
+pub fn interrupted_exit_code() -> u8 {
+    match STOPPED_BY.load(Ordering::SeqCst) {
+        0 => 130,
+        s => (128 + s).clamp(0, 255) as u8,
+    }
+}
+
+/// Installs the signal handlers: Ctrl-C and SIGTERM (what schedulers such as Slurm send before
+/// they kill a job) ask the run to stop after a final snapshot, a second one exits at once;
+/// SIGXFSZ (a file past the size limit) no longer kills the process: the write fails and the
+/// run reports which file.
 pub fn install_interrupt_handler() -> Result<&'static AtomicBool, String> {
     static STOP: AtomicBool = AtomicBool::new(false);
     static PRESSES: Mutex<u32> = Mutex::new(0);
@@ -910,8 +923,25 @@ pub fn install_interrupt_handler() -> Result<&'static AtomicBool, String> {
         if *presses > 1 {
             std::process::exit(130);
         }
+        let _ = STOPPED_BY.compare_exchange(0, 2, Ordering::SeqCst, Ordering::SeqCst);
         STOP.store(true, Ordering::SeqCst);
     })
     .map_err(|e| format!("cannot install the Ctrl-C handler: {e}"))?;
+    #[cfg(unix)]
+    {
+        use signal_hook::consts::{SIGTERM, SIGXFSZ};
+        // SAFETY: the handlers only touch atomics and call _exit, which are async-signal-safe.
+        unsafe {
+            signal_hook::low_level::register(SIGTERM, || {
+                if STOP.swap(true, Ordering::SeqCst) {
+                    signal_hook::low_level::exit(128 + SIGTERM);
+                }
+                let _ = STOPPED_BY.compare_exchange(0, SIGTERM, Ordering::SeqCst, Ordering::SeqCst);
+            })
+            .map_err(|e| format!("cannot install the SIGTERM handler: {e}"))?;
+            signal_hook::low_level::register(SIGXFSZ, || {})
+                .map_err(|e| format!("cannot install the SIGXFSZ handler: {e}"))?;
+        }
+    }
     Ok(&STOP)
 }

@@ -1,4 +1,5 @@
-//! Ctrl-C (SIGINT) ends a run cleanly with a final snapshot that reads back.
+//! Ctrl-C (SIGINT) and SIGTERM (what a scheduler sends before it kills a job) end a run cleanly
+//! with a final snapshot that reads back.
 
 use crate::common::fresh_dir;
 use phasma::output::snapshot;
@@ -7,7 +8,18 @@ use std::time::{Duration, Instant};
 
 #[test]
 fn sigint_leaves_a_readable_final_snapshot() {
-    let dir = fresh_dir("sigint");
+    interrupted_by("INT", 130);
+}
+
+#[test]
+fn sigterm_leaves_a_readable_final_snapshot_and_exits_143() {
+    interrupted_by("TERM", 143);
+}
+
+/// Sends `signal` to a long run after its first steps: it must exit with `code` after a final
+/// snapshot that reads back, its summary saying it was interrupted.
+fn interrupted_by(signal: &str, code: i32) {
+    let dir = fresh_dir(&format!("sig{}", signal.to_lowercase()));
     // A run far too long to finish: 3D Sedov to t = 10.
     let mut child = Command::new(env!("CARGO_BIN_EXE_phasma"))
         .args([
@@ -35,12 +47,16 @@ fn sigint_leaves_a_readable_final_snapshot() {
     }
     std::thread::sleep(Duration::from_millis(500));
     let status = Command::new("kill")
-        .args(["-INT", &child.id().to_string()])
+        .args([&format!("-{signal}"), &child.id().to_string()])
         .status()
         .unwrap();
     assert!(status.success());
     let exit = child.wait().unwrap();
-    assert_eq!(exit.code(), Some(130), "interrupted runs exit with 130");
+    assert_eq!(
+        exit.code(),
+        Some(code),
+        "SIG{signal}: interrupted runs exit with {code}"
+    );
     let last = dir.join("sedov_00001.h5");
     let header = snapshot::read_header(&last).unwrap_or_else(|e| panic!("{e}"));
     assert!(
@@ -55,4 +71,33 @@ fn sigint_leaves_a_readable_final_snapshot() {
     let json: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
     assert_eq!(json["ending"], "interrupted");
+}
+
+/// A file past the size limit (`ulimit -f`) is an error that names it: SIGXFSZ used to kill the
+/// run without a word and leave its temporary file.
+#[test]
+fn a_file_past_the_size_limit_is_an_error_naming_it() {
+    let dir = fresh_dir("sigxfsz");
+    let o = Command::new("bash")
+        .arg("-c")
+        .arg(format!(
+            "ulimit -f 200; exec '{}' --quiet run sedov --set setup.nx=16 --set time.t_end=0.01 -o '{}'",
+            env!("CARGO_BIN_EXE_phasma"),
+            dir.display()
+        ))
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert!(
+        err.contains("File too large") && err.contains("sedov_00000.h5"),
+        "{err}"
+    );
+    let left: Vec<_> = std::fs::read_dir(&dir)
+        .unwrap()
+        .filter_map(|e| e.ok())
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .filter(|n| n.ends_with(".tmp"))
+        .collect();
+    assert!(left.is_empty(), "temporary files left: {left:?}");
 }
