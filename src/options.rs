@@ -894,3 +894,13 @@ fn real_text(x: f64) -> String {
         s
     }
 }
+
+/// A number for a message: plain where that reads well, in exponent form when very large or
+/// very small (1e-300, not three hundred zeros).
+pub fn show(x: f64) -> String {
+    if x != 0.0 && x.is_finite() && !(1e-4..1e6).contains(&x.abs()) {
+        format!("{x:e}")
+    } else {
+        format!("{x}")
+    }
+}

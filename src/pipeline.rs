@@ -10,6 +10,7 @@
 use crate::diagnostics::{Diagnostics, Law, Laws};
 use crate::dim::Vector;
 use crate::integrate::Simulation;
+use crate::options::show;
 use crate::output::energy::EnergyHistory;
 use crate::output::frames::{self, FrameData};
 use crate::output::movie::{self, Movie};
@@ -180,6 +181,8 @@ pub fn run(req: &RunRequest, stop: &AtomicBool) -> Result<RunSummary, String> {
         tracing::warn!("{w}");
     }
     let threads = req.threads.unwrap_or(config.threads);
+    check_threads(threads, req.threads.is_some())?;
+    check_planned_files(&config)?;
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
         .thread_name(|i| format!("phasma-solver-{i}"))
@@ -374,6 +377,62 @@ struct Context<'a> {
     restart: Option<(usize, usize)>,
 }
 
+/// Refuses more solver threads than four per core: past the cores they only slow a run (a 36-particle
+/// run took minutes at 4096).
+fn check_threads(threads: usize, from_command_line: bool) -> Result<(), String> {
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    if threads > 4 * cores {
+        let what = if from_command_line {
+            format!("--threads {threads}")
+        } else {
+            format!("threads = {threads}")
+        };
+        return Err(format!(
+            "{what}: more than four per core (this machine has {cores}); more threads than cores \
+             only slow a run (0 uses all cores)"
+        ));
+    }
+    Ok(())
+}
+
+/// Refuses cadences that would write more snapshots and frames than `output.max_files`.
+fn check_planned_files(config: &SceneFile) -> Result<(), String> {
+    let out = &config.output;
+    let t_end = config.scene.t_end();
+    let every = |dt: f64| if dt > 0.0 { t_end / dt } else { 0.0 };
+    let snapshots = every(out.dump_every) + 2.0;
+    let frames = config.renders.len() as f64 * (every(out.render_every) + 2.0);
+    if snapshots + frames > out.max_files as f64 {
+        return Err(format!(
+            "output.dump_every = {} and output.render_every = {} over time.t_end = {} plan \
+             {snapshots:.3e} snapshots and {frames:.3e} frames ({} renders): more than \
+             output.max_files = {} (raise it to allow them)",
+            show(out.dump_every),
+            show(out.render_every),
+            show(t_end),
+            config.renders.len(),
+            out.max_files
+        ));
+    }
+    Ok(())
+}
+
+/// Refuses a run whose first step says it cannot finish: (t_end − t)/dt steps beyond
+/// `time.max_steps` (a Courant number of 1e-300, a t_end of 1e308).
+fn check_planned_steps(t: f64, t_end: f64, dt: f64, max_steps: usize) -> Result<(), String> {
+    let steps = (t_end - t) / dt;
+    if steps.is_nan() || steps > max_steps as f64 {
+        return Err(format!(
+            "the first step is dt = {dt:e}, so reaching time.t_end = {} from t = {} takes about \
+             {steps:.3e} steps: more than time.max_steps = {max_steps} (check time.courant, \
+             time.force and time.t_end, or raise time.max_steps)",
+            show(t_end),
+            show(t)
+        ));
+    }
+    Ok(())
+}
+
 /// What the stepping loop did.
 struct Driven {
     ending: Ending,
@@ -459,6 +518,7 @@ fn drive<V: Vector>(sim: &mut Simulation<V>, ctx: &Context) -> Result<Driven, St
     // Each step's diagnostics go to the .ev file: the simulation keeps only the first and last.
     sim.keep_history = false;
     sim.initialise();
+    check_planned_steps(sim.time, t_end, sim.dt_next, cfg.max_steps)?;
     let start = sim.diagnostics();
     let mut ev = EvFile::open(&ev_path, restarted, &start)?;
     let mut series = ModuleSeries::new(ctx.out_dir, name, restarted.then_some(sim.time));

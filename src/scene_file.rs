@@ -29,6 +29,9 @@ pub struct OutputOptions {
     pub rerun_max_points: usize,
     /// Draw the energies against time from the `.ev` file at the end (`energy.png`).
     pub energy_plot: bool,
+    /// The most snapshots and frames a run may plan to write (a cadence that would write more is
+    /// refused before the run starts).
+    pub max_files: usize,
 }
 
 impl OutputOptions {
@@ -42,6 +45,7 @@ impl OutputOptions {
             fps: 10,
             rerun_max_points: 100_000,
             energy_plot: scene.energy_plot(),
+            max_files: 100_000,
         }
     }
 }
@@ -74,6 +78,13 @@ impl Options for OutputOptions {
         );
         v.count("fps", &mut self.fps, 1, 120, "movie frames per second");
         v.count(
+            "max_files",
+            &mut self.max_files,
+            1,
+            1_000_000_000,
+            "the most snapshots and frames the cadences may plan (a run planning more is refused)",
+        );
+        v.count(
             "rerun_max_points",
             &mut self.rerun_max_points,
             0,
@@ -99,6 +110,9 @@ pub struct SceneFile {
     pub renders: Vec<RenderSpec>,
     /// Threads for the solver (0: all cores); the command line's `--threads` wins.
     pub threads: usize,
+    /// The most steps a run may need, estimated from its first step (a run needing more is
+    /// refused: a Courant number or t_end that cannot finish).
+    pub max_steps: usize,
 }
 
 /// The built-in scenes and their one-line descriptions (`phasma scenes`).
@@ -147,6 +161,7 @@ impl SceneFile {
             },
             scene,
             threads: 0,
+            max_steps: 100_000_000,
         }
     }
 
@@ -264,6 +279,7 @@ impl Options for SceneFile {
         }
         let t_end = scene.physics().t_end;
         let ts = &mut self.timestep;
+        let max_steps = &mut self.max_steps;
         v.section(
             "time",
             "Time integration (kick-drift-kick leapfrog)",
@@ -302,6 +318,14 @@ impl Options for SceneFile {
                     &mut ts.dt_max,
                     Range::POSITIVE.or_infinite(),
                     "largest step allowed (inf: no limit)",
+                );
+                v.count(
+                    "max_steps",
+                    max_steps,
+                    1,
+                    1_000_000_000_000,
+                    "the most steps the run may need, estimated from its first (a run needing more \
+                     is refused)",
                 );
             },
         );

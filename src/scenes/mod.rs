@@ -113,8 +113,9 @@ pub fn tube_warnings(
         .map(|(side, x, t)| {
             format!(
                 "{scene}: the exact solution's {side}-moving wave reaches the {side} {end} \
-                 (x = {x:.4}) at t = {t:.4}, before t_end = {t_end}: the figures after that \
-                 include its reflection, which the exact solution does not have"
+                 (x = {x:.4}) at t = {t:.4}, before t_end = {}: the figures after that \
+                 include its reflection, which the exact solution does not have",
+                crate::options::show(t_end)
             )
         })
         .collect()

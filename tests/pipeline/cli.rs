@@ -374,3 +374,36 @@ fn a_set_up_too_large_for_the_machine_is_refused_naming_its_options() {
         assert!(!err.contains("panicked"), "{err}");
     }
 }
+
+/// Values that would never finish or would fill the disk are refused before the run, naming
+/// the option: too many threads, a Courant number or t_end past any step budget, a cadence of
+/// billions of files.
+#[test]
+fn runs_that_cannot_finish_are_refused_naming_the_option() {
+    let dir = crate::common::fresh_dir("cannot-finish");
+    for (sets, names) in [
+        (&["--threads", "100000"][..], "--threads 100000"),
+        (&["--set", "threads=4096"][..], "threads = 4096"),
+        (&["--set", "time.courant=1e-300"][..], "time.max_steps"),
+        (&["--set", "time.t_end=1e308"][..], "time.t_end = 1e308"),
+        (
+            &["--set", "output.dump_every=1e-300"][..],
+            "output.dump_every = 1e-300",
+        ),
+    ] {
+        let out = dir.join(sets.join("").replace(['.', '=', '-'], ""));
+        let mut all = vec!["--quiet", "run", "sod"];
+        all.extend_from_slice(sets);
+        all.extend(["-o", out.to_str().unwrap()]);
+        let t0 = std::time::Instant::now();
+        let o = phasma(&all);
+        let err = stderr(&o);
+        assert_eq!(o.status.code(), Some(1), "{sets:?}: {err}");
+        assert!(err.contains(names), "{sets:?}: {err}");
+        assert!(
+            t0.elapsed().as_secs() < 30,
+            "{sets:?} took {:?}",
+            t0.elapsed()
+        );
+    }
+}
