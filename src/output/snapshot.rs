@@ -715,5 +715,59 @@ pub fn read_particles<V: Vector>(path: &Path) -> Result<Particles<V>, String> {
                 .map_err(|_| format!("{}: particle ID {i} is too large", path.display()))
         })
         .collect::<Result<_, _>>()?;
+    check_state(path, &p)?;
     Ok(p)
+}
+
+/// Refuses a stored state no run could continue from or draw: a non-finite position or
+/// velocity, a mass or h that is not positive and finite, a non-finite or negative u. Names the
+/// dataset, the particle (its place in the file and its ID) and the value.
+fn check_state<V: Vector>(path: &Path, p: &Particles<V>) -> Result<(), String> {
+    let bad = |name: &str, i: usize, value: String, need: &str| {
+        Err(format!(
+            "{}: PartType0/{name} of particle {i} of the file (ID {}) is {value}: {need}",
+            path.display(),
+            p.id[i]
+        ))
+    };
+    for i in 0..p.len() {
+        if !p.x[i].to_dvec3().is_finite() {
+            return bad(
+                "Coordinates",
+                i,
+                format!("{:?}", p.x[i].to_dvec3()),
+                "must be finite",
+            );
+        }
+        if !p.v[i].to_dvec3().is_finite() {
+            return bad(
+                "Velocities",
+                i,
+                format!("{:?}", p.v[i].to_dvec3()),
+                "must be finite",
+            );
+        }
+        if !(p.m[i] > 0.0 && p.m[i].is_finite()) {
+            return bad("Masses", i, p.m[i].to_string(), "must be > 0 and finite");
+        }
+        if !(p.h[i] > 0.0 && p.h[i].is_finite()) {
+            return bad(
+                "SmoothingLength",
+                i,
+                p.h[i].to_string(),
+                "must be > 0 and finite",
+            );
+        }
+        if let Some(u) = &p.u
+            && !(u[i] >= 0.0 && u[i].is_finite())
+        {
+            return bad(
+                "InternalEnergy",
+                i,
+                u[i].to_string(),
+                "must be ≥ 0 and finite",
+            );
+        }
+    }
+    Ok(())
 }

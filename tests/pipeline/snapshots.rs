@@ -314,14 +314,15 @@ fn a_restart_with_sinks_reaches_the_same_state_as_an_uninterrupted_run() {
 
 #[test]
 fn a_non_finite_value_stops_the_run_naming_the_particle_quantity_and_step() {
-    // A snapshot whose particle 5 has a NaN thermal energy: the first step from it goes wrong.
+    // A snapshot whose particle 20 has a huge (finite, so readable) thermal energy: the first
+    // step from it overflows. (A NaN itself is refused when the snapshot is read.)
     let dir = fresh_dir("nan");
     let summary = run("sod", SMALL_SOD, &dir);
     let first = dir.join("sod_00001.h5");
     let header = snapshot::read_header(&first).unwrap();
     let mut p = snapshot::read_particles::<phasma::dim::V1>(&first).unwrap();
     let i = p.id.iter().position(|&id| id == 20).unwrap();
-    p.u.as_mut().unwrap()[i] = f64::NAN;
+    p.u.as_mut().unwrap()[i] = 1e300;
     let file =
         phasma::scene_file::SceneFile::from_text("s", &header.scene_toml, "sod", &[]).unwrap();
     let phasma::scenes::AnySimulation::One(sim) = file.scene.build().unwrap() else {
@@ -353,15 +354,11 @@ fn a_non_finite_value_stops_the_run_naming_the_particle_quantity_and_step() {
     )
     .map(|_| ())
     .unwrap_err();
-    // The NaN reaches the neighbours of particle 20 within the step; the lowest such ID is named.
-    let prefix = "non-finite thermal energy (NaN) of particle ";
-    assert!(e.starts_with(prefix), "{e}");
-    let id: u32 = e[prefix.len()..]
-        .split(' ')
-        .next()
-        .unwrap()
-        .parse()
-        .unwrap();
+    // The overflow reaches the neighbours of particle 20 within the step; the lowest such ID is
+    // named, with the quantity that went wrong.
+    assert!(e.starts_with("non-finite "), "{e}");
+    let after = e.split(" of particle ").nth(1).expect("names the particle");
+    let id: u32 = after.split(' ').next().unwrap().parse().unwrap();
     assert!((16..=20).contains(&id), "{e}");
     assert!(
         e.contains(&format!(" at step {} (t = ", header.state.steps + 1)),
@@ -432,4 +429,46 @@ fn a_restart_with_individual_timesteps_reaches_the_same_state_as_an_uninterrupte
         ],
         2,
     );
+}
+
+/// A stored state no run could continue from (a NaN h, a negative mass) is refused on reading,
+/// naming the dataset, the particle and the value: a restart from it used to run.
+#[test]
+fn a_snapshot_with_a_nan_h_or_a_negative_mass_is_refused_naming_the_particle() {
+    let dir = fresh_dir("corrupt-state");
+    run("sod", SMALL_SOD, &dir);
+    for (name, value, says) in [
+        (
+            "SmoothingLength",
+            f64::NAN,
+            "PartType0/SmoothingLength of particle 3 of the file",
+        ),
+        ("Masses", -1.0, "PartType0/Masses of particle 3 of the file"),
+    ] {
+        let path = dir.join(format!("bad-{name}.h5"));
+        std::fs::copy(dir.join("sod_00001.h5"), &path).unwrap();
+        {
+            let f = hdf5_metno::File::append(&path).unwrap();
+            let d = f.dataset(&format!("PartType0/{name}")).unwrap();
+            let mut values: Vec<f64> = d.read_raw().unwrap();
+            values[3] = value;
+            d.write_raw(&values).unwrap();
+        }
+        let e = snapshot::read_particles::<phasma::dim::V1>(&path).unwrap_err();
+        assert!(e.contains(says) && e.contains("must be > 0"), "{e}");
+        // And a restart from it stops with the same message.
+        let stop = AtomicBool::new(false);
+        let e = phasma::pipeline::run(
+            &RunRequest {
+                restart: Some(path.clone()),
+                out: Some(dir.join(format!("restart-{name}"))),
+                threads: Some(1),
+                ..RunRequest::default()
+            },
+            &stop,
+        )
+        .map(|_| ())
+        .expect_err("the restart is refused");
+        assert!(e.contains(says), "{e}");
+    }
 }
