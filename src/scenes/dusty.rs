@@ -241,6 +241,16 @@ macro_rules! dusty_physics {
     };
 }
 
+/// The particles of a slab scene `nx` along x and `cross` across (gas and, with two-fluid dust,
+/// as many dust particles), and the options that set them: [`crate::scenes::Scene::size`].
+fn slab_size(dim: usize, nx: usize, cross: usize) -> (f64, String) {
+    let across = (cross as f64).powi(dim as i32 - 1);
+    (
+        2.0 * nx as f64 * across,
+        format!("setup.nx = {nx} and setup.cross_section = {cross}"),
+    )
+}
+
 /// A periodic slab [0, 1) × [0, w)^(d−1) on a cubic lattice of spacing 1/nx, w = cross · dx,
 /// shifted by `shift` spacings along every axis (two-fluid dust sits at the centres of the gas's
 /// cells, so that the two lattices together keep the cubic symmetry and the drag is isotropic).
@@ -427,15 +437,7 @@ impl crate::scenes::Scene for DustyBoxScene {
         "dustybox"
     }
     fn size(&self) -> (f64, String) {
-        // Gas and, with two-fluid dust, as many dust particles.
-        let cross = (self.cross_section as f64).powi(self.dim as i32 - 1);
-        (
-            2.0 * self.nx as f64 * cross,
-            format!(
-                "setup.nx = {} and setup.cross_section = {}",
-                self.nx, self.cross_section
-            ),
-        )
+        slab_size(self.dim, self.nx, self.cross_section)
     }
     fn dimension(&self) -> usize {
         self.dim
@@ -726,15 +728,7 @@ impl crate::scenes::Scene for DustyWaveScene {
         "dustywave"
     }
     fn size(&self) -> (f64, String) {
-        // Gas and, with two-fluid dust, as many dust particles.
-        let cross = (self.cross_section as f64).powi(self.dim as i32 - 1);
-        (
-            2.0 * self.nx as f64 * cross,
-            format!(
-                "setup.nx = {} and setup.cross_section = {}",
-                self.nx, self.cross_section
-            ),
-        )
+        slab_size(self.dim, self.nx, self.cross_section)
     }
     fn dimension(&self) -> usize {
         self.dim
