@@ -148,8 +148,21 @@ impl Output {
     }
 }
 
+/// A request checked against everything that can be known before it starts: the scene file and
+/// its overrides, the renders, the memory the set-up needs, the threads and the planned outputs.
+pub struct Plan {
+    config: SceneFile,
+    restart_header: Option<(PathBuf, snapshot::SnapshotHeader)>,
+    threads: usize,
+}
+
 /// Runs a request to its end (or until `stop` is set).
 pub fn run(req: &RunRequest, stop: &AtomicBool) -> Result<RunSummary, String> {
+    execute(req, plan(req)?, stop)
+}
+
+/// Checks a request before anything is written (errors here are the request's, not the disk's).
+pub fn plan(req: &RunRequest) -> Result<Plan, String> {
     let (mut config, restart_header) = match &req.restart {
         Some(path) => {
             let header = snapshot::read_header(path)?;
@@ -183,6 +196,21 @@ pub fn run(req: &RunRequest, stop: &AtomicBool) -> Result<RunSummary, String> {
     let threads = req.threads.unwrap_or(config.threads);
     check_threads(threads, req.threads.is_some())?;
     check_planned_files(&config)?;
+    Ok(Plan {
+        config,
+        restart_header,
+        threads,
+    })
+}
+
+/// Runs a checked request (see [`plan`]).
+pub fn execute(req: &RunRequest, plan: Plan, stop: &AtomicBool) -> Result<RunSummary, String> {
+    let Plan {
+        mut config,
+        restart_header,
+        threads,
+    } = plan;
+    let dim = config.scene.dimension();
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
         .thread_name(|i| format!("phasma-solver-{i}"))

@@ -78,7 +78,7 @@ pub fn specs(req: &RenderRequest) -> Result<Vec<RenderSpec>, String> {
 }
 
 /// True when `path` looks like an HDF5 file (its signature), rather than a PHANTOM dump.
-fn is_hdf5(path: &Path) -> bool {
+pub fn is_hdf5(path: &Path) -> bool {
     use std::io::Read;
     let mut sig = [0u8; 8];
     std::fs::File::open(path)

@@ -15,6 +15,33 @@ pub enum Axis {
     Z,
 }
 
+/// The screen axes of a view, as scene files' `plane` names them (the line of sight is the third):
+/// `Xy` looks down z, `Xz` shows (x, z) looking along +y, `Yz` shows (y, z) looking along −x.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Plane {
+    Xy,
+    Xz,
+    Yz,
+}
+
+impl Plane {
+    /// Rotation from data to view coordinates for this plane, followed by an extra rotation by
+    /// Euler angles in degrees (about z, then y, then x).
+    pub fn rotation(self, euler_degrees: [f64; 3]) -> DQuat {
+        let base = match self {
+            Plane::Xy => DQuat::IDENTITY,
+            Plane::Xz => {
+                DQuat::from_mat3(&DMat3::from_cols(DVec3::X, DVec3::Z, -DVec3::Y).transpose())
+            }
+            Plane::Yz => {
+                DQuat::from_mat3(&DMat3::from_cols(DVec3::Y, DVec3::Z, DVec3::X).transpose())
+            }
+        };
+        let [az, ay, ax] = euler_degrees.map(f64::to_radians);
+        DQuat::from_euler(EulerRot::ZYX, az, ay, ax) * base
+    }
+}
+
 /// A view of the data: rotation, the rectangle of the image plane shown, the pixel grid.
 #[derive(Clone, Debug)]
 pub struct View {
@@ -55,6 +82,41 @@ impl View {
             n,
             n,
         )
+    }
+
+    /// The view through `rotation` that frames `points`: their bounding box in view coordinates,
+    /// widened to the pixel aspect ratio so that pixels stay square (a unit square about the
+    /// origin when there are none).
+    pub fn framing(
+        rotation: DQuat,
+        points: impl Iterator<Item = DVec3>,
+        width: usize,
+        height: usize,
+    ) -> View {
+        let (mut lo, mut hi) = (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY));
+        for p in points {
+            let r = rotation * p;
+            lo = lo.min(r);
+            hi = hi.max(r);
+        }
+        if lo.x > hi.x {
+            (lo, hi) = (DVec3::splat(-0.5), DVec3::splat(0.5));
+        }
+        let (cx, cy) = (0.5 * (lo.x + hi.x), 0.5 * (lo.y + hi.y));
+        let (mut sx, mut sy) = ((hi.x - lo.x).max(1e-300), (hi.y - lo.y).max(1e-300));
+        let aspect = height as f64 / width.max(1) as f64;
+        if sy / sx < aspect {
+            sy = sx * aspect;
+        } else {
+            sx = sy / aspect;
+        }
+        View::new(
+            [cx - 0.5 * sx, cx + 0.5 * sx],
+            [cy - 0.5 * sy, cy + 0.5 * sy],
+            width,
+            height,
+        )
+        .with_rotation(rotation)
     }
 
     /// Rotate the camera: view = rotation · (r − origin).

@@ -8,7 +8,7 @@ use crate::output::render_spec::{
     FrameStyle, Plane, ProfileAxis, Quantity, RenderKind, RenderSpec,
 };
 use crate::particles::{ParticleKind, Particles as SphParticles};
-use glam::{DQuat, DVec3};
+use glam::DVec3;
 use phasma_render::{
     Annotation, ColourScale, Kernel, Limits, LinePlot, Particles, RenderOptions, Style1D, View,
 };
@@ -407,64 +407,25 @@ pub fn check_spec(spec: &RenderSpec, dim: usize) -> Result<(), String> {
 /// bounding box in view coordinates, widened to the pixel aspect ratio so pixels stay square).
 fn view_for(spec: &RenderSpec, data: &FrameData) -> View {
     let [w, h] = spec.pixels;
-    let base = match spec.plane {
-        Plane::Xy => DQuat::IDENTITY,
-        // Screen (x, z) and (y, z): the line of sight is the remaining axis.
-        Plane::Xz => {
-            DQuat::from_mat3(&glam::DMat3::from_cols(DVec3::X, DVec3::Z, -DVec3::Y).transpose())
-        }
-        Plane::Yz => {
-            DQuat::from_mat3(&glam::DMat3::from_cols(DVec3::Y, DVec3::Z, DVec3::X).transpose())
-        }
+    let rotation = spec.plane.rotation(spec.rotation);
+    let view = match (spec.extent, data.box_extent()) {
+        (Some([x0, x1, y0, y1]), _) => View::new([x0, x1], [y0, y1], w, h).with_rotation(rotation),
+        // A periodic box: its corners.
+        (None, Some((a, b))) => View::framing(
+            rotation,
+            (0..8).map(|k| {
+                DVec3::new(
+                    if k & 1 == 0 { a.x } else { b.x },
+                    if k & 2 == 0 { a.y } else { b.y },
+                    if k & 4 == 0 { a.z } else { b.z },
+                )
+            }),
+            w,
+            h,
+        ),
+        (None, None) => View::framing(rotation, (0..data.real()).map(|i| data.position(i)), w, h),
     };
-    let [az, ay, ax] = spec.rotation.map(f64::to_radians);
-    let rotation = DQuat::from_euler(glam::EulerRot::ZYX, az, ay, ax) * base;
-    let (x_range, y_range) = match spec.extent {
-        Some([x0, x1, y0, y1]) => ([x0, x1], [y0, y1]),
-        None => {
-            let (mut lo, mut hi) = (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY));
-            match data.box_extent() {
-                // A periodic box: its corners.
-                Some((a, b)) => {
-                    for k in 0..8 {
-                        let c = DVec3::new(
-                            if k & 1 == 0 { a.x } else { b.x },
-                            if k & 2 == 0 { a.y } else { b.y },
-                            if k & 4 == 0 { a.z } else { b.z },
-                        );
-                        let r = rotation * c;
-                        lo = lo.min(r);
-                        hi = hi.max(r);
-                    }
-                }
-                None => {
-                    for i in 0..data.real() {
-                        let r = rotation * data.position(i);
-                        lo = lo.min(r);
-                        hi = hi.max(r);
-                    }
-                }
-            }
-            if data.is_empty() {
-                (lo, hi) = (DVec3::splat(-0.5), DVec3::splat(0.5));
-            }
-            let (cx, cy) = (0.5 * (lo.x + hi.x), 0.5 * (lo.y + hi.y));
-            let (mut sx, mut sy) = ((hi.x - lo.x).max(1e-300), (hi.y - lo.y).max(1e-300));
-            let aspect = h as f64 / w as f64;
-            if sy / sx < aspect {
-                sy = sx * aspect;
-            } else {
-                sx = sy / aspect;
-            }
-            (
-                [cx - 0.5 * sx, cx + 0.5 * sx],
-                [cy - 0.5 * sy, cy + 0.5 * sy],
-            )
-        }
-    };
-    View::new(x_range, y_range, w, h)
-        .with_rotation(rotation)
-        .with_slice(spec.slice_z)
+    view.with_slice(spec.slice_z)
 }
 
 fn axis_names(spec: &RenderSpec, units: Option<&Units>) -> (String, String) {
@@ -485,6 +446,30 @@ fn axis_names(spec: &RenderSpec, units: Option<&Units>) -> (String, String) {
 
 /// Decades shown on a log colour scale whose limits are automatic.
 pub const MAX_DECADES: i32 = 4;
+
+/// The colours of a map: the named colour map, linear or log, between fixed limits or (where
+/// none are given) percentiles of the map's pixels. A log scale from percentiles would reach
+/// down into the kernel tails at the edge of the matter: it shows at most [`MAX_DECADES`]
+/// below the top.
+pub fn colour_scale(
+    map: &str,
+    log: bool,
+    limits: Option<[f64; 2]>,
+    grid: &phasma_render::Grid,
+) -> Result<ColourScale, phasma_render::RenderError> {
+    let mut colours = ColourScale::named(map)?;
+    if log {
+        colours = colours.log();
+    }
+    Ok(match limits {
+        Some([lo, hi]) => colours.with_limits(Limits::Fixed(lo, hi)),
+        None if log => {
+            let (lo, hi) = colours.resolve(grid)?;
+            colours.with_limits(Limits::Fixed(lo.max(hi * 10f64.powi(-MAX_DECADES)), hi))
+        }
+        None => colours,
+    })
+}
 
 /// Draws `spec` from `data` into `dir/NAME_{index:05}.png` (and .npy if asked), atomically.
 pub fn draw(
@@ -568,20 +553,7 @@ pub fn draw(
         RenderKind::Profile => unreachable!("drawn above"),
     };
     let t_grid = t0.elapsed();
-    let mut colours = ColourScale::named(&spec.colour_map).map_err(fail)?;
-    if spec.log {
-        colours = colours.log();
-    }
-    match spec.limits {
-        Some([lo, hi]) => colours = colours.with_limits(Limits::Fixed(lo, hi)),
-        // A log scale from percentiles would reach down into the kernel tails at the edge of
-        // the matter: show at most MAX_DECADES below the top.
-        None if spec.log => {
-            let (lo, hi) = colours.resolve(&grid).map_err(fail)?;
-            colours = colours.with_limits(Limits::Fixed(lo.max(hi * 10f64.powi(-MAX_DECADES)), hi));
-        }
-        None => {}
-    }
+    let colours = colour_scale(&spec.colour_map, spec.log, spec.limits, &grid).map_err(fail)?;
     // Sinks as dots, at their place in the view (2D data: the plane itself).
     let markers: Vec<phasma_render::plot::Marker> = data
         .sinks

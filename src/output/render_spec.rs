@@ -183,12 +183,7 @@ impl Quantity {
 }
 
 /// The axes the image shows (the line of sight is the third).
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Plane {
-    Xy,
-    Xz,
-    Yz,
-}
+pub use phasma_render::view::Plane;
 
 pub const PLANES: &[(&str, Plane)] = &[("xy", Plane::Xy), ("xz", Plane::Xz), ("yz", Plane::Yz)];
 
