@@ -9,7 +9,7 @@ also carries the ``extent`` it covers, which :func:`imshow` and :func:`figure` u
 >>> d = phasma.read("dump_00010")                      # PHANTOM dump or Phasma snapshot
 >>> sigma = phasma.column_density(d["x"], d["y"], d["z"], d["m"], d["h"],
 ...                               pixels=1024, kernel=d["kernel"])
->>> phasma.imshow(np.log10(sigma), cmap="inferno")     # matplotlib, right extent and origin
+>>> phasma.imshow(sigma, norm="log", cmap="inferno")    # matplotlib, right extent and origin
 """
 
 from __future__ import annotations
@@ -141,15 +141,18 @@ def figure(
 
 def imshow(image: Any, extent: Optional[Sequence[float]] = None, ax: Any = None, **kwargs: Any):
     """Shows a map with matplotlib's ``imshow``, the right way up (``origin="lower"``) over its
-    extent in data units, pixels square in data units (``aspect="equal"``). Other keywords go to
-    ``imshow``. Returns the ``AxesImage``."""
+    extent in data units, pixels square in data units (``aspect="equal"``), on ``ax`` or
+    pyplot's current axes. Other keywords go to ``imshow`` (``norm="log"`` for a log scale that
+    leaves empty pixels blank). Returns the ``AxesImage``."""
     import matplotlib.pyplot as plt
 
     ext = _extent_of(image, extent)
-    ax = plt.gca() if ax is None else ax
     kwargs.setdefault("origin", "lower")
     kwargs.setdefault("aspect", "equal")
     kwargs.setdefault("interpolation", "nearest")
+    if ax is None:
+        # pyplot's own call: the image becomes the current one (plt.colorbar() finds it).
+        return plt.imshow(np.asarray(image), extent=ext, **kwargs)
     return ax.imshow(np.asarray(image), extent=ext, **kwargs)
 
 
