@@ -257,7 +257,6 @@ impl Source {
         unknown_keys(self.doc.as_table(), &mut Vec::new(), &visited, &mut unknown);
         for (path, span) in unknown {
             let (parent, key) = path.split_at(path.len() - 1);
-            let known = known_keys(&visited, parent);
             errors.push(format!(
                 "{}{}: unknown key '{}'{}",
                 self.name,
@@ -266,18 +265,17 @@ impl Source {
                     line_of(self.doc.raw(), s.start)
                 )),
                 path.join("."),
-                known_hint(key[0].as_str(), &known)
+                hint(&visited, parent, key[0].as_str())
             ));
         }
         for (o, used) in self.overrides.iter().zip(used_overrides) {
             if !used {
                 let parent = &o.path[..o.path.len() - 1];
-                let known = known_keys(&visited, parent);
                 errors.push(format!(
                     "{}: unknown key '{}'{}",
                     o.typed,
                     o.path.join("."),
-                    known_hint(&o.path[o.path.len() - 1], &known)
+                    hint(&visited, parent, &o.path[o.path.len() - 1])
                 ));
             }
         }
@@ -334,6 +332,21 @@ fn known_keys(visited: &HashSet<String>, parent: &[String]) -> Vec<String> {
         .collect();
     keys.sort();
     keys
+}
+
+/// What to say of an unknown `key` under `parent`: a section given a value is named as one
+/// (`--set setup=5`), else the near misses and the keys there.
+fn hint(visited: &HashSet<String>, parent: &[String], key: &str) -> String {
+    let mut inside = parent.to_vec();
+    inside.push(key.to_string());
+    if let Some(first) = known_keys(visited, &inside).first() {
+        return format!(
+            " ('{}' is a section of keys, not a value: set one of them, such as '{}.{first}')",
+            inside.join("."),
+            inside.join(".")
+        );
+    }
+    known_hint(key, &known_keys(visited, parent))
 }
 
 fn known_hint(key: &str, known: &[String]) -> String {

@@ -119,6 +119,18 @@ fn an_unknown_key_names_the_key_the_line_and_a_near_miss() {
 }
 
 #[test]
+fn a_value_given_to_a_section_says_it_is_a_section() {
+    // `--set setup=5` used to answer "did you mean 'setup'?".
+    let e = load_err("scene = \"sod\"\n", &["setup=5"]);
+    assert!(
+        e.starts_with(
+            "--set setup=5: unknown key 'setup' ('setup' is a section of keys, not a value: set one of them, such as 'setup."
+        ),
+        "{e}"
+    );
+}
+
+#[test]
 fn a_wrong_type_names_the_key_the_value_and_the_line() {
     let text = "scene = \"sod\"\n[shock]\nswitch = true\nalpha_max = \"high\"\n";
     let e = load_err(text, &[]);
