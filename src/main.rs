@@ -25,9 +25,9 @@ enum Command {
     /// Run a scene: a built-in name or a TOML scene file. Writes frames, movies, HDF5
     /// snapshots, NAME.ev and summary.json under out/NAME.
     Run {
-        /// Built-in scene (see `phasma scenes`) or scene file.
-        #[arg(default_value = "planet-disc")]
-        scene: String,
+        /// Built-in scene (see `phasma scenes`) or scene file [default: planet-disc; none with
+        /// --restart, which continues the snapshot's own].
+        scene: Option<String>,
         /// Override any key of the scene file, e.g. --set time.t_end=0.1 --set setup.dimension=3.
         #[arg(long = "set", value_name = "KEY=VALUE")]
         sets: Vec<String>,
@@ -212,7 +212,7 @@ fn main() -> ExitCode {
     commands::init_logging(cli.quiet);
     // `phasma` alone runs the default scene (the README's first command).
     let command = cli.command.unwrap_or(Command::Run {
-        scene: "planet-disc".into(),
+        scene: None,
         sets: Vec::new(),
         out: None,
         restart: None,
@@ -232,7 +232,11 @@ fn main() -> ExitCode {
             rerun_connect,
             backend,
         } => commands::run(RunRequest {
-            scene,
+            scene: match (scene, &restart) {
+                (Some(s), _) => s,
+                (None, None) => "planet-disc".into(),
+                (None, Some(_)) => String::new(),
+            },
             sets,
             out,
             restart,

@@ -790,6 +790,33 @@ impl<'a> Visitor<'a> {
     pub fn list<T: Options + Default>(&mut self, name: &str, doc: &str, items: &mut Vec<T>) {
         let dotted = self.dotted(name);
         let mut from_file: Option<usize> = None;
+        let mut full = self.path.clone();
+        full.push(name.to_string());
+        if let Mode::Read {
+            source,
+            visited,
+            used_overrides,
+        } = &mut self.mode
+            && let Some(i) = source.overrides.iter().rposition(|o| o.path == full)
+        {
+            // `--set NAME=[]`: none. A list of tables cannot be given on the command line.
+            visited.insert(dotted.clone());
+            for (k, o) in source.overrides.iter().enumerate() {
+                if o.path == full {
+                    used_overrides[k] = true;
+                }
+            }
+            let o = &source.overrides[i];
+            match o.value.as_array() {
+                Some(a) if a.is_empty() => items.clear(),
+                _ => self.errors.push(format!(
+                    "{}: {dotted} can only be set to [] (none) on the command line; give \
+                     [[{dotted}]] tables in a file",
+                    o.typed
+                )),
+            }
+            return;
+        }
         if let Mode::Read {
             source, visited, ..
         } = &mut self.mode
@@ -807,9 +834,11 @@ impl<'a> Visitor<'a> {
             }
             match item {
                 Item::ArrayOfTables(a) => from_file = Some(a.len()),
+                // `NAME = []`: none at all (leaving the tables out keeps the defaults).
+                Item::Value(Value::Array(a)) if a.is_empty() => from_file = Some(0),
                 Item::None => {}
                 other => self.errors.push(format!(
-                    "{}{}: {dotted} must be a list of [[{dotted}]] tables",
+                    "{}{}: {dotted} must be a list of [[{dotted}]] tables (or {dotted} = [] for none)",
                     source.name,
                     other.span().map_or(String::new(), |s| format!(
                         " line {}",
@@ -841,6 +870,17 @@ impl<'a> Visitor<'a> {
             item.visit(self);
             self.path.pop();
             self.path.pop();
+        }
+    }
+
+    /// Writing: `NAME = []` for an empty list of tables, which must stand among the top-level
+    /// keys (a key after a `[section]` belongs to it), so callers write it there; an empty list
+    /// left out would read back as the defaults. Reading: nothing (`list` reads it).
+    pub fn empty_list(&mut self, name: &str, is_empty: bool) {
+        if let Mode::Write { out, .. } = &mut self.mode
+            && is_empty
+        {
+            let _ = writeln!(out, "{name} = []");
         }
     }
 

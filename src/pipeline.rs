@@ -165,11 +165,22 @@ pub fn run(req: &RunRequest, stop: &AtomicBool) -> Result<RunSummary, String> {
 pub fn plan(req: &RunRequest) -> Result<Plan, String> {
     let (mut config, restart_header) = match &req.restart {
         Some(path) => {
+            check_restart_request(req, path)?;
             let header = snapshot::read_header(path)?;
             let label = format!("{} (its stored scene file)", path.display());
             let config =
                 SceneFile::from_text(&label, &header.scene_toml, &header.run_name, &req.sets)
                     .map_err(|e| e.to_string())?;
+            let t_end = config.scene.t_end();
+            if header.time >= t_end {
+                return Err(format!(
+                    "{}: the snapshot is at t = {}, at or past time.t_end = {}: there is nothing \
+                     to run (to go further, --set time.t_end=LATER)",
+                    path.display(),
+                    show(header.time),
+                    show(t_end)
+                ));
+            }
             (config, Some((path.clone(), header)))
         }
         None => (
@@ -440,6 +451,39 @@ fn check_planned_files(config: &SceneFile) -> Result<(), String> {
             show(t_end),
             config.renders.len(),
             out.max_files
+        ));
+    }
+    Ok(())
+}
+
+/// A restart continues the snapshot's own scene from its particles: a scene named beside it, or
+/// `--set setup.…` (the initial conditions, already built), would be ignored, so they are refused.
+fn check_restart_request(req: &RunRequest, path: &Path) -> Result<(), String> {
+    if !req.scene.is_empty() {
+        return Err(format!(
+            "--restart {} continues the snapshot's own scene: leave out the scene '{}' (or run \
+             it afresh without --restart)",
+            path.display(),
+            req.scene
+        ));
+    }
+    if path.is_file() && !snapshot::is_hdf5(path) {
+        return Err(format!(
+            "--restart {}: not a Phasma snapshot (not an HDF5 file): a restart continues from a \
+             snapshot written by phasma run (PHANTOM dumps can be drawn with phasma render, not \
+             continued)",
+            path.display()
+        ));
+    }
+    if let Some(set) = req
+        .sets
+        .iter()
+        .find(|s| s.trim_start().starts_with("setup."))
+    {
+        return Err(format!(
+            "--set {set}: the set-up cannot change on a restart (the snapshot {} holds the \
+             particles); start a new run to change it",
+            path.display()
         ));
     }
     Ok(())

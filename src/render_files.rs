@@ -77,14 +77,7 @@ pub fn specs(req: &RenderRequest) -> Result<Vec<RenderSpec>, String> {
     }
 }
 
-/// True when `path` looks like an HDF5 file (its signature), rather than a PHANTOM dump.
-pub fn is_hdf5(path: &Path) -> bool {
-    use std::io::Read;
-    let mut sig = [0u8; 8];
-    std::fs::File::open(path)
-        .and_then(|mut f| f.read_exact(&mut sig))
-        .is_ok_and(|()| sig == *b"\x89HDF\r\n\x1a\n")
-}
+pub use crate::output::snapshot::is_hdf5;
 
 /// The particles of a PHANTOM dump of the chosen types, as render data (in the dump's units,
 /// column densities converted to g cm⁻²).
@@ -95,8 +88,26 @@ pub fn from_phantom(dump: &Dump, types: &[i64]) -> Result<FrameData, String> {
         .filter(|&i| types.contains(&itype[i]))
         .collect();
     let h_all = dump.array("h").map_err(e)?;
+    // A non-finite h is damage, not PHANTOM's mark of an accreted or dead particle (h ≤ 0).
+    if let Some(&i) = keep.iter().find(|&&i| !h_all[i].is_finite()) {
+        return Err(format!(
+            "{}: particle {} (counting from 1, type {}) has h = {}: the dump is damaged",
+            dump.path.display(),
+            i + 1,
+            phantom::type_name(itype[i]),
+            h_all[i]
+        ));
+    }
     // Accreted or dead particles have h ≤ 0: they are not drawn.
+    let chosen = keep.len();
     let keep: Vec<usize> = keep.into_iter().filter(|&i| h_all[i] > 0.0).collect();
+    if keep.len() < chosen {
+        tracing::info!(
+            "{}: {} particles with h ≤ 0 (accreted or dead) are not drawn",
+            dump.path.display(),
+            chosen - keep.len()
+        );
+    }
     let pick = |v: &[f64]| -> Vec<f64> { keep.iter().map(|&i| v[i]).collect() };
     let x = pick(&dump.array("x").map_err(e)?);
     let y = pick(&dump.array("y").map_err(e)?);
@@ -208,6 +219,16 @@ fn kernel_for_hfact(hfact: f64) -> Kernel {
 pub fn from_snapshot(path: &Path) -> Result<FrameData, String> {
     use crate::boundary::Domain;
     use crate::output::render_spec::{ArrayQuantity, QUANTITIES};
+    let ours = hdf5_metno::File::open(path)
+        .map(|f| f.link_exists("Phasma"))
+        .map_err(|e| format!("{}: cannot open as HDF5: {e}", path.display()))?;
+    if !ours {
+        return Err(format!(
+            "{}: an HDF5 file without a /Phasma group, so not a Phasma snapshot: phasma render \
+             reads Phasma snapshots and PHANTOM dumps (other codes' HDF5 snapshots are not read yet)",
+            path.display()
+        ));
+    }
     let header = snapshot::read_header(path)?;
     let kernel: Kernel = header
         .kernel

@@ -267,6 +267,8 @@ impl Options for SceneFile {
             4096,
             "solver threads (0: all cores; --threads overrides)",
         );
+        // No renders at all: said here, among the top-level keys (see `Visitor::empty_list`).
+        v.empty_list("render", self.renders.is_empty());
         let scene = self.scene.as_mut();
         v.section(
             "setup",
@@ -336,7 +338,8 @@ impl Options for SceneFile {
         v.list(
             "render",
             "Renders made during the run, one [[render]] table each (frames NAME_00042.png).\n\
-             Remove them all for a run without pictures.",
+             `render = []` (or --set render=[]) for a run without pictures; with no [[render]]\n\
+             tables at all the scene's default renders are made.",
             &mut self.renders,
         );
         if v.is_reading() {

@@ -63,7 +63,8 @@ type MapResult<'py> = PyResult<(Bound<'py, PyArray2<f64>>, Extent)>;
 ///
 /// Column density Σ m F(|R − R_b|/h_b)/h_b² of 3D particles (z given), or the surface density
 /// Σ m W₂ of 2D ones (z=None), on a pixel grid. Each particle puts exactly its mass into the
-/// image. Returns (image, extent): rows from the bottom (imshow with origin="lower").
+/// image. Returns a phasma.Map: the image, rows from the bottom (imshow with origin="lower"),
+/// with the extent drawn (the compiled function gives the pair (image, extent)).
 #[pyfunction]
 #[pyo3(signature = (x, y, z, m, h, *, extent=None, pixels=None, kernel="cubic".to_string(), exact=false, plane="xy".to_string(), rotation=None, threads=None, backend="cpu".to_string()))]
 #[allow(clippy::too_many_arguments)]
@@ -233,25 +234,6 @@ fn read<'py>(
     files::read(py, &path, &types.unwrap_or_default())
 }
 
-/// run(scene=None, *, set=None, out=None, restart=None, threads=None, backend=None)
-///
-/// Runs a scene (a built-in name or a scene file) as `phasma run` does, writing its outputs to
-/// out (default out/NAME), and returns summary.json's text. set: overrides as {"time.t_end":
-/// 0.1, ...}. Ctrl-C stops the run after a final snapshot and raises KeyboardInterrupt.
-#[pyfunction]
-#[pyo3(signature = (scene=None, *, set=None, out=None, restart=None, threads=None, backend=None))]
-fn run(
-    py: Python<'_>,
-    scene: Option<String>,
-    set: Option<&Bound<'_, PyDict>>,
-    out: Option<PathBuf>,
-    restart: Option<PathBuf>,
-    threads: Option<usize>,
-    backend: Option<String>,
-) -> PyResult<String> {
-    runs::run(py, scene, set, out, restart, threads, backend)
-}
-
 /// Whether a map call reads this array in place (contiguous float64) rather than converting it.
 #[pyfunction]
 fn reads_in_place(a: &Bound<'_, PyAny>) -> PyResult<bool> {
@@ -271,7 +253,7 @@ fn _phasma(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(slice, m)?)?;
     m.add_function(wrap_pyfunction!(figure, m)?)?;
     m.add_function(wrap_pyfunction!(read, m)?)?;
-    m.add_function(wrap_pyfunction!(run, m)?)?;
+    m.add_function(wrap_pyfunction!(runs::run, m)?)?;
     m.add_function(wrap_pyfunction!(reads_in_place, m)?)?;
     m.add_function(wrap_pyfunction!(scenes, m)?)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;

@@ -76,7 +76,13 @@ enum Failure {
     Run(String),
 }
 
-/// Runs a scene; returns summary.json's text.
+/// run(scene=None, *, set=None, out=None, restart=None, threads=None, backend=None)
+///
+/// Runs a scene (a built-in name or a scene file) as `phasma run` does, writing its outputs to
+/// out (default out/NAME), and returns summary.json's text. set: overrides as {"time.t_end":
+/// 0.1, ...}. Ctrl-C stops the run after a final snapshot and raises KeyboardInterrupt.
+#[pyfunction]
+#[pyo3(signature = (scene=None, *, set=None, out=None, restart=None, threads=None, backend=None))]
 pub fn run(
     py: Python<'_>,
     scene: Option<String>,

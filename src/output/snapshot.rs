@@ -79,6 +79,15 @@ impl<V: Vector> SnapshotData<V> {
     }
 }
 
+/// True when `path` starts with HDF5's signature (a snapshot, rather than a PHANTOM dump).
+pub fn is_hdf5(path: &Path) -> bool {
+    use std::io::Read;
+    let mut sig = [0u8; 8];
+    std::fs::File::open(path)
+        .and_then(|mut f| f.read_exact(&mut sig))
+        .is_ok_and(|()| sig == *b"\x89HDF\r\n\x1a\n")
+}
+
 fn h5err(path: &Path, what: &str) -> impl Fn(hdf5::Error) -> String + use<> {
     let p = path.display().to_string();
     let what = what.to_string();

@@ -344,3 +344,32 @@ fn thousands_of_damaged_dumps_give_errors_never_panics() {
         }
     }
 }
+
+#[test]
+fn a_nan_h_in_a_dump_is_damage_named_not_a_particle_dropped() {
+    let mut bytes = std::fs::read(dump_path("sod_nx32_00020")).unwrap();
+    // raw_sod_nx32_00020.txt: the 'itype' tag record at byte 2176 and 'h' at 1350304; each tag
+    // record is 24 bytes, then the values' opening marker (4 bytes).
+    let (itype_at, h_at) = (2176 + 28, 1350304 + 28);
+    let k = (0..20736).find(|&k| bytes[itype_at + k] == 1).unwrap() + 5;
+    assert_eq!(bytes[itype_at + k], 1, "particle {k} is gas");
+    let before = Dump::parse(Path::new("sod"), &bytes).unwrap();
+    let h = f32::from_le_bytes(bytes[h_at + 4 * k..h_at + 4 * k + 4].try_into().unwrap());
+    assert_eq!(
+        f64::from(h),
+        before.array("h").unwrap()[k],
+        "the offset is h's"
+    );
+    bytes[h_at + 4 * k..h_at + 4 * k + 4].copy_from_slice(&f32::NAN.to_le_bytes());
+    let dump = Dump::parse(Path::new("sod_nan_h"), &bytes).unwrap();
+    let e = phasma::render_files::from_phantom(&dump, &[1])
+        .map(|_| ())
+        .unwrap_err();
+    assert_eq!(
+        e,
+        format!(
+            "sod_nan_h: particle {} (counting from 1, type gas) has h = NaN: the dump is damaged",
+            k + 1
+        )
+    );
+}

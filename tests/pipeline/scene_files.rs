@@ -119,6 +119,23 @@ fn an_unknown_key_names_the_key_the_line_and_a_near_miss() {
 }
 
 #[test]
+fn an_empty_render_list_means_no_renders() {
+    // The scene file's own comment says how: `render = []`, in the file or with --set.
+    let f = load_text("scene = \"sod\"\nrender = []\n", &[]).unwrap();
+    assert!(f.renders.is_empty());
+    let mut f = load_text("scene = \"sod\"\n", &["render=[]"]).unwrap();
+    assert!(f.renders.is_empty());
+    // The written file (beside the outputs, and in snapshots for restarts) keeps it so.
+    let again = load_text(&f.to_toml(), &[]).unwrap();
+    assert!(again.renders.is_empty(), "{}", f.to_toml());
+    // Without any [[render]] tables, the scene's defaults.
+    let f = load_text("scene = \"sod\"\n", &[]).unwrap();
+    assert!(!f.renders.is_empty());
+    let e = load_err("scene = \"sod\"\nrender = 3\n", &[]);
+    assert!(e.contains("render = [] for none"), "{e}");
+}
+
+#[test]
 fn a_value_given_to_a_section_says_it_is_a_section() {
     // `--set setup=5` used to answer "did you mean 'setup'?".
     let e = load_err("scene = \"sod\"\n", &["setup=5"]);

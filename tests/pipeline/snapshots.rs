@@ -472,3 +472,81 @@ fn a_snapshot_with_a_nan_h_or_a_negative_mass_is_refused_naming_the_particle() {
         assert!(e.contains(says), "{e}");
     }
 }
+
+/// A restart request that would silently ignore part of itself is refused before anything is
+/// written: a scene named beside the snapshot, `--set setup.…` (the particles exist already), a
+/// snapshot already at or past t_end (zero steps, and "finished").
+#[test]
+fn restarts_that_would_ignore_the_request_are_refused() {
+    let dir = fresh_dir("restart-refusals");
+    let summary = run("sod", SMALL_SOD, &dir);
+    let last = summary.last_snapshot.clone().expect("a final snapshot");
+    let stop = AtomicBool::new(false);
+    let attempt = |scene: &str, sets: &[&str]| {
+        let out = dir.join("again");
+        let e = phasma::pipeline::run(
+            &RunRequest {
+                scene: scene.into(),
+                sets: sets.iter().map(|s| s.to_string()).collect(),
+                restart: Some(last.clone()),
+                out: Some(out.clone()),
+                threads: Some(1),
+                ..RunRequest::default()
+            },
+            &stop,
+        )
+        .map(|_| ())
+        .unwrap_err();
+        assert!(
+            !out.exists(),
+            "{e}: the refused restart wrote {}",
+            out.display()
+        );
+        e
+    };
+    let e = attempt("sedov", &[]);
+    assert!(e.contains("leave out the scene 'sedov'"), "{e}");
+    let e = attempt("", &["setup.nx_left=64"]);
+    assert!(
+        e.contains("--set setup.nx_left=64: the set-up cannot change on a restart"),
+        "{e}"
+    );
+    let e = attempt("", &[]);
+    assert!(
+        e.contains("at or past time.t_end") && e.contains("--set time.t_end="),
+        "{e}"
+    );
+    // A PHANTOM dump is drawn, not continued (it used to say "file signature not found").
+    let dump =
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/phantom-dumps/sod_nx32_00020");
+    let e = phasma::pipeline::run(
+        &RunRequest {
+            restart: Some(dump.clone()),
+            out: Some(dir.join("from-dump")),
+            ..RunRequest::default()
+        },
+        &stop,
+    )
+    .map(|_| ())
+    .unwrap_err();
+    assert!(
+        e.contains("not a Phasma snapshot (not an HDF5 file)"),
+        "{e}"
+    );
+    // Raising t_end is the way on: it runs.
+    let t_end = summary.json["time"].as_f64().unwrap() * 2.0;
+    let out = dir.join("further");
+    let again = phasma::pipeline::run(
+        &RunRequest {
+            sets: vec![format!("time.t_end={t_end}")],
+            restart: Some(last.clone()),
+            out: Some(out),
+            threads: Some(1),
+            ..RunRequest::default()
+        },
+        &stop,
+    )
+    .unwrap();
+    assert!(again.json["steps"].as_u64().unwrap() > 0);
+    assert!((again.json["time"].as_f64().unwrap() - t_end).abs() < 1e-12 * t_end);
+}
