@@ -88,15 +88,23 @@ pub fn from_phantom(dump: &Dump, types: &[i64]) -> Result<FrameData, String> {
         .filter(|&i| types.contains(&itype[i]))
         .collect();
     let h_all = dump.array("h").map_err(e)?;
-    // A non-finite h is damage, not PHANTOM's mark of an accreted or dead particle (h ≤ 0).
-    if let Some(&i) = keep.iter().find(|&&i| !h_all[i].is_finite()) {
-        return Err(format!(
-            "{}: particle {} (counting from 1, type {}) has h = {}: the dump is damaged",
-            dump.path.display(),
-            i + 1,
-            phantom::type_name(itype[i]),
-            h_all[i]
-        ));
+    let (x_all, y_all, z_all) = (
+        dump.array("x").map_err(e)?,
+        dump.array("y").map_err(e)?,
+        dump.array("z").map_err(e)?,
+    );
+    // A non-finite value is damage (h ≤ 0 is PHANTOM's mark of an accreted or dead particle),
+    // named by the particle's place in the file, not in the selection.
+    for (name, a) in [("h", &h_all), ("x", &x_all), ("y", &y_all), ("z", &z_all)] {
+        if let Some(&i) = keep.iter().find(|&&i| !a[i].is_finite()) {
+            return Err(format!(
+                "{}: particle {} (counting from 1, type {}) has {name} = {}: the dump is damaged",
+                dump.path.display(),
+                i + 1,
+                phantom::type_name(itype[i]),
+                a[i]
+            ));
+        }
     }
     // Accreted or dead particles have h ≤ 0: they are not drawn.
     let chosen = keep.len();
@@ -109,9 +117,7 @@ pub fn from_phantom(dump: &Dump, types: &[i64]) -> Result<FrameData, String> {
         );
     }
     let pick = |v: &[f64]| -> Vec<f64> { keep.iter().map(|&i| v[i]).collect() };
-    let x = pick(&dump.array("x").map_err(e)?);
-    let y = pick(&dump.array("y").map_err(e)?);
-    let z = pick(&dump.array("z").map_err(e)?);
+    let (x, y, z) = (pick(&x_all), pick(&y_all), pick(&z_all));
     let m = pick(&dump.masses().map_err(e)?);
     let rho = pick(&dump.densities().map_err(e)?);
     let h = pick(&h_all);

@@ -468,12 +468,20 @@ impl Dump {
             let count = r.record_of(&what, 1, 4)?;
             let n = r.int_in(count, 0);
             let remaining = bytes.len() - r.pos;
-            if n < 0 || (n as usize).saturating_mul(TAG_LEN) > remaining {
+            if n < 0 {
+                return Err(r.fail(
+                    at,
+                    format!("absurd count {n} of {} header values", t.name(default_real)),
+                ));
+            }
+            if (n as usize).saturating_mul(TAG_LEN) > remaining {
                 return Err(r.fail(
                     at,
                     format!(
-                        "absurd count {n} of {} header values ({remaining} bytes remain)",
-                        t.name(default_real)
+                        "{n} header values of {} need {} bytes of tags alone but only {remaining} \
+                         remain: the file is truncated (or the count is wrong)",
+                        t.name(default_real),
+                        (n as usize).saturating_mul(TAG_LEN)
                     ),
                 ));
             }

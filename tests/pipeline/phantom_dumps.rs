@@ -182,6 +182,14 @@ fn a_truncated_dump_names_the_offset_and_what_was_expected() {
         e,
         "sod_truncated: byte 1516256: array 'divv' of block 1: 20736 values of real*4 need 82944 bytes but only 81952 remain: the file is truncated"
     );
+    // Cut after the header's first count (22 int values at byte 140): a truncation, said so
+    // (it used to be "absurd count 22").
+    let e = Dump::parse(path, &bytes[..200]).unwrap_err().to_string();
+    assert!(
+        e.starts_with("sod_truncated: byte 140: 22 header values of int need 352 bytes")
+            && e.contains("the file is truncated"),
+        "{e}"
+    );
     // Cut inside the header.
     let e = Dump::parse(path, &bytes[..150]).unwrap_err().to_string();
     assert!(
@@ -369,6 +377,32 @@ fn a_nan_h_in_a_dump_is_damage_named_not_a_particle_dropped() {
         e,
         format!(
             "sod_nan_h: particle {} (counting from 1, type gas) has h = NaN: the dump is damaged",
+            k + 1
+        )
+    );
+}
+
+#[test]
+fn a_nan_position_names_the_particle_by_its_place_in_the_file() {
+    let mut bytes = std::fs::read(dump_path("sod_nx32_00020")).unwrap();
+    // raw_sod_nx32_00020.txt: 'itype' at byte 2176, 'y' (real*8) at 354784.
+    let (itype_at, y_at) = (2176 + 28, 354784 + 28);
+    // The seventh gas particle: its index among the gas (6) is not its place in the file.
+    let k = (0..20736)
+        .filter(|&k| bytes[itype_at + k] == 1)
+        .nth(6)
+        .unwrap();
+    assert!(k > 6, "boundary particles come first in this dump");
+    bytes[y_at + 8 * k..y_at + 8 * k + 8].copy_from_slice(&f64::NAN.to_le_bytes());
+    let dump = Dump::parse(Path::new("sod_nan_y"), &bytes).unwrap();
+    assert!(dump.array("y").unwrap()[k].is_nan(), "the offset is y's");
+    let e = phasma::render_files::from_phantom(&dump, &[1])
+        .map(|_| ())
+        .unwrap_err();
+    assert_eq!(
+        e,
+        format!(
+            "sod_nan_y: particle {} (counting from 1, type gas) has y = NaN: the dump is damaged",
             k + 1
         )
     );
