@@ -1053,6 +1053,8 @@ pub fn install_interrupt_handler() -> Result<&'static AtomicBool, String> {
         let mut presses = PRESSES.lock().unwrap_or_else(|e| e.into_inner());
         *presses += 1;
         if *presses > 1 {
+            // At once, but without the hidden temporary files of the writes in progress.
+            phasma_render::output::remove_in_flight();
             std::process::exit(130);
         }
         let _ = STOPPED_BY.compare_exchange(0, 2, Ordering::SeqCst, Ordering::SeqCst);

@@ -7,6 +7,41 @@ use image::RgbImage;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
+/// Temporary files being written right now, so that a process that must exit at once (a second
+/// Ctrl-C) can remove them first instead of leaving hidden files behind.
+static IN_FLIGHT: std::sync::Mutex<Vec<PathBuf>> = std::sync::Mutex::new(Vec::new());
+
+/// A temporary file registered as in flight for as long as the guard lives (create it before
+/// the file, drop it after the rename or the removal).
+pub struct InFlight(PathBuf);
+
+impl InFlight {
+    pub fn new(path: &Path) -> InFlight {
+        IN_FLIGHT
+            .lock()
+            .unwrap_or_else(|e| e.into_inner())
+            .push(path.to_path_buf());
+        InFlight(path.to_path_buf())
+    }
+}
+
+impl Drop for InFlight {
+    fn drop(&mut self) {
+        let mut list = IN_FLIGHT.lock().unwrap_or_else(|e| e.into_inner());
+        if let Some(k) = list.iter().position(|p| *p == self.0) {
+            list.swap_remove(k);
+        }
+    }
+}
+
+/// Removes every temporary file still being written (for an immediate exit); returns how many.
+pub fn remove_in_flight() -> usize {
+    let list = std::mem::take(&mut *IN_FLIGHT.lock().unwrap_or_else(|e| e.into_inner()));
+    list.iter()
+        .filter(|p| std::fs::remove_file(p).is_ok())
+        .count()
+}
+
 /// Write `bytes` to `path` through a temporary sibling and a rename.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
     let io = |source| RenderError::Io {
@@ -24,6 +59,7 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
     tmp_name.push(name);
     tmp_name.push(format!(".tmp{}", std::process::id()));
     let tmp: PathBuf = dir.join(tmp_name);
+    let _in_flight = InFlight::new(&tmp);
     let result = (|| {
         let mut f = std::fs::File::create(&tmp)?;
         f.write_all(bytes)?;
@@ -134,4 +170,27 @@ pub fn read_npy(path: impl AsRef<Path>) -> Result<((usize, usize), Vec<f64>)> {
         return Err(bad("data length does not match the shape"));
     }
     Ok(((dims[0], dims[1]), data))
+}
+
+#[cfg(test)]
+mod in_flight_tests {
+    use super::*;
+
+    #[test]
+    fn files_in_flight_are_removed_for_an_immediate_exit_and_forgotten_when_done() {
+        let dir = std::env::temp_dir().join(format!("phasma-in-flight-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let (busy, done) = (dir.join(".busy.tmp"), dir.join(".done.tmp"));
+        std::fs::write(&busy, b"half").unwrap();
+        std::fs::write(&done, b"whole").unwrap();
+        let _busy = InFlight::new(&busy);
+        drop(InFlight::new(&done));
+        // Only the write still in progress goes.
+        assert_eq!(remove_in_flight(), 1);
+        assert!(!busy.exists() && done.exists());
+        // And a finished atomic write leaves nothing registered.
+        write_atomic(&dir.join("out.txt"), b"x").unwrap();
+        assert_eq!(remove_in_flight(), 0);
+        let _ = std::fs::remove_dir_all(&dir);
+    }
 }

@@ -78,8 +78,10 @@ pub fn make(
 fn mp4(dir: &Path, prefix: &str, frames: &[PathBuf], fps: usize) -> Result<Movie, String> {
     let out = dir.join(format!("{prefix}.mp4"));
     let tmp = dir.join(format!(".{prefix}.tmp.mp4"));
+    let _in_flight = phasma_render::output::InFlight::new(&tmp);
     // A list file, so gaps in the numbering (a restart) do not matter.
     let list = dir.join(format!(".{prefix}.frames.txt"));
+    let _list_in_flight = phasma_render::output::InFlight::new(&list);
     let body: String = frames
         .iter()
         .map(|f| {
@@ -148,6 +150,7 @@ fn mp4(dir: &Path, prefix: &str, frames: &[PathBuf], fps: usize) -> Result<Movie
 pub fn apng(dir: &Path, prefix: &str, frames: &[PathBuf], fps: usize) -> Result<Movie, String> {
     let out = dir.join(format!("{prefix}.apng"));
     let tmp = dir.join(format!(".{prefix}.apng.tmp"));
+    let _in_flight = phasma_render::output::InFlight::new(&tmp);
     let read = |p: &Path| -> Result<image::RgbImage, String> {
         Ok(image::open(p)
             .map_err(|e| format!("cannot read frame {}: {e}", p.display()))?

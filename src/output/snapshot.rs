@@ -124,6 +124,7 @@ fn text(s: &str) -> Result<VarLenUnicode, String> {
 /// Writes `data` to `path` atomically (a temporary file in the same folder, then a rename).
 pub fn write<V: Vector>(path: &Path, data: &SnapshotData<V>) -> Result<(), String> {
     let tmp = temporary_name(path);
+    let _in_flight = phasma_render::output::InFlight::new(&tmp);
     let result = write_file(&tmp, data);
     match result {
         Ok(()) => std::fs::rename(&tmp, path)

@@ -101,3 +101,69 @@ fn a_file_past_the_size_limit_is_an_error_naming_it() {
         .collect();
     assert!(left.is_empty(), "temporary files left: {left:?}");
 }
+
+/// A second Ctrl-C exits at once; the files being written then are removed rather than left as
+/// hidden temporary files. The second comes while the movies are made after the first (the
+/// case that used to leave `.NAME.tmp.mp4` behind).
+#[test]
+fn a_second_ctrl_c_leaves_no_temporary_files() {
+    let dir = fresh_dir("sigint-twice");
+    let mut child = Command::new(env!("CARGO_BIN_EXE_phasma"))
+        .args([
+            "--quiet",
+            "run",
+            "sedov",
+            "--set",
+            "setup.nx=16",
+            "--set",
+            "time.t_end=1",
+            "--set",
+            "output.render_every=0.0002",
+            "--set",
+            "output.dump_every=0.002",
+            "--threads",
+            "1",
+            "-o",
+        ])
+        .arg(&dir)
+        .spawn()
+        .expect("start phasma");
+    let hidden = || -> Vec<String> {
+        std::fs::read_dir(&dir)
+            .unwrap()
+            .filter_map(|e| e.ok())
+            .map(|e| e.file_name().to_string_lossy().into_owned())
+            .filter(|n| n.starts_with('.'))
+            .collect()
+    };
+    let pid = child.id().to_string();
+    let interrupt = || {
+        let status = Command::new("kill").args(["-INT", &pid]).status().unwrap();
+        assert!(status.success());
+    };
+    let t0 = Instant::now();
+    while !dir.join("sedov_00002.h5").exists() {
+        assert!(
+            t0.elapsed() < Duration::from_secs(60) && child.try_wait().unwrap().is_none(),
+            "no third snapshot"
+        );
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    interrupt();
+    // The first movie's temporary file.
+    let t1 = Instant::now();
+    while !hidden()
+        .iter()
+        .any(|n| n.contains(".tmp.mp4") || n.contains(".apng.tmp"))
+    {
+        assert!(
+            t1.elapsed() < Duration::from_secs(60),
+            "no movie being made"
+        );
+        std::thread::sleep(Duration::from_millis(1));
+    }
+    interrupt();
+    let exit = child.wait().unwrap();
+    assert_eq!(exit.code(), Some(130));
+    assert!(hidden().is_empty(), "left behind: {:?}", hidden());
+}
