@@ -309,6 +309,22 @@ pub fn write(options: &mut dyn Options, heading: &str) -> String {
     }
 }
 
+/// The `--set` of the key at `full`, if any, marking every one of them used (the last wins; the
+/// earlier ones were read too).
+fn take_override<'a>(
+    source: &'a Source,
+    used: &mut [bool],
+    full: &[String],
+) -> Option<&'a Override> {
+    let last = source.overrides.iter().rposition(|o| o.path == full)?;
+    for (k, o) in source.overrides.iter().enumerate() {
+        if o.path == full {
+            used[k] = true;
+        }
+    }
+    Some(&source.overrides[last])
+}
+
 fn line_of(text: &str, byte: usize) -> usize {
     text.as_bytes()[..byte.min(text.len())]
         .iter()
@@ -490,14 +506,7 @@ impl<'a> Visitor<'a> {
         };
         let source: &'a Source = source;
         visited.insert(dotted);
-        if let Some(i) = source.overrides.iter().rposition(|o| o.path == full) {
-            // The last --set of a key wins; the earlier ones were read too.
-            for (k, o) in source.overrides.iter().enumerate() {
-                if o.path == full {
-                    used_overrides[k] = true;
-                }
-            }
-            let o = &source.overrides[i];
+        if let Some(o) = take_override(source, used_overrides, &full) {
             return Some(Found {
                 value: &o.value,
                 location: o.typed.clone(),
@@ -797,16 +806,10 @@ impl<'a> Visitor<'a> {
             visited,
             used_overrides,
         } = &mut self.mode
-            && let Some(i) = source.overrides.iter().rposition(|o| o.path == full)
+            && let Some(o) = take_override(source, used_overrides, &full)
         {
             // `--set NAME=[]`: none. A list of tables cannot be given on the command line.
             visited.insert(dotted.clone());
-            for (k, o) in source.overrides.iter().enumerate() {
-                if o.path == full {
-                    used_overrides[k] = true;
-                }
-            }
-            let o = &source.overrides[i];
             match o.value.as_array() {
                 Some(a) if a.is_empty() => items.clear(),
                 _ => self.errors.push(format!(

@@ -223,6 +223,11 @@ fn kernel_for_hfact(hfact: f64) -> Kernel {
 /// A Phasma HDF5 snapshot as render data, through the pipeline's own capture (the gas: fixed
 /// boundary particles are left out; periodic boxes get their images per view).
 pub fn from_snapshot(path: &Path) -> Result<FrameData, String> {
+    snapshot_frame(path).map(|(frame, _)| frame)
+}
+
+/// [`from_snapshot`] with the snapshot's header (read once for both).
+pub fn snapshot_frame(path: &Path) -> Result<(FrameData, snapshot::SnapshotHeader), String> {
     use crate::boundary::Domain;
     use crate::output::render_spec::{ArrayQuantity, QUANTITIES};
     let ours = hdf5_metno::File::open(path)
@@ -310,12 +315,13 @@ pub fn from_snapshot(path: &Path) -> Result<FrameData, String> {
             frame
         }};
     }
-    Ok(match header.dimension {
+    let frame = match header.dimension {
         1 => load!(crate::dim::V1),
         2 => load!(glam::DVec2),
         3 => load!(glam::DVec3),
         d => return Err(format!("{}: dimension {d}", path.display())),
-    })
+    };
+    Ok((frame, header))
 }
 
 /// Reads any supported file as render data.

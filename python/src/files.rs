@@ -128,11 +128,8 @@ pub fn read<'py>(py: Python<'py>, path: &Path, types: &[String]) -> PyResult<Bou
     let itypes = render_files::parse_types(types).map_err(PyValueError::new_err)?;
     let owned = path.to_path_buf();
     if render_files::is_hdf5(path) {
-        let frame = py
-            .detach(|| render_files::from_snapshot(&owned))
-            .map_err(PyOSError::new_err)?;
-        let header = py
-            .detach(|| phasma::output::snapshot::read_header(&owned))
+        let (frame, header) = py
+            .detach(|| render_files::snapshot_frame(&owned))
             .map_err(PyOSError::new_err)?;
         let d = frame_dict(py, frame)?;
         d.set_item("format", "phasma")?;

@@ -3,7 +3,7 @@
 
 use crate::arrays::{Column, check_finite, column, optional};
 use crate::errors::render_error;
-use glam::{DMat3, DQuat, DVec3};
+use glam::{DMat3, DQuat};
 use numpy::ndarray::Array2;
 use numpy::{IntoPyArray, PyArray2, PyArray3, PyReadonlyArray2, PyUntypedArrayMethods};
 use phasma_render::view::Plane;
@@ -33,9 +33,11 @@ fn pixels(obj: Option<&Bound<'_, PyAny>>) -> PyResult<(usize, usize)> {
         )));
     }
     let (w, h) = (w as usize, h as usize);
-    // The image, the deposit's two channels and the tiles' copies: about 40 bytes a pixel.
+    // The image, the deposit's two channels and the tiles' copies: about 40 bytes a pixel. Only
+    // large images read /proc/meminfo (small renders in a loop should not pay for it).
     let need = 40.0 * w as f64 * h as f64;
-    if let Some(free) = phasma::memory::available_bytes()
+    if need > 256e6
+        && let Some(free) = phasma::memory::available_bytes()
         && need > 0.5 * free
     {
         return Err(PyValueError::new_err(format!(
@@ -244,9 +246,10 @@ pub fn draw<'py>(
                         View::new([x0, x1], [y0, y1], w, h).with_rotation(rotation)
                     }
                     None => {
-                        let n = p.len().min(p.x.len()).min(p.y.len());
+                        // The render checks the lengths; frame what every array covers.
+                        let n = p.x.len().min(p.y.len());
                         let n = if p.dim == 3 { n.min(p.z.len()) } else { n };
-                        View::framing(rotation, (0..n).map(|b| position(&p, b)), w, h)
+                        View::framing(rotation, (0..n).map(|b| p.pos(b)), w, h)
                     }
                 }
                 .with_slice(slice_z);
@@ -275,10 +278,6 @@ pub fn draw<'py>(
     let image = Array2::from_shape_vec((grid.height, grid.width), grid.data)
         .map_err(|e| PyValueError::new_err(e.to_string()))?;
     Ok((image.into_pyarray(py), extent))
-}
-
-fn position(p: &Particles, b: usize) -> DVec3 {
-    DVec3::new(p.x[b], p.y[b], if p.dim == 3 { p.z[b] } else { 0.0 })
 }
 
 /// A publication figure (or the bare map) of a 2-D array as an (height, width, 3) uint8 array.

@@ -105,9 +105,10 @@ def test_the_gil_is_released_while_drawing():
         time.sleep(0.001)
     t.join()
     elapsed = time.perf_counter() - start
-    # Held, the GIL would keep this loop from running for the whole render.
+    # Held, the GIL would keep this loop (one tick a millisecond at most) from running for the
+    # whole render; released, it ticks at least 60 times a second of it (6% of its best).
     assert elapsed > 0.05, "the render was too quick to tell"
-    assert ticks > 0.3 * elapsed / 0.001 * 0.2
+    assert ticks > 60 * elapsed
 
 
 def test_threads_give_the_same_map():

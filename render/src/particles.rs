@@ -127,8 +127,9 @@ impl<'a> Particles<'a> {
         Ok(())
     }
 
+    /// Particle b's position (zeros for the axes the data lack).
     #[inline]
-    pub(crate) fn pos(&self, b: usize) -> glam::DVec3 {
+    pub fn pos(&self, b: usize) -> glam::DVec3 {
         glam::DVec3::new(
             self.x[b],
             if self.dim >= 2 { self.y[b] } else { 0.0 },
