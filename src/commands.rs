@@ -140,6 +140,8 @@ pub fn movie(frames: &std::path::Path, fps: usize, apng: bool) -> Result<(), Str
     if !(1..=120).contains(&fps) {
         return Err(format!("--fps {fps}: must be 1 to 120"));
     }
+    // Not while a run writes the frames (nor would its start take our temporary files).
+    let _lock = crate::output::folder::FolderLock::take(dir)?;
     let m = crate::output::movie::make(dir, &prefix, fps, !apng, usize::MAX)?;
     println!("{} ({} frames, {})", m.path.display(), m.frames, m.format);
     Ok(())

@@ -49,6 +49,53 @@ pub struct Column {
 }
 
 impl Diagnostics {
+    /// The names of [`Diagnostics::conserved`]'s values, in order (stored with them).
+    pub const CONSERVED: &'static str = "time step mass dust_mass kinetic thermal potential \
+         total_energy px py pz momentum_scale Lx Ly Lz angular_momentum_scale";
+
+    /// The sums conservation is judged by, with the time and step: what a snapshot keeps of its
+    /// run's start, so that a restarted run still measures its conservation from t = 0.
+    pub fn conserved(&self) -> [f64; 16] {
+        let (p, l) = (self.momentum, self.angular_momentum);
+        [
+            self.time,
+            self.step as f64,
+            self.mass,
+            self.dust_mass,
+            self.kinetic,
+            self.thermal,
+            self.potential,
+            self.total_energy,
+            p.x,
+            p.y,
+            p.z,
+            self.momentum_scale,
+            l.x,
+            l.y,
+            l.z,
+            self.angular_momentum_scale,
+        ]
+    }
+
+    /// The diagnostics [`Diagnostics::conserved`] gave (the rest zero).
+    pub fn from_conserved(v: &[f64; 16]) -> Diagnostics {
+        Diagnostics {
+            time: v[0],
+            step: v[1] as u64,
+            mass: v[2],
+            dust_mass: v[3],
+            kinetic: v[4],
+            thermal: v[5],
+            potential: v[6],
+            total_energy: v[7],
+            momentum: DVec3::new(v[8], v[9], v[10]),
+            momentum_scale: v[11],
+            angular_momentum: DVec3::new(v[12], v[13], v[14]),
+            angular_momentum_scale: v[15],
+            ..Diagnostics::default()
+        }
+    }
+
     /// Adds the particles' mass, energies and momenta. `potential(x, k)` is the potential per
     /// unit mass at `x` of the k-th field of point masses (None past the last): each is summed
     /// on its own, in order.

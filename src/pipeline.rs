@@ -12,6 +12,7 @@ use crate::dim::Vector;
 use crate::integrate::Simulation;
 use crate::options::show;
 use crate::output::energy::EnergyHistory;
+use crate::output::folder;
 use crate::output::frames::{self, FrameData};
 use crate::output::movie::{self, Movie};
 use crate::output::recording::Recording;
@@ -25,9 +26,9 @@ use glam::DVec3;
 use indicatif::{ProgressBar, ProgressStyle};
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, AtomicI32, Ordering};
 use std::sync::mpsc::{Receiver, SyncSender, sync_channel};
-use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
 /// What `phasma run` was asked for.
@@ -245,6 +246,17 @@ pub fn execute(req: &RunRequest, plan: Plan, stop: &AtomicBool) -> Result<RunSum
     });
     std::fs::create_dir_all(&out_dir)
         .map_err(|e| format!("cannot create the output folder {}: {e}", out_dir.display()))?;
+    // The folder is this run's until it ends; what killed processes and earlier runs left in it
+    // that would mix with this run's files goes first.
+    let _lock = folder::FolderLock::take(&out_dir)?;
+    folder::remove_temporaries(&out_dir)?;
+    let render_names: Vec<&str> = config.renders.iter().map(|r| r.name.as_str()).collect();
+    let (first_frame, last_kept_snapshot) = match &restart_header {
+        Some((_, h)) => (h.frame_index, Some(h.dump_index)),
+        None => (0, None),
+    };
+    folder::remove_later_frames(&out_dir, &render_names, first_frame)?;
+    folder::remove_later_snapshots(&out_dir, &config.name, last_kept_snapshot)?;
     let scene_toml = config.to_toml();
     // The complete scene file beside the outputs; never over the user's own file (a run of
     // DIR/NAME.toml with -o DIR), which then keeps its comments: NAME.run.toml instead.
@@ -311,6 +323,9 @@ pub fn execute(req: &RunRequest, plan: Plan, stop: &AtomicBool) -> Result<RunSum
             restart: restart_header
                 .as_ref()
                 .map(|(_, h)| (h.dump_index, h.frame_index)),
+            run_start: restart_header
+                .as_ref()
+                .and_then(|(_, h)| h.run_start.clone()),
         };
         let wall = Instant::now();
         let driven = with_simulation!(&mut sim, s => drive(s, &ctx));
@@ -414,6 +429,8 @@ struct Context<'a> {
     progress: bool,
     /// (index of the snapshot restarted from, frames written before it).
     restart: Option<(usize, usize)>,
+    /// The conserved sums at t = 0 the snapshot restarted from keeps.
+    run_start: Option<Diagnostics>,
 }
 
 /// Refuses more solver threads than four per core: past the cores they only slow a run (a 36-particle
@@ -591,8 +608,22 @@ fn drive<V: Vector>(sim: &mut Simulation<V>, ctx: &Context) -> Result<Driven, St
     sim.keep_history = false;
     sim.initialise();
     check_planned_steps(sim.time, t_end, sim.dt_next, cfg.max_steps)?;
-    let start = sim.diagnostics();
-    let mut ev = EvFile::open(&ev_path, restarted, &start)?;
+    let now = sim.diagnostics();
+    let mut ev = EvFile::open(&ev_path, restarted, &now)?;
+    // Conservation is measured from t = 0, which a restart's snapshot keeps (one written before
+    // it did is measured from the restart, and the summary says so).
+    let start = match (&ctx.run_start, restarted) {
+        (Some(s), true) => s.clone(),
+        (None, true) => {
+            tracing::warn!(
+                "the snapshot does not keep its run's start: conservation is measured from the \
+                 restart at t = {}",
+                show(now.time)
+            );
+            now.clone()
+        }
+        (_, false) => now.clone(),
+    };
     let mut series = ModuleSeries::new(ctx.out_dir, name, restarted.then_some(sim.time));
     if restarted {
         series.open(&sim.series())?;
@@ -603,14 +634,30 @@ fn drive<V: Vector>(sim: &mut Simulation<V>, ctx: &Context) -> Result<Driven, St
     // A snapshot written here and now (the final state, or a faulty one), not queued.
     let write_now = |sim: &Simulation<V>, k: usize, frames: usize| {
         let path = snapshot_path(k);
-        let data = SnapshotData::capture(sim, cfg.scene.name(), name, ctx.scene_toml, k, frames);
+        let data = SnapshotData::capture(
+            sim,
+            cfg.scene.name(),
+            name,
+            ctx.scene_toml,
+            k,
+            frames,
+            &start,
+        );
         let written = snapshot::write(&path, &data);
         (path, written)
     };
 
     let queue_snapshot = |sim: &Simulation<V>, k: usize, frames: usize, handoff: &mut Duration| {
         let t0 = Instant::now();
-        let data = SnapshotData::capture(sim, cfg.scene.name(), name, ctx.scene_toml, k, frames);
+        let data = SnapshotData::capture(
+            sim,
+            cfg.scene.name(),
+            name,
+            ctx.scene_toml,
+            k,
+            frames,
+            &start,
+        );
         let path = snapshot_path(k);
         ctx.output.send(Box::new(
             move |o: &mut OutputThread| match snapshot::write(&path, &data) {
@@ -690,7 +737,7 @@ fn drive<V: Vector>(sim: &mut Simulation<V>, ctx: &Context) -> Result<Driven, St
 
     let mut last_frame_time = f64::NAN;
     if !restarted {
-        ev.row(&start)?;
+        ev.row(&now)?;
         series.rows(&sim.series())?;
         // The frame first, so the snapshot counts it (a restart from it starts at frame 1).
         if out.render_every > 0.0 || out.render_every_steps > 0 {
@@ -702,7 +749,7 @@ fn drive<V: Vector>(sim: &mut Simulation<V>, ctx: &Context) -> Result<Driven, St
         dump_index += 1;
     }
     if let Some(rec) = ctx.recording {
-        rec.diagnostics(&start)?;
+        rec.diagnostics(&now)?;
     }
     let bar = progress_bar(ctx.progress, t_end, sim.time);
     let mut next_dump = next_multiple(sim.time, out.dump_every);
@@ -990,6 +1037,9 @@ fn summary_json(
         // The changes of what the equations keep, each over the scale its name gives; the rest
         // with the reason they are not kept and their values at the start and the end.
         "conservation": conservation,
+        // The time the changes are measured from: 0, or a restart's own where its snapshot did
+        // not keep its run's start.
+        "conservation_from_time": start.time,
         "not_conserved": not_conserved,
         // The energies themselves (code units): kinetic, thermal, potential (the external and sink
         // fields' and self-gravity's) and their sum with what accretion and mergers kept.
@@ -1048,31 +1098,29 @@ pub fn interrupted_exit_code() -> u8 {
 /// run reports which file.
 pub fn install_interrupt_handler() -> Result<&'static AtomicBool, String> {
     static STOP: AtomicBool = AtomicBool::new(false);
-    static PRESSES: Mutex<u32> = Mutex::new(0);
-    ctrlc::set_handler(|| {
-        let mut presses = PRESSES.lock().unwrap_or_else(|e| e.into_inner());
-        *presses += 1;
-        if *presses > 1 {
-            // At once, but without the hidden temporary files of the writes in progress.
+    // The first signal (either kind) asks for the stop; the next exits at once, but without the
+    // hidden temporary files of the writes in progress. Both handlers run on threads of their
+    // own (ctrlc's and ours), not inside the signal handler, so they may remove files.
+    fn on_signal(signal: i32) {
+        let _ = STOPPED_BY.compare_exchange(0, signal, Ordering::SeqCst, Ordering::SeqCst);
+        if STOP.swap(true, Ordering::SeqCst) {
             phasma_render::output::remove_in_flight();
-            std::process::exit(130);
+            std::process::exit(128 + signal);
         }
-        let _ = STOPPED_BY.compare_exchange(0, 2, Ordering::SeqCst, Ordering::SeqCst);
-        STOP.store(true, Ordering::SeqCst);
-    })
-    .map_err(|e| format!("cannot install the Ctrl-C handler: {e}"))?;
+    }
+    ctrlc::set_handler(|| on_signal(2))
+        .map_err(|e| format!("cannot install the Ctrl-C handler: {e}"))?;
     #[cfg(unix)]
     {
         use signal_hook::consts::{SIGTERM, SIGXFSZ};
-        // SAFETY: the handlers only touch atomics and call _exit, which are async-signal-safe.
-        unsafe {
-            signal_hook::low_level::register(SIGTERM, || {
-                if STOP.swap(true, Ordering::SeqCst) {
-                    signal_hook::low_level::exit(128 + SIGTERM);
-                }
-                let _ = STOPPED_BY.compare_exchange(0, SIGTERM, Ordering::SeqCst, Ordering::SeqCst);
-            })
+        let mut terms = signal_hook::iterator::Signals::new([SIGTERM])
             .map_err(|e| format!("cannot install the SIGTERM handler: {e}"))?;
+        std::thread::Builder::new()
+            .name("phasma-signals".into())
+            .spawn(move || terms.forever().for_each(on_signal))
+            .map_err(|e| format!("cannot start the signal thread: {e}"))?;
+        // SAFETY: the handler does nothing, which is async-signal-safe.
+        unsafe {
             signal_hook::low_level::register(SIGXFSZ, || {})
                 .map_err(|e| format!("cannot install the SIGXFSZ handler: {e}"))?;
         }

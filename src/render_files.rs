@@ -5,6 +5,7 @@
 use crate::dim::Vector;
 use crate::input::phantom::{self, Dump};
 use crate::options::{Options, Source, Visitor};
+use crate::output::folder;
 use crate::output::frames::{self, FrameData, Units};
 use crate::output::movie::{self, Movie};
 use crate::output::render_spec::{Quantity, RenderSpec};
@@ -373,6 +374,11 @@ pub fn run(req: &RenderRequest) -> Result<Rendered, String> {
     let types = parse_types(&req.types)?;
     std::fs::create_dir_all(&req.out)
         .map_err(|e| format!("cannot create {}: {e}", req.out.display()))?;
+    // The folder is ours while we draw (a run writing there would mix its frames with these).
+    let _lock = folder::FolderLock::take(&req.out)?;
+    folder::remove_temporaries(&req.out)?;
+    let names: Vec<&str> = specs.iter().map(|s| s.name.as_str()).collect();
+    folder::remove_later_frames(&req.out, &names, req.files.len())?;
     let results: Vec<Result<Vec<PathBuf>, String>> = req
         .files
         .par_iter()

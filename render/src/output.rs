@@ -42,6 +42,22 @@ pub fn remove_in_flight() -> usize {
         .count()
 }
 
+/// True for the names of the hidden temporary files Phasma writes before a rename: `.NAME.tmp`,
+/// `.NAME.tmpPID` (this module's), `.NAME.tmp.mp4` and `.NAME.frames.txt` (a movie's). A later
+/// run holding the folder removes those a killed process left.
+pub fn is_temporary(name: &str) -> bool {
+    let Some(rest) = name.strip_prefix('.').filter(|r| r.len() > 1) else {
+        return false;
+    };
+    let pid_suffix = rest
+        .rsplit_once(".tmp")
+        .is_some_and(|(_, pid)| !pid.is_empty() && pid.bytes().all(|b| b.is_ascii_digit()));
+    rest.ends_with(".tmp")
+        || rest.ends_with(".tmp.mp4")
+        || rest.ends_with(".frames.txt")
+        || pid_suffix
+}
+
 /// Write `bytes` to `path` through a temporary sibling and a rename.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
     let io = |source| RenderError::Io {

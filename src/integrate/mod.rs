@@ -439,6 +439,12 @@ impl<V: Vector> Simulation<V> {
             particles.divv_rate.is_some(),
             p.divv_rate.is_some(),
         )?;
+        need(
+            "the particles' kinds (PartType0/ParticleKind: which are boundary or dust particles; \
+             without them all would be gas)",
+            particles.kind.is_some(),
+            p.kind.is_some(),
+        )?;
         let lengths_ok = [particles.v.len(), particles.a.len(), particles.h.len()]
             .iter()
             .all(|&l| l == n);

@@ -22,26 +22,11 @@ pub fn frames(dir: &Path, prefix: &str) -> Result<Vec<PathBuf>, String> {
 /// The frames `prefix_NNNNN.png` with NNNNN < `end`, in order (a run's own frames: an earlier,
 /// longer run may have left higher numbers in the same folder).
 pub fn frames_before(dir: &Path, prefix: &str, end: usize) -> Result<Vec<PathBuf>, String> {
-    let entries =
-        std::fs::read_dir(dir).map_err(|e| format!("cannot list {}: {e}", dir.display()))?;
-    let mut frames: Vec<(u64, PathBuf)> = entries
-        .filter_map(|e| e.ok())
-        .filter_map(|e| {
-            let name = e.file_name().to_string_lossy().into_owned();
-            let digits = name
-                .strip_prefix(prefix)?
-                .strip_prefix('_')?
-                .strip_suffix(".png")?;
-            if digits.len() >= 5 && digits.bytes().all(|b| b.is_ascii_digit()) {
-                let index: usize = digits.parse().ok()?;
-                (index < end).then(|| (index as u64, e.path()))
-            } else {
-                None
-            }
-        })
-        .collect();
-    frames.sort();
-    Ok(frames.into_iter().map(|(_, p)| p).collect())
+    Ok(super::folder::numbered(dir, prefix, "png")?
+        .into_iter()
+        .filter(|&(k, _)| k < end)
+        .map(|(_, p)| p)
+        .collect())
 }
 
 /// True when `ffmpeg` can be run.
@@ -75,7 +60,50 @@ pub fn make(
     }
 }
 
+/// Decodes every frame (in parallel, a bounded batch at a time) to check it is a readable PNG of
+/// the first frame's size: ffmpeg skips a damaged frame without failing, and the movie would
+/// hold fewer frames than it says.
+fn check_frames(frames: &[PathBuf]) -> Result<(), String> {
+    use rayon::prelude::*;
+    let mut first: Option<(u32, u32)> = None;
+    for batch in frames.chunks(16) {
+        let sizes: Vec<Result<(u32, u32), String>> = batch
+            .par_iter()
+            .map(|f| read_frame(f).map(|img| img.dimensions()))
+            .collect();
+        for (f, size) in batch.iter().zip(sizes) {
+            let size = size?;
+            check_size(f, size, *first.get_or_insert(size))?;
+        }
+    }
+    Ok(())
+}
+
+fn read_frame(p: &Path) -> Result<image::RgbImage, String> {
+    Ok(image::open(p)
+        .map_err(|e| {
+            format!(
+                "cannot read frame {}: {e} (remove it, or draw it again, to make the movie)",
+                p.display()
+            )
+        })?
+        .to_rgb8())
+}
+
+fn check_size(frame: &Path, (w, h): (u32, u32), first: (u32, u32)) -> Result<(), String> {
+    if (w, h) == first {
+        return Ok(());
+    }
+    Err(format!(
+        "frame {} is {w}×{h}, the first frame {}×{}: a movie needs frames of one size",
+        frame.display(),
+        first.0,
+        first.1
+    ))
+}
+
 fn mp4(dir: &Path, prefix: &str, frames: &[PathBuf], fps: usize) -> Result<Movie, String> {
+    check_frames(frames)?;
     let out = dir.join(format!("{prefix}.mp4"));
     let tmp = dir.join(format!(".{prefix}.tmp.mp4"));
     let _in_flight = phasma_render::output::InFlight::new(&tmp);
@@ -151,11 +179,7 @@ pub fn apng(dir: &Path, prefix: &str, frames: &[PathBuf], fps: usize) -> Result<
     let out = dir.join(format!("{prefix}.apng"));
     let tmp = dir.join(format!(".{prefix}.apng.tmp"));
     let _in_flight = phasma_render::output::InFlight::new(&tmp);
-    let read = |p: &Path| -> Result<image::RgbImage, String> {
-        Ok(image::open(p)
-            .map_err(|e| format!("cannot read frame {}: {e}", p.display()))?
-            .to_rgb8())
-    };
+    let read = read_frame;
     // Decoding is the larger part of the work: all frames in parallel, in order, a bounded
     // batch at a time so a long movie does not sit in memory whole.
     use rayon::prelude::*;
@@ -179,14 +203,7 @@ pub fn apng(dir: &Path, prefix: &str, frames: &[PathBuf], fps: usize) -> Result<
                 batch.par_iter().map(|f| read(f)).collect();
             for (f, img) in batch.iter().zip(images) {
                 let img = img?;
-                if img.dimensions() != (w, h) {
-                    return Err(format!(
-                        "frame {} is {}×{}, the first frame {w}×{h}: a movie needs frames of one size",
-                        f.display(),
-                        img.width(),
-                        img.height()
-                    ));
-                }
+                check_size(f, img.dimensions(), (w, h))?;
                 writer.write_image_data(img.as_raw()).map_err(fail)?;
             }
         }

@@ -50,14 +50,68 @@ fn in_subset(id: u32, n: usize, cap: usize) -> bool {
 #[cfg(feature = "rerun")]
 mod enabled {
     use super::*;
+    use std::sync::atomic::{AtomicBool, Ordering};
 
     /// An open recording stream.
     pub struct Recording {
         rec: rerun::RecordingStream,
         max_points: usize,
         /// Streaming to a viewer (not a file).
-        streaming: bool,
+        streaming: Option<Streaming>,
     }
+
+    /// A stream to a viewer: where, and whether it was lost.
+    struct Streaming {
+        at: String,
+        lost: AtomicBool,
+    }
+
+    impl Streaming {
+        fn lost(&self, e: &dyn std::fmt::Display) {
+            if !self.lost.swap(true, Ordering::Relaxed) {
+                tracing::warn!(
+                    "the rerun viewer at {} stopped taking the stream ({e}); the run goes on, \
+                     and its files are complete",
+                    self.at
+                );
+            }
+        }
+    }
+
+    /// Checks that `host_port` names a listening viewer; `given` is what the user wrote.
+    fn check_viewer(given: &str, host_port: &str) -> Result<(), String> {
+        let expected = "expected HOST:PORT, e.g. 127.0.0.1:9876";
+        let Some((host, port)) = host_port.rsplit_once(':') else {
+            return Err(format!(
+                "rerun viewer address '{given}': no port ({expected})"
+            ));
+        };
+        if port.parse::<u16>().is_err() {
+            return Err(format!(
+                "rerun viewer address '{given}': '{port}' is not a port number ({expected})"
+            ));
+        }
+        let addresses: Vec<std::net::SocketAddr> =
+            std::net::ToSocketAddrs::to_socket_addrs(host_port)
+                .map_err(|e| {
+                    format!("rerun viewer address '{given}': cannot resolve the host '{host}': {e}")
+                })?
+                .collect();
+        let timeout = std::time::Duration::from_secs(3);
+        if !addresses
+            .iter()
+            .any(|a| std::net::TcpStream::connect_timeout(a, timeout).is_ok())
+        {
+            return Err(format!(
+                "no rerun viewer is listening at {host_port} (start one with `rerun`, or \
+                 record to a file with --rerun FILE.rrd)"
+            ));
+        }
+        Ok(())
+    }
+
+    /// How long the end of a run waits for a viewer to take the rest of the stream.
+    const FLUSH_SECONDS: u64 = 20;
 
     fn fail(e: impl std::fmt::Display) -> String {
         format!("rerun: {e}")
@@ -72,7 +126,7 @@ mod enabled {
             Ok(Recording {
                 rec,
                 max_points,
-                streaming: false,
+                streaming: None,
             })
         }
 
@@ -83,35 +137,40 @@ mod enabled {
                 Some(a) if a.contains("://") => a.to_string(),
                 Some(a) => format!("rerun+http://{a}/proxy"),
             };
-            // The stream would block the run once its buffers fill if nobody listens: check
-            // that a viewer is there first.
             let host_port = url
                 .split("://")
                 .nth(1)
                 .and_then(|rest| rest.split('/').next())
                 .unwrap_or_default()
                 .to_string();
-            let reachable = std::net::ToSocketAddrs::to_socket_addrs(&host_port)
-                .ok()
-                .and_then(|mut a| a.next())
-                .is_some_and(|a| {
-                    std::net::TcpStream::connect_timeout(&a, std::time::Duration::from_secs(3))
-                        .is_ok()
-                });
-            if !reachable {
-                return Err(format!(
-                    "no rerun viewer is listening at {host_port} (start one with `rerun`, or \
-                     record to a file with --rerun FILE.rrd)"
-                ));
-            }
+            // The stream would block the run once its buffers fill if nobody listens: check
+            // that a viewer is there first.
+            check_viewer(addr.unwrap_or(&host_port), &host_port)?;
             let rec = rerun::RecordingStreamBuilder::new("phasma")
                 .connect_grpc_opts(url.clone())
                 .map_err(|e| format!("cannot connect to a rerun viewer at {url}: {e}"))?;
             Ok(Recording {
                 rec,
                 max_points,
-                streaming: true,
+                streaming: Some(Streaming {
+                    at: host_port,
+                    lost: AtomicBool::new(false),
+                }),
             })
+        }
+
+        /// A logging call's result: an error of a file recording is the run's; a viewer's is
+        /// not (one that went away loses the rest of the stream, and the run its files
+        /// nothing), so it is a warning, once.
+        fn checked<T, E: std::fmt::Display>(&self, r: Result<T, E>) -> Result<(), String> {
+            match (r, &self.streaming) {
+                (Ok(_), _) => Ok(()),
+                (Err(e), None) => Err(fail(e)),
+                (Err(e), Some(s)) => {
+                    s.lost(&e);
+                    Ok(())
+                }
+            }
         }
 
         fn at(&self, step: u64, time: f64) {
@@ -122,9 +181,10 @@ mod enabled {
         pub fn diagnostics(&self, d: &Diagnostics) -> Result<(), String> {
             self.at(d.step, d.time);
             for (name, v) in SCALARS.iter().zip(scalar_values(d)) {
-                self.rec
-                    .log(format!("diagnostics/{name}"), &rerun::Scalars::single(v))
-                    .map_err(fail)?;
+                self.checked(
+                    self.rec
+                        .log(format!("diagnostics/{name}"), &rerun::Scalars::single(v)),
+                )?;
             }
             Ok(())
         }
@@ -137,15 +197,10 @@ mod enabled {
             image: &image::RgbImage,
         ) -> Result<(), String> {
             self.at(step, time);
-            self.rec
-                .log(
-                    format!("renders/{name}"),
-                    &rerun::Image::from_rgb24(
-                        image.as_raw().clone(),
-                        [image.width(), image.height()],
-                    ),
-                )
-                .map_err(fail)
+            self.checked(self.rec.log(
+                format!("renders/{name}"),
+                &rerun::Image::from_rgb24(image.as_raw().clone(), [image.width(), image.height()]),
+            ))
         }
 
         /// Particle positions, coloured by log density on viridis, and the sinks.
@@ -163,14 +218,14 @@ mod enabled {
                     .iter()
                     .map(|s| if s[3] > 0.0 { s[3] as f32 } else { 0.01 })
                     .collect();
-                self.rec
-                    .log(
+                self.checked(
+                    self.rec.log(
                         "sinks",
                         &rerun::Points3D::new(positions)
                             .with_colors([[255u8, 255, 255]])
                             .with_radii(radii),
-                    )
-                    .map_err(fail)?;
+                    ),
+                )?;
             }
             let n = data.real();
             let chosen: Vec<usize> = (0..n)
@@ -204,23 +259,24 @@ mod enabled {
                 })
                 .collect();
             let radii: Vec<f32> = chosen.iter().map(|&i| (0.25 * data.h[i]) as f32).collect();
-            self.rec
-                .log(
+            self.checked(
+                self.rec.log(
                     "particles",
                     &rerun::Points3D::new(positions)
                         .with_colors(colours)
                         .with_radii(radii),
-                )
-                .map_err(fail)
+                ),
+            )
         }
 
         /// Waits until everything logged has been written or sent.
         pub fn finish(self) -> Result<(), String> {
-            if self.streaming {
-                // A viewer that went away must not hang the end of the run.
-                self.rec
-                    .flush_with_timeout(std::time::Duration::from_secs(60))
-                    .map_err(fail)
+            if self.streaming.is_some() {
+                // A viewer that went away must neither hang the end of the run nor fail it.
+                let flushed = self
+                    .rec
+                    .flush_with_timeout(std::time::Duration::from_secs(FLUSH_SECONDS));
+                self.checked(flushed)
             } else {
                 self.rec.flush_blocking().map_err(fail)
             }

@@ -8,6 +8,7 @@
 //! order, so a restart continues bit for bit. Files are written to a temporary name and renamed.
 
 use crate::boundary::Domain;
+use crate::diagnostics::Diagnostics;
 use crate::dim::Vector;
 use crate::dust::plugin::{DUST_VARIABLE, DUST_VARIABLE_RATE};
 use crate::integrate::{Simulation, StepState};
@@ -37,6 +38,9 @@ pub struct SnapshotHeader {
     /// Frames written so far (the next frame's index).
     pub frame_index: usize,
     pub code_version: String,
+    /// The conserved sums at the run's start (t = 0, however often it was restarted since); None
+    /// in snapshots written before they were kept.
+    pub run_start: Option<Diagnostics>,
 }
 
 /// A copy of the full state, taken between steps, to be written by the output thread.
@@ -56,6 +60,7 @@ impl<V: Vector> SnapshotData<V> {
         scene_toml: &str,
         dump_index: usize,
         frame_index: usize,
+        run_start: &Diagnostics,
     ) -> Self {
         SnapshotData {
             header: SnapshotHeader {
@@ -71,6 +76,7 @@ impl<V: Vector> SnapshotData<V> {
                 dump_index,
                 frame_index,
                 code_version: env!("CARGO_PKG_VERSION").into(),
+                run_start: Some(run_start.clone()),
             },
             particles: sim.particles.clone(),
             fields: sim.snapshot_fields(),
@@ -275,6 +281,18 @@ fn write_file<V: Vector>(path: &Path, data: &SnapshotData<V>) -> Result<(), Stri
             .create(name)
             .and_then(|a| a.write_scalar(&value))
             .map_err(e(name))?;
+    }
+    if let Some(start) = &h.run_start {
+        let values = start.conserved();
+        ours.new_attr::<f64>()
+            .shape(values.len())
+            .create("RunStart")
+            .and_then(|a| a.write_raw(&values[..]))
+            .map_err(e("RunStart"))?;
+        ours.new_attr::<VarLenUnicode>()
+            .create("RunStartFields")
+            .and_then(|a| a.write_scalar(&text(Diagnostics::CONSERVED).map_err(hdf5::Error::from)?))
+            .map_err(e("RunStartFields"))?;
     }
     let corner =
         |c: V| -> [f64; 3] { std::array::from_fn(|k| if k < V::DIM { c[k] } else { 0.0 }) };
@@ -577,7 +595,46 @@ pub fn read_header(path: &Path) -> Result<SnapshotHeader, String> {
             .filter(|&f| f < 1 << 40)
             .ok_or_else(|| format!("{}: absurd /Phasma/FrameIndex", path.display()))?,
         code_version: text("CodeVersion")?,
+        run_start: read_run_start(&ours, path)?,
     })
+}
+
+/// The run's start, if the snapshot keeps it (under the names it was written with).
+fn read_run_start(ours: &hdf5::Group, path: &Path) -> Result<Option<Diagnostics>, String> {
+    if !ours
+        .attr_names()
+        .is_ok_and(|n| n.iter().any(|a| a == "RunStart"))
+    {
+        return Ok(None);
+    }
+    let e = |what: &str| h5err(path, what);
+    let fields = ours
+        .attr("RunStartFields")
+        .and_then(|a| a.read_scalar::<VarLenUnicode>())
+        .map_err(e("attribute /Phasma/RunStartFields"))?;
+    let values: Vec<f64> = ours
+        .attr("RunStart")
+        .and_then(|a| a.read_raw())
+        .map_err(e("attribute /Phasma/RunStart"))?;
+    let values: [f64; 16] = values
+        .try_into()
+        .ok()
+        .filter(|_| fields.as_str() == Diagnostics::CONSERVED)
+        .ok_or_else(|| {
+            format!(
+                "{}: /Phasma/RunStart holds '{}', expected '{}'",
+                path.display(),
+                fields.as_str(),
+                Diagnostics::CONSERVED
+            )
+        })?;
+    if values.iter().any(|v| !v.is_finite()) {
+        return Err(format!(
+            "{}: /Phasma/RunStart holds a non-finite value",
+            path.display()
+        ));
+    }
+    Ok(Some(Diagnostics::from_conserved(&values)))
 }
 
 /// Reads the particles of a snapshot written by [`write`], in their stored order.

@@ -107,7 +107,18 @@ fn a_file_past_the_size_limit_is_an_error_naming_it() {
 /// case that used to leave `.NAME.tmp.mp4` behind).
 #[test]
 fn a_second_ctrl_c_leaves_no_temporary_files() {
-    let dir = fresh_dir("sigint-twice");
+    second_signal_leaves_no_temporary_files("INT", 130);
+}
+
+/// The same for SIGTERM (a scheduler's second notice), which used to exit from inside the signal
+/// handler and leave them.
+#[test]
+fn a_second_sigterm_leaves_no_temporary_files() {
+    second_signal_leaves_no_temporary_files("TERM", 143);
+}
+
+fn second_signal_leaves_no_temporary_files(signal: &str, code: i32) {
+    let dir = fresh_dir(&format!("sig{signal}-twice"));
     let mut child = Command::new(env!("CARGO_BIN_EXE_phasma"))
         .args([
             "--quiet",
@@ -138,7 +149,10 @@ fn a_second_ctrl_c_leaves_no_temporary_files() {
     };
     let pid = child.id().to_string();
     let interrupt = || {
-        let status = Command::new("kill").args(["-INT", &pid]).status().unwrap();
+        let status = Command::new("kill")
+            .args([&format!("-{signal}"), &pid])
+            .status()
+            .unwrap();
         assert!(status.success());
     };
     let t0 = Instant::now();
@@ -164,6 +178,6 @@ fn a_second_ctrl_c_leaves_no_temporary_files() {
     }
     interrupt();
     let exit = child.wait().unwrap();
-    assert_eq!(exit.code(), Some(130));
+    assert_eq!(exit.code(), Some(code));
     assert!(hidden().is_empty(), "left behind: {:?}", hidden());
 }

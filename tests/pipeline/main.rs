@@ -4,6 +4,7 @@
 mod bench_matrix;
 mod cli;
 mod common;
+mod folders;
 mod interrupt;
 mod phantom_dumps;
 mod recording;

@@ -86,3 +86,58 @@ fn without_rerun_asking_for_a_recording_is_an_error() {
     assert!(e.contains("without rerun support"), "{e}");
     let _: BTreeMap<String, usize> = BTreeMap::new();
 }
+
+/// Runs the small Sod tube streaming to `addr`.
+#[cfg(feature = "rerun")]
+fn stream_to(addr: &str, dir: &std::path::Path) -> Result<phasma::pipeline::RunSummary, String> {
+    let stop = AtomicBool::new(false);
+    phasma::pipeline::run(
+        &RunRequest {
+            scene: "sod".into(),
+            sets: crate::common::SMALL_SOD
+                .iter()
+                .map(|s| s.to_string())
+                .chain(["output.movie=false".to_string()])
+                .collect(),
+            out: Some(dir.to_path_buf()),
+            threads: Some(2),
+            rerun_connect: Some(Some(addr.into())),
+            ..RunRequest::default()
+        },
+        &stop,
+    )
+}
+
+#[cfg(feature = "rerun")]
+#[test]
+fn a_viewer_that_drops_the_stream_costs_the_run_nothing() {
+    // A "viewer" that takes each connection and closes it at once.
+    let listener = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
+    let addr = listener.local_addr().unwrap().to_string();
+    std::thread::spawn(move || {
+        for c in listener.incoming() {
+            drop(c);
+        }
+    });
+    let dir = fresh_dir("rerun-dropped");
+    let summary = stream_to(&addr, &dir).unwrap();
+    assert_eq!(summary.frames, 6);
+    assert!(dir.join("summary.json").exists());
+}
+
+#[cfg(feature = "rerun")]
+#[test]
+fn a_viewer_address_that_is_not_one_is_named() {
+    let dir = fresh_dir("rerun-address");
+    for (addr, says) in [
+        ("notahost:abc", "'abc' is not a port number"),
+        ("localhost", "no port"),
+        (
+            "no-such-host.invalid:9876",
+            "cannot resolve the host 'no-such-host.invalid'",
+        ),
+    ] {
+        let e = stream_to(addr, &dir).map(|_| ()).unwrap_err();
+        assert!(e.contains(says), "{addr}: {e}");
+    }
+}

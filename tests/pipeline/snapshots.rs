@@ -73,9 +73,15 @@ fn a_snapshot_reloads_into_the_same_arrays_in_the_gadget_layout() {
         sim.step(1.0);
     }
     let path = dir.join("snap.h5");
+    let start = phasma::diagnostics::Diagnostics {
+        time: 0.0,
+        mass: 2.5,
+        total_energy: -1.25,
+        ..Default::default()
+    };
     snapshot::write(
         &path,
-        &SnapshotData::capture(&sim, "sod", "sod", &toml, 7, 11),
+        &SnapshotData::capture(&sim, "sod", "sod", &toml, 7, 11, &start),
     )
     .unwrap();
     let back = snapshot::read_particles::<glam::DVec3>(&path).unwrap();
@@ -85,6 +91,7 @@ fn a_snapshot_reloads_into_the_same_arrays_in_the_gadget_layout() {
     assert_eq!((header.dump_index, header.frame_index), (7, 11));
     assert_eq!(header.scene_toml, toml);
     assert_eq!(header.dimension, 3);
+    assert_eq!(header.run_start, Some(start));
 
     // The Gadget/SWIFT names and shapes that h5py, yt and SPLASH look for.
     let f = hdf5_metno::File::open(&path).unwrap();
@@ -157,6 +164,20 @@ fn restart_matches(label: &str, scene: &str, sets: &[&str], k: usize) {
         again.frames + snapshot::read_header(&from).unwrap().frame_index,
         "{label}: frames"
     );
+    // Its conservation is measured from t = 0 (the snapshot keeps the run's start): the same
+    // figures as the uninterrupted run's.
+    assert_eq!(again.json["conservation_from_time"], 0.0, "{label}");
+    for key in ["conservation", "not_conserved", "energy"] {
+        let (a, b) = (&summary.json[key], &again.json[key]);
+        let (mut a, mut b) = (a.clone(), b.clone());
+        // The energy plot's figures come from each run's own .ev (the restart's is partial).
+        for v in [&mut a, &mut b] {
+            if let Some(o) = v.as_object_mut() {
+                o.retain(|k, _| !k.starts_with("largest") && k != "plot");
+            }
+        }
+        assert_eq!(a, b, "{label}: {key}");
+    }
 }
 
 fn compare_final(a: &Path, b: &Path, dim: usize, label: &str) {
@@ -336,6 +357,7 @@ fn a_non_finite_value_stops_the_run_naming_the_particle_quantity_and_step() {
         &header.scene_toml,
         1,
         header.frame_index,
+        &header.run_start.clone().unwrap(),
     );
     data.header.state = header.state.clone();
     data.header.time = header.time;
@@ -549,4 +571,37 @@ fn restarts_that_would_ignore_the_request_are_refused() {
     .unwrap();
     assert!(again.json["steps"].as_u64().unwrap() > 0);
     assert!((again.json["time"].as_f64().unwrap() - t_end).abs() < 1e-12 * t_end);
+}
+
+/// A snapshot without its particles' kinds (boundary or dust) cannot be continued: its walls
+/// would become gas. The restart used to run.
+#[test]
+fn a_snapshot_without_the_particle_kinds_its_scene_needs_is_refused() {
+    let dir = fresh_dir("restart-no-kinds");
+    run("sod", SMALL_SOD, &dir);
+    let path = dir.join("no-kinds.h5");
+    std::fs::copy(dir.join("sod_00001.h5"), &path).unwrap();
+    {
+        let f = hdf5_metno::File::append(&path).unwrap();
+        f.group("PartType0")
+            .unwrap()
+            .unlink("ParticleKind")
+            .unwrap();
+    }
+    let stop = AtomicBool::new(false);
+    let e = phasma::pipeline::run(
+        &RunRequest {
+            restart: Some(path.clone()),
+            out: Some(dir.join("again")),
+            threads: Some(1),
+            ..RunRequest::default()
+        },
+        &stop,
+    )
+    .map(|_| ())
+    .unwrap_err();
+    assert!(
+        e.contains("PartType0/ParticleKind") && e.contains("no-kinds.h5"),
+        "{e}"
+    );
 }
