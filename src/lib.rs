@@ -13,6 +13,7 @@ pub mod dust;
 pub mod eos;
 pub mod exact;
 pub mod external;
+pub mod fuzzing;
 pub mod gravity;
 pub mod hydro;
 pub mod input;

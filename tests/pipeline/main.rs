@@ -5,6 +5,7 @@ mod bench_matrix;
 mod cli;
 mod common;
 mod folders;
+mod fuzzing;
 mod interrupt;
 mod phantom_dumps;
 mod recording;

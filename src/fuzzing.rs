@@ -1,0 +1,278 @@
+//! The bodies of the fuzz targets: any input must give a value or an error, never a panic, a
+//! hang or an allocation the input does not justify. `fuzz/` drives them with cargo-fuzz
+//! (coverage-guided, for long runs); the test suite drives them with its own mutations of seed
+//! inputs for a bounded time, so that every CI run fuzzes a little (`tests/pipeline/fuzzing.rs`).
+
+use crate::output::snapshot;
+use crate::scene_file::SceneFile;
+use crate::with_simulation;
+use hdf5_metno as hdf5;
+use std::path::{Path, PathBuf};
+use std::sync::OnceLock;
+
+/// The memory an input may claim (1 GiB): more is refused, as a run refuses what the machine
+/// cannot hold.
+const MEMORY: Option<f64> = Some(1024.0 * 1024.0 * 1024.0);
+
+/// The scene-file reader: `data` holds `--set` lines, a NUL byte, then the file's text (without
+/// a NUL, all of it is the file). Whatever it accepts must also read back from the complete file
+/// it writes, to the same file: Err(description) where it does not (a bug, not bad input).
+pub fn scene_file(data: &[u8]) -> Result<(), String> {
+    let (sets, text) = match data.iter().position(|&b| b == 0) {
+        Some(k) => (&data[..k], &data[k + 1..]),
+        None => (&[][..], data),
+    };
+    let sets: Vec<String> = String::from_utf8_lossy(sets)
+        .lines()
+        .map(str::to_string)
+        .collect();
+    let text = String::from_utf8_lossy(text);
+    let Ok(mut file) = SceneFile::from_text("fuzz.toml", &text, "fuzz", &sets) else {
+        return Ok(());
+    };
+    // What a run checks before allocating (a size it cannot hold is an error, not an abort).
+    let (particles, options) = file.scene.size();
+    let _ = crate::memory::check_particles(particles, &options, MEMORY);
+    let _ = file.scene.warnings();
+    let written = file.to_toml();
+    let mut again = SceneFile::from_text("written.toml", &written, "fuzz", &[])
+        .map_err(|e| format!("the written file does not read back: {e}\n{written}"))?;
+    let rewritten = again.to_toml();
+    if rewritten != written {
+        return Err(format!(
+            "the written file reads back to another file:\n{written}\n---\n{rewritten}"
+        ));
+    }
+    Ok(())
+}
+
+/// A valid snapshot of each kind the edits start from: a 1D tube with walls (particle kinds),
+/// a 3D self-gravitating sphere (the gravity module's arrays) and a disc with a star and a planet
+/// as sinks (the sinks' records and group, individual timesteps). Written once per process.
+pub fn templates() -> &'static [PathBuf] {
+    static TEMPLATES: OnceLock<Vec<PathBuf>> = OnceLock::new();
+    TEMPLATES.get_or_init(|| {
+        let dir = std::env::temp_dir().join(format!("phasma-fuzz-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).expect("a temporary folder for the fuzz templates");
+        [
+            ("sod", &["setup.nx_left=8", "time.t_end=0.01"][..]),
+            ("freefall", &["setup.n=6", "time.t_end=0.01"][..]),
+            ("planet-disc", &["setup.n=100", "time.t_end=0.01"][..]),
+        ]
+        .iter()
+        .map(|(scene, sets)| {
+            // A short run of the scene writes its snapshots as every run does.
+            let out = dir.join(scene);
+            let sets = sets
+                .iter()
+                .map(|s| s.to_string())
+                .chain(
+                    [
+                        "output.dump_every=0.005",
+                        "render=[]",
+                        "output.energy_plot=false",
+                    ]
+                    .map(String::from),
+                )
+                .collect();
+            let request = crate::pipeline::RunRequest {
+                scene: scene.to_string(),
+                sets,
+                out: Some(out.clone()),
+                threads: Some(1),
+                ..Default::default()
+            };
+            let stop = std::sync::atomic::AtomicBool::new(false);
+            crate::pipeline::run(&request, &stop).expect("the template run");
+            out.join(format!("{scene}_00001.h5"))
+        })
+        .collect()
+    })
+}
+
+/// Reads a snapshot as every reader does: the header, the particles in their dimension, the
+/// render path, and the restart path (the stored scene file rebuilt and the state restored).
+pub fn read_snapshot(path: &Path) -> Result<(), String> {
+    let header = snapshot::read_header(path)?;
+    let _ = crate::render_files::snapshot_frame(path);
+    let mut file = SceneFile::from_text("stored", &header.scene_toml, &header.run_name, &[])
+        .map_err(|e| e.to_string())?;
+    let (particles, options) = file.scene.size();
+    crate::memory::check_particles(particles, &options, MEMORY)?;
+    let _ = file.to_toml();
+    let mut sim = file.scene.build()?;
+    if sim.dimension() != header.dimension {
+        return Err("dimension".into());
+    }
+    with_simulation!(&mut sim, s => {
+        let particles = snapshot::read_particles(path)?;
+        s.restore(particles, header.state.clone())?;
+    });
+    Ok(())
+}
+
+/// The snapshot reader: `data` chooses a template (its first byte) and a list of edits to it —
+/// datasets removed, shortened, retyped or given NaN, infinite, negative or huge values;
+/// attributes removed or changed; groups removed; the stored scene file's text replaced — then
+/// every reader reads the result. Ok whether the readers accept it or not; a panic is the bug.
+/// (Edits of HDF5's own structures are not made: those exercise the HDF5 library, not ours.)
+pub fn snapshot_edits(data: &[u8], scratch: &Path) -> Result<(), String> {
+    let Some((&which, mut ops)) = data.split_first() else {
+        return Ok(());
+    };
+    let templates = templates();
+    let path = scratch.join("edited.h5");
+    std::fs::copy(&templates[which as usize % templates.len()], &path)
+        .map_err(|e| format!("cannot copy the template: {e}"))?;
+    {
+        let file = hdf5::File::append(&path).map_err(|e| e.to_string())?;
+        let mut edits = 0;
+        while let Some((&op, rest)) = ops.split_first() {
+            ops = rest;
+            edits += 1;
+            if edits > 16 {
+                break;
+            }
+            let mut arg = || {
+                let (&b, rest) = ops.split_first().unwrap_or((&0, &[]));
+                ops = rest;
+                b
+            };
+            // Failures of an edit itself (a dataset the template lacks) are not the reader's.
+            let _ = edit(&file, op, &mut arg);
+        }
+    }
+    let _ = read_snapshot(&path);
+    Ok(())
+}
+
+const SPECIAL: [f64; 8] = [
+    f64::NAN,
+    f64::INFINITY,
+    f64::NEG_INFINITY,
+    -1.0,
+    0.0,
+    1e308,
+    -0.0,
+    5e-324,
+];
+
+fn edit(file: &hdf5::File, op: u8, arg: &mut dyn FnMut() -> u8) -> hdf5::Result<()> {
+    let groups = ["PartType0", "Phasma", "Header", "PartType3", "Units"];
+    let group = file.group(groups[arg() as usize % groups.len()])?;
+    let pick = |names: Vec<String>, b: u8| -> Option<String> {
+        (!names.is_empty()).then(|| names[b as usize % names.len()].clone())
+    };
+    match op % 8 {
+        // A dataset (or subgroup) removed.
+        0 => {
+            if let Some(name) = pick(group.member_names()?, arg()) {
+                group.unlink(&name)?;
+            }
+        }
+        // A dataset cut to a length (as f64).
+        1 => {
+            if let Some(name) = pick(group.member_names()?, arg()) {
+                let d = group.dataset(&name)?;
+                let values: Vec<f64> = d.read_raw().unwrap_or_default();
+                let keep = (arg() as usize).min(values.len());
+                group.unlink(&name)?;
+                group
+                    .new_dataset::<f64>()
+                    .shape(keep)
+                    .create(name.as_str())?
+                    .write_raw(&values[..keep])?;
+            }
+        }
+        // One value of a dataset made special.
+        2 => {
+            if let Some(name) = pick(group.member_names()?, arg()) {
+                let d = group.dataset(&name)?;
+                let mut values: Vec<f64> = d.read_raw()?;
+                if !values.is_empty() {
+                    let k = arg() as usize % values.len();
+                    values[k] = SPECIAL[arg() as usize % SPECIAL.len()];
+                    d.write_raw(&values)?;
+                }
+            }
+        }
+        // A dataset retyped: its values as u8 (ids and kinds out of range, reals truncated).
+        3 => {
+            if let Some(name) = pick(group.member_names()?, arg()) {
+                let d = group.dataset(&name)?;
+                let shape = d.shape();
+                let values: Vec<f64> = d.read_raw()?;
+                group.unlink(&name)?;
+                let bytes: Vec<u8> = values.iter().map(|&v| v as u8).collect();
+                group
+                    .new_dataset::<u8>()
+                    .shape(shape)
+                    .create(name.as_str())?
+                    .write_raw(&bytes)?;
+            }
+        }
+        // An attribute removed.
+        4 => {
+            if let Some(name) = pick(group.attr_names()?, arg()) {
+                group.delete_attr(&name)?;
+            }
+        }
+        // An attribute replaced by a special real (where it was an integer, a text or a vector).
+        5 => {
+            if let Some(name) = pick(group.attr_names()?, arg()) {
+                group.delete_attr(&name)?;
+                group
+                    .new_attr::<f64>()
+                    .create(name.as_str())?
+                    .write_scalar(&SPECIAL[arg() as usize % SPECIAL.len()])?;
+            }
+        }
+        // An integer attribute given a large value (counts, indices, the dimension).
+        6 => {
+            if let Some(name) = pick(group.attr_names()?, arg()) {
+                let a = group.attr(&name)?;
+                if a.read_scalar::<u64>().is_ok() {
+                    group.delete_attr(&name)?;
+                    let v = [0, 1, 2, 3, 4, u64::MAX, 1 << 40, 255][arg() as usize % 8];
+                    group
+                        .new_attr::<u64>()
+                        .create(name.as_str())?
+                        .write_scalar(&v)?;
+                }
+            }
+        }
+        // The stored scene file with a line dropped or a value changed.
+        _ => {
+            let phasma = file.group("Phasma")?;
+            let text = phasma
+                .attr("SceneFile")?
+                .read_scalar::<hdf5::types::VarLenUnicode>()?
+                .as_str()
+                .to_string();
+            let lines: Vec<&str> = text.lines().collect();
+            if lines.is_empty() {
+                return Ok(());
+            }
+            let k = arg() as usize % lines.len();
+            let replacement = [
+                "",
+                "threads = 0",
+                "[setup]\nn = 1e30",
+                "kernel = 7",
+                "x = [1,",
+            ][arg() as usize % 5];
+            let mut changed: Vec<String> = lines.iter().map(|l| l.to_string()).collect();
+            changed[k] = replacement.to_string();
+            let changed = changed.join("\n");
+            phasma.delete_attr("SceneFile")?;
+            let value: hdf5::types::VarLenUnicode = changed
+                .parse()
+                .map_err(|e: hdf5::types::StringError| hdf5::Error::from(e.to_string()))?;
+            phasma
+                .new_attr::<hdf5::types::VarLenUnicode>()
+                .create("SceneFile")?
+                .write_scalar(&value)?;
+        }
+    }
+    Ok(())
+}

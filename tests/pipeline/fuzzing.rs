@@ -1,0 +1,200 @@
+//! Bounded fuzzing of the readers in every test run: the fuzz targets' bodies
+//! (`phasma::fuzzing`) over mutations of seed inputs for a few seconds each
+//! (`PHASMA_FUZZ_SECONDS`, default 10). `fuzz/` runs the same bodies coverage-guided for longer.
+//! An input that panics, or that the body reports as a bug, is saved and named.
+
+use std::panic::{AssertUnwindSafe, catch_unwind};
+use std::path::PathBuf;
+use std::time::{Duration, Instant};
+
+/// xorshift64*: a fixed sequence from a seed, so a failing run can be repeated.
+struct Rng(u64);
+
+impl Rng {
+    fn next(&mut self) -> u64 {
+        self.0 ^= self.0 >> 12;
+        self.0 ^= self.0 << 25;
+        self.0 ^= self.0 >> 27;
+        self.0.wrapping_mul(0x2545_f491_4f6c_dd1d)
+    }
+    fn below(&mut self, n: usize) -> usize {
+        (self.next() % n.max(1) as u64) as usize
+    }
+}
+
+/// One to four random edits of `input`: bit flips, interesting bytes, dictionary tokens
+/// inserted or written over, ranges deleted or repeated, another seed's tail spliced on.
+fn mutate(rng: &mut Rng, input: &[u8], seeds: &[Vec<u8>], dict: &[&[u8]]) -> Vec<u8> {
+    const BYTES: &[u8] = b"\0\xff09\"[]=\n-.e,#{}";
+    let mut v = input.to_vec();
+    for _ in 0..1 + rng.below(4) {
+        let at = rng.below(v.len() + 1);
+        let last = v.len().saturating_sub(1);
+        match rng.below(7) {
+            0 if !v.is_empty() => v[at.min(last)] ^= 1 << rng.below(8),
+            1 if !v.is_empty() => v[at.min(last)] = BYTES[rng.below(BYTES.len())],
+            2 => {
+                let token = dict[rng.below(dict.len())];
+                v.splice(at..at, token.iter().copied());
+            }
+            3 => {
+                let end = (at + 1 + rng.below(32)).min(v.len());
+                v.drain(at.min(end)..end);
+            }
+            4 => {
+                let end = (at + 1 + rng.below(64)).min(v.len());
+                let copy = v[at.min(end)..end].to_vec();
+                v.splice(at..at, copy);
+            }
+            5 => {
+                let other = &seeds[rng.below(seeds.len())];
+                let from = rng.below(other.len() + 1);
+                v.truncate(at);
+                v.extend_from_slice(&other[from..]);
+            }
+            _ => {
+                let token = dict[rng.below(dict.len())];
+                let end = (at + token.len()).min(v.len());
+                v.splice(at..end, token.iter().copied());
+            }
+        }
+    }
+    v.truncate(1 << 16);
+    v
+}
+
+fn seconds() -> f64 {
+    std::env::var("PHASMA_FUZZ_SECONDS")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(10.0)
+}
+
+/// Runs `body` over mutants of `seeds` until the time is up; returns the inputs tried.
+fn fuzz(
+    name: &str,
+    seeds: &[Vec<u8>],
+    dict: &[&[u8]],
+    body: impl Fn(&[u8]) -> Result<(), String>,
+) -> usize {
+    let seed = 0x5eed_0000 + name.len() as u64;
+    let mut rng = Rng(seed);
+    let deadline = Instant::now() + Duration::from_secs_f64(seconds());
+    let mut pool: Vec<Vec<u8>> = seeds.to_vec();
+    let mut tried = 0;
+    while Instant::now() < deadline {
+        let parent = &pool[rng.below(pool.len())];
+        let input = mutate(&mut rng, parent, seeds, dict);
+        let outcome = catch_unwind(AssertUnwindSafe(|| body(&input)));
+        let failure = match outcome {
+            Ok(Ok(())) => None,
+            Ok(Err(bug)) => Some(bug),
+            Err(panic) => Some(
+                panic
+                    .downcast_ref::<String>()
+                    .cloned()
+                    .or_else(|| panic.downcast_ref::<&str>().map(|s| s.to_string()))
+                    .unwrap_or_else(|| "a panic".into()),
+            ),
+        };
+        if let Some(why) = failure {
+            let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("fuzz-failures");
+            std::fs::create_dir_all(&dir).unwrap();
+            let saved = dir.join(format!("{name}-{tried}"));
+            std::fs::write(&saved, &input).unwrap();
+            panic!(
+                "{name}: input {tried} (seed {seed:#x}; saved as {}) failed: {why}\n{:?}",
+                saved.display(),
+                String::from_utf8_lossy(&input[..input.len().min(2000)])
+            );
+        }
+        // Keep some mutants as parents, so edits accumulate beyond the seeds.
+        if pool.len() < 256 && rng.below(4) == 0 {
+            pool.push(input);
+        }
+        tried += 1;
+    }
+    eprintln!("fuzz {name}: {tried} inputs without a failure");
+    tried
+}
+
+#[test]
+fn the_scene_file_reader_survives_mutated_files_and_overrides() {
+    let mut seeds: Vec<Vec<u8>> = Vec::new();
+    for (name, _) in phasma::scenes::BUILT_IN {
+        let mut file = phasma::scene_file::SceneFile::built_in(name).unwrap();
+        let text = file.to_toml();
+        seeds.push(text.clone().into_bytes());
+        // With overrides before the NUL.
+        let mut with_sets = b"time.t_end=0.5\noutput.render_every=0.1\n\0".to_vec();
+        with_sets.extend_from_slice(text.as_bytes());
+        seeds.push(with_sets);
+    }
+    let dict: &[&[u8]] = &[
+        b"1e308",
+        b"-1e308",
+        b"1e-300",
+        b"nan",
+        b"inf",
+        b"-0",
+        b"0",
+        b"18446744073709551616",
+        b"4294967297",
+        b"\"\"",
+        b"[]",
+        b"[[render]]",
+        b"[setup]",
+        b"[time]",
+        b"[gravity]",
+        b"[dust]",
+        b"[output]",
+        b"render = []",
+        b"scene = \"disc\"",
+        b"setup=5",
+        b"\"x\" = 1",
+        b"= [1, \"a\"]",
+        b"{ a = 1 }",
+        b"true",
+        b"1979-05-27T07:32:00Z",
+        b"\n",
+        b"threads = ",
+        b"n = ",
+        b"nx = ",
+        b"dimension = 3",
+        b"t_end = ",
+        b"dump_every = ",
+        b"courant = ",
+        b"kernel = \"quintic\"",
+        b"quantity = \"potential\"",
+        b"pixels = [100000, 100000]",
+    ];
+    let tried = fuzz("scene_file", &seeds, dict, phasma::fuzzing::scene_file);
+    assert!(tried > 100, "only {tried} inputs in the time given");
+}
+
+#[test]
+fn the_snapshot_readers_survive_edited_snapshots() {
+    // Unedited, each template reads through every path, the restart's included (so the edits
+    // below reach those paths).
+    for t in phasma::fuzzing::templates() {
+        phasma::fuzzing::read_snapshot(t).unwrap_or_else(|e| panic!("{}: {e}", t.display()));
+    }
+    let scratch = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("fuzz-snapshot");
+    std::fs::create_dir_all(&scratch).unwrap();
+    // A template byte, then edits: operation, group, name, argument bytes.
+    let seeds: Vec<Vec<u8>> = (0..3u8)
+        .flat_map(|t| (0..8u8).map(move |op| vec![t, op, 0, op.wrapping_mul(7), 3, 1, op, 0, 2]))
+        .collect();
+    let dict: &[&[u8]] = &[
+        &[0, 0],
+        &[2, 0, 1],
+        &[7, 1],
+        &[4, 1, 3],
+        &[6, 1, 2],
+        &[1, 0, 0, 0],
+    ];
+    let tried = fuzz("snapshot", &seeds, dict, |data| {
+        phasma::fuzzing::snapshot_edits(data, &scratch)
+    });
+    assert!(tried > 20, "only {tried} inputs in the time given");
+}
