@@ -843,7 +843,8 @@ fn drive<V: Vector>(sim: &mut Simulation<V>, ctx: &Context) -> Result<Driven, St
             sim.steps,
             (sim.steps - steps_at_start) as f64 / elapsed.max(1e-9)
         ));
-        if ctx.stop.load(Ordering::Relaxed) {
+        // A stop asked for during the last step comes too late: the run has finished.
+        if ctx.stop.load(Ordering::Relaxed) && !near(sim.time, t_end) {
             ending = Ending::Interrupted;
             break;
         }
