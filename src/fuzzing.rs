@@ -117,32 +117,145 @@ pub fn read_snapshot(path: &Path) -> Result<(), String> {
 /// every reader reads the result. Ok whether the readers accept it or not; a panic is the bug.
 /// (Edits of HDF5's own structures are not made: those exercise the HDF5 library, not ours.)
 pub fn snapshot_edits(data: &[u8], scratch: &Path) -> Result<(), String> {
-    let Some((&which, mut ops)) = data.split_first() else {
+    let Some((&which, ops)) = data.split_first() else {
         return Ok(());
     };
     let templates = templates();
     let path = scratch.join("edited.h5");
     std::fs::copy(&templates[which as usize % templates.len()], &path)
         .map_err(|e| format!("cannot copy the template: {e}"))?;
-    {
-        let file = hdf5::File::append(&path).map_err(|e| e.to_string())?;
-        let mut edits = 0;
-        while let Some((&op, rest)) = ops.split_first() {
-            ops = rest;
-            edits += 1;
-            if edits > 16 {
-                break;
-            }
-            let mut arg = || {
-                let (&b, rest) = ops.split_first().unwrap_or((&0, &[]));
-                ops = rest;
-                b
-            };
-            // Failures of an edit itself (a dataset the template lacks) are not the reader's.
-            let _ = edit(&file, op, &mut arg);
-        }
-    }
+    apply_edits(
+        &path,
+        &["PartType0", "Phasma", "Header", "PartType3", "Units"],
+        ops,
+    )?;
     let _ = read_snapshot(&path);
+    Ok(())
+}
+
+/// Applies up to 16 of the input's edits (operation, then argument bytes) to `path`.
+fn apply_edits(path: &Path, groups: &[&str], mut ops: &[u8]) -> Result<(), String> {
+    let file = hdf5::File::append(path).map_err(|e| e.to_string())?;
+    let mut edits = 0;
+    while let Some((&op, rest)) = ops.split_first() {
+        ops = rest;
+        edits += 1;
+        if edits > 16 {
+            break;
+        }
+        let mut arg = || {
+            let (&b, rest) = ops.split_first().unwrap_or((&0, &[]));
+            ops = rest;
+            b
+        };
+        // Failures of an edit itself (a dataset the template lacks) are not the reader's.
+        let _ = edit(&file, groups, op, &mut arg);
+    }
+    Ok(())
+}
+
+/// A small Gadget-2-layout snapshot in two files (gas with every field, dark matter with its
+/// mass in the MassTable), written once per process: the Gadget reader's template.
+pub fn gadget_template() -> &'static Path {
+    static TEMPLATE: OnceLock<PathBuf> = OnceLock::new();
+    TEMPLATE.get_or_init(|| {
+        let dir = std::env::temp_dir().join(format!("phasma-fuzz-gadget-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).expect("a temporary folder for the fuzz template");
+        for k in 0..2 {
+            write_gadget_part(&dir.join(format!("snap.{k}.hdf5")), k)
+                .expect("the Gadget template is written");
+        }
+        dir.join("snap.0.hdf5")
+    })
+}
+
+fn write_gadget_part(path: &Path, k: usize) -> hdf5::Result<()> {
+    let (gas, dm) = (40usize, 30usize);
+    let f = hdf5::File::create(path)?;
+    let header = f.create_group("Header")?;
+    let ints = |name: &str, v: &[i32]| -> hdf5::Result<()> {
+        header
+            .new_attr::<i32>()
+            .shape(v.len())
+            .create(name)?
+            .write_raw(v)
+    };
+    ints("NumPart_ThisFile", &[gas as i32, dm as i32, 0, 0, 0, 0])?;
+    ints(
+        "NumPart_Total",
+        &[2 * gas as i32, 2 * dm as i32, 0, 0, 0, 0],
+    )?;
+    ints("NumPart_Total_HighWord", &[0; 6])?;
+    ints("NumFilesPerSnapshot", &[2])?;
+    header
+        .new_attr::<f64>()
+        .shape(6)
+        .create("MassTable")?
+        .write_raw(&[0.0, 0.01, 0.0, 0.0, 0.0, 0.0])?;
+    for (name, v) in [
+        ("Time", 0.5),
+        ("Redshift", 1.0),
+        ("BoxSize", 4.0),
+        ("HubbleParam", 0.7),
+    ] {
+        header.new_attr::<f64>().create(name)?.write_scalar(&v)?;
+    }
+    let points = |n: usize, seed: usize| -> Vec<f64> {
+        (0..3 * n)
+            .map(|i| (((i + seed) * 7919 % 1000) as f64 / 250.0) - 2.0)
+            .collect()
+    };
+    let g0 = f.create_group("PartType0")?;
+    g0.new_dataset::<f64>()
+        .shape([gas, 3])
+        .create("Coordinates")?
+        .write_raw(&points(gas, 17 * k))?;
+    g0.new_dataset::<f64>()
+        .shape([gas, 3])
+        .create("Velocities")?
+        .write_raw(&vec![0.1; 3 * gas])?;
+    for (name, v) in [
+        ("Masses", 0.02),
+        ("SmoothingLength", 1.5),
+        ("Density", 0.3),
+        ("InternalEnergy", 2.0),
+    ] {
+        g0.new_dataset::<f64>()
+            .shape(gas)
+            .create(name)?
+            .write_raw(&vec![v; gas])?;
+    }
+    let ids: Vec<u64> = (0..gas as u64).collect();
+    g0.new_dataset::<u64>()
+        .shape(gas)
+        .create("ParticleIDs")?
+        .write_raw(&ids)?;
+    f.create_group("PartType1")?
+        .new_dataset::<f64>()
+        .shape([dm, 3])
+        .create("Coordinates")?
+        .write_raw(&points(dm, 5 + 3 * k))?;
+    Ok(())
+}
+
+/// The Gadget-family reader: `data` edits the first file of the template (datasets removed, cut,
+/// retyped, given special values; header counts and tables changed), then every reader path
+/// reads it: the gas, every type (dark matter gets h from its neighbours), `--list`.
+pub fn gadget_edits(data: &[u8], scratch: &Path) -> Result<(), String> {
+    let template = gadget_template();
+    let dir = template.parent().unwrap_or(Path::new("."));
+    for k in 0..2 {
+        std::fs::copy(
+            dir.join(format!("snap.{k}.hdf5")),
+            scratch.join(format!("snap.{k}.hdf5")),
+        )
+        .map_err(|e| format!("cannot copy the template: {e}"))?;
+    }
+    let path = scratch.join("snap.0.hdf5");
+    apply_edits(&path, &["Header", "PartType0", "PartType1"], data)?;
+    let _ = crate::render_files::load(&path, &[]);
+    let _ = crate::render_files::load(&path, &["all".to_string()]);
+    let _ = crate::render_files::list(&path);
     Ok(())
 }
 
@@ -157,8 +270,12 @@ const SPECIAL: [f64; 8] = [
     5e-324,
 ];
 
-fn edit(file: &hdf5::File, op: u8, arg: &mut dyn FnMut() -> u8) -> hdf5::Result<()> {
-    let groups = ["PartType0", "Phasma", "Header", "PartType3", "Units"];
+fn edit(
+    file: &hdf5::File,
+    groups: &[&str],
+    op: u8,
+    arg: &mut dyn FnMut() -> u8,
+) -> hdf5::Result<()> {
     let group = file.group(groups[arg() as usize % groups.len()])?;
     let pick = |names: Vec<String>, b: u8| -> Option<String> {
         (!names.is_empty()).then(|| names[b as usize % names.len()].clone())
@@ -242,7 +359,7 @@ fn edit(file: &hdf5::File, op: u8, arg: &mut dyn FnMut() -> u8) -> hdf5::Result<
             }
         }
         // The stored scene file with a line dropped or a value changed.
-        _ => {
+        _ if file.link_exists("Phasma") => {
             let phasma = file.group("Phasma")?;
             let text = phasma
                 .attr("SceneFile")?
@@ -272,6 +389,17 @@ fn edit(file: &hdf5::File, op: u8, arg: &mut dyn FnMut() -> u8) -> hdf5::Result<
                 .new_attr::<hdf5::types::VarLenUnicode>()
                 .create("SceneFile")?
                 .write_scalar(&value)?;
+        }
+        // Elsewhere: an attribute given a negative count.
+        _ => {
+            if let Some(name) = pick(group.attr_names()?, arg()) {
+                group.delete_attr(&name)?;
+                group
+                    .new_attr::<i64>()
+                    .shape(6)
+                    .create(name.as_str())?
+                    .write_raw(&[-1i64, 1 << 40, 0, 3, -7, 2][..])?;
+            }
         }
     }
     Ok(())

@@ -3,6 +3,7 @@
 //! files drawn in parallel, then a movie of each render.
 
 use crate::dim::Vector;
+use crate::input::gadget_hdf5;
 use crate::input::phantom::{self, Dump};
 use crate::options::{Options, Source, Visitor};
 use crate::output::folder;
@@ -168,6 +169,7 @@ pub fn from_phantom(dump: &Dump, types: &[i64]) -> Result<FrameData, String> {
     Ok(FrameData {
         dim: 3,
         time: dump.time().map_err(e)?,
+        time_name: "t",
         step: 0,
         kernel: kernel_for_hfact(hfact),
         x,
@@ -189,6 +191,287 @@ pub fn from_phantom(dump: &Dump, types: &[i64]) -> Result<FrameData, String> {
         is_dust: false,
         sinks: phantom_sinks(dump),
     })
+}
+
+/// SWIFT's kernels (the "Kernel function" of /HydroScheme), with γ_K = H/h in 3D (Dehnen & Aly
+/// 2012, SWIFT's kernel_hydro.h) and the kernel we draw each with: the same where we have it,
+/// else the nearest of the same support (the image is then approximate, and the log says so).
+const SWIFT_KERNELS: [(&str, f64, Kernel, bool); 6] = [
+    ("cubic", 1.825742, Kernel::CubicM4, true),
+    ("quartic", 2.018932, Kernel::CubicM4, false),
+    ("quintic", 2.195775, Kernel::QuinticM6, true),
+    ("wendland c2", 1.936492, Kernel::WendlandC4, false),
+    ("wendland c4", 2.207940, Kernel::WendlandC4, true),
+    ("wendland c6", 2.449490, Kernel::WendlandC4, false),
+];
+
+/// The kernel a Gadget-family snapshot is drawn with, and SWIFT's γ_K (1 for the others, which
+/// store the support radius itself).
+fn gadget_kernel(snap: &gadget_hdf5::Snapshot) -> (Kernel, f64) {
+    use gadget_hdf5::Code;
+    let h = &snap.header;
+    match h.code {
+        Code::Swift => {
+            let name = h.kernel.clone().unwrap_or_default().to_lowercase();
+            match SWIFT_KERNELS.iter().find(|(k, ..)| name.contains(k)) {
+                Some(&(k, gamma, kernel, exact)) => {
+                    if !exact {
+                        tracing::warn!(
+                            "{}: SWIFT's {k} kernel is drawn with the {} of the same support \
+                             (Phasma has no {k} kernel): the maps are close, not exact",
+                            snap.path.display(),
+                            kernel.name()
+                        );
+                    }
+                    // The file's own γ where it states one.
+                    (kernel, h.kernel_gamma.unwrap_or(gamma))
+                }
+                None => {
+                    tracing::warn!(
+                        "{}: SWIFT's kernel '{name}' is not known here: drawn as the cubic \
+                         spline (γ = {})",
+                        snap.path.display(),
+                        h.kernel_gamma.unwrap_or(1.825742)
+                    );
+                    (Kernel::CubicM4, h.kernel_gamma.unwrap_or(1.825742))
+                }
+            }
+        }
+        // Gadget's kernel is the cubic spline, its SmoothingLength the support radius; GIZMO
+        // and AREPO's defaults are the same (GIZMO names other kernels by Kernel_Function_ID).
+        _ => {
+            if let Some(id) = h.kernel_id.filter(|&id| id != 3) {
+                tracing::warn!(
+                    "{}: GIZMO's kernel {id} (Kernel_Function_ID) is drawn as the cubic spline of \
+                     the same support: the maps are close, not exact",
+                    snap.path.display()
+                );
+            }
+            (Kernel::CubicM4, 1.0)
+        }
+    }
+}
+
+/// Parses `--type` names for a Gadget-family snapshot (each code's names: gas, dm, disk, bulge,
+/// stars, bh; SWIFT's dm_background, sinks, neutrinos; or all).
+pub fn gadget_types(names: &[String], snap: &gadget_hdf5::Snapshot) -> Result<Vec<usize>, String> {
+    let header = &snap.header;
+    if names.is_empty() {
+        // The gas, or every type there is in an N-body snapshot.
+        if header.total[0] > 0 {
+            return Ok(vec![0]);
+        }
+        return Ok(header.present());
+    }
+    let mut types = Vec::new();
+    for n in names {
+        if n == "all" {
+            return Ok(header.present());
+        }
+        let known: Vec<String> = (0..header.total.len())
+            .map(|t| header.type_name(t))
+            .collect();
+        let t = known
+            .iter()
+            .position(|name| name == n || (n == "star" && name == "stars"))
+            .ok_or_else(|| {
+                format!(
+                    "--type {n}: unknown particle type of this {} snapshot ({}, or all)",
+                    header.code.name(),
+                    known.join(", ")
+                )
+            })?;
+        types.push(t);
+    }
+    Ok(types)
+}
+
+/// The particles of the chosen types of a Gadget-family snapshot as render data. h is the
+/// code's support radius over our kernel's (see [`gadget_hdf5`]); where a type has no smoothing
+/// lengths or densities (dark matter, stars, AREPO's cells) both are found from the neighbours
+/// of its own type, and the log says so.
+pub fn from_gadget(snap: &gadget_hdf5::Snapshot, types: &[usize]) -> Result<FrameData, String> {
+    let header = &snap.header;
+    let (kernel, gamma) = gadget_kernel(snap);
+    let chosen: u64 = types.iter().map(|&t| header.total[t]).sum();
+    crate::memory::check_particles(
+        chosen as f64,
+        &format!("{}'s chosen particle types", snap.path.display()),
+        crate::memory::available_bytes(),
+    )?;
+    let (mut x, mut y, mut z, mut m, mut h, mut rho) = (
+        Vec::new(),
+        Vec::new(),
+        Vec::new(),
+        Vec::new(),
+        Vec::new(),
+        Vec::new(),
+    );
+    let mut id: Vec<u32> = Vec::new();
+    let (mut vel, mut u): (Vec<[f64; 3]>, Vec<f64>) = (Vec::new(), Vec::new());
+    let (mut all_vel, mut all_u) = (true, true);
+    for &t in types {
+        if header.total[t] == 0 {
+            continue;
+        }
+        let p = snap.read_type(t)?;
+        let n = p.pos.len();
+        let named = |k: usize| format!("particle {k} of type {t} ({})", header.type_name(t));
+        if let Some(k) = p.pos.iter().position(|r| r.iter().any(|c| !c.is_finite())) {
+            return Err(format!(
+                "{}: {} has a non-finite position: the file is damaged",
+                snap.path.display(),
+                named(k)
+            ));
+        }
+        if let Some(k) = p.m.iter().position(|&v| !(v > 0.0 && v.is_finite())) {
+            return Err(format!(
+                "{}: {} has mass {}: must be > 0",
+                snap.path.display(),
+                named(k),
+                p.m[k]
+            ));
+        }
+        let (h_t, rho_t) = match (&p.h, &p.rho) {
+            (Some(hs), Some(rs)) => {
+                if let Some(k) = hs.iter().position(|&v| !(v > 0.0 && v.is_finite())) {
+                    return Err(format!(
+                        "{}: {} has smoothing length {}: must be > 0",
+                        snap.path.display(),
+                        named(k),
+                        hs[k]
+                    ));
+                }
+                let support = snap.support_radius(hs, gamma);
+                let r = kernel.radius();
+                (support.iter().map(|s| s / r).collect(), rs.clone())
+            }
+            _ => {
+                let t0 = std::time::Instant::now();
+                let found = crate::input::smoothing::from_neighbours(
+                    &p.pos,
+                    &p.m,
+                    kernel,
+                    kernel.default_hfact(),
+                )?;
+                tracing::info!(
+                    "{}: type {t} ({}) has no {}: h and ρ of its {n} particles found from their                      neighbours ({} kernel, hfact {}) in {:.2} s",
+                    snap.path.display(),
+                    header.type_name(t),
+                    if p.h.is_none() {
+                        "smoothing lengths"
+                    } else {
+                        "densities"
+                    },
+                    kernel.name(),
+                    kernel.default_hfact(),
+                    t0.elapsed().as_secs_f64()
+                );
+                found
+            }
+        };
+        x.extend(p.pos.iter().map(|r| r[0]));
+        y.extend(p.pos.iter().map(|r| r[1]));
+        z.extend(p.pos.iter().map(|r| r[2]));
+        m.extend(&p.m);
+        h.extend(h_t);
+        rho.extend(rho_t);
+        id.extend(match &p.id {
+            Some(ids) => ids.iter().map(|&i| i as u32).collect::<Vec<_>>(),
+            None => (0..n as u32).collect(),
+        });
+        match &p.vel {
+            Some(v) => vel.extend(v),
+            None => all_vel = false,
+        }
+        match &p.u {
+            Some(v) if t == 0 => u.extend(v),
+            _ => all_u = false,
+        }
+    }
+    let n = x.len();
+    let mut fields = Vec::new();
+    if all_vel && vel.len() == n {
+        fields.push((
+            Quantity::Speed,
+            vel.iter().map(|v| DVec3::from_array(*v).length()).collect(),
+        ));
+        fields.push((Quantity::Vx, vel.iter().map(|v| v[0]).collect()));
+        fields.push((Quantity::Vy, vel.iter().map(|v| v[1]).collect()));
+        fields.push((Quantity::Vz, vel.iter().map(|v| v[2]).collect()));
+    }
+    if all_u && u.len() == n {
+        let gamma_gas = 5.0 / 3.0;
+        fields.push((
+            Quantity::Pressure,
+            u.iter()
+                .zip(&rho)
+                .map(|(u, r)| (gamma_gas - 1.0) * r * u)
+                .collect(),
+        ));
+        fields.push((
+            Quantity::SoundSpeed,
+            u.iter()
+                .map(|u| (gamma_gas * (gamma_gas - 1.0) * u).max(0.0).sqrt())
+                .collect(),
+        ));
+        fields.push((Quantity::ThermalEnergy, u));
+    }
+    fields.push((Quantity::SmoothingLength, h.clone()));
+    let units = header
+        .units
+        .map(|(udist, umass)| gadget_units(header, udist, umass));
+    let (time, time_name) = if header.cosmological {
+        (header.redshift, "z")
+    } else {
+        (header.time, "t")
+    };
+    let dim = header.dimension;
+    Ok(FrameData {
+        dim,
+        time,
+        time_name,
+        step: 0,
+        kernel,
+        x,
+        y: if dim > 1 { y } else { Vec::new() },
+        z: if dim > 2 { z } else { Vec::new() },
+        m,
+        h,
+        rho,
+        id,
+        real: n,
+        periodic: [false; 3],
+        box_min: DVec3::ZERO,
+        box_max: DVec3::from_array(header.box_size),
+        reach: kernel.radius(),
+        units,
+        fields,
+        dust: None,
+        is_dust: false,
+        sinks: Vec::new(),
+    })
+}
+
+/// A Gadget-family snapshot's units: axes in the code's length unit (comoving — "c" — and per
+/// h in cosmological Gadget, GIZMO and AREPO runs; SWIFT uses no h), column densities in
+/// physical g cm⁻² (Σ_phys = Σ_comoving / a²).
+fn gadget_units(header: &gadget_hdf5::Header, udist: f64, umass: f64) -> Units {
+    let mut units = Units::from_cgs(udist, umass);
+    if header.cosmological {
+        let a = header.time;
+        let little_h = match header.code {
+            gadget_hdf5::Code::Swift => None,
+            _ => header.hubble,
+        };
+        units.length = match little_h {
+            Some(_) => format!("c{}/h", units.length),
+            None => format!("c{}", units.length),
+        };
+        // mass/h over (length a/h)²: × h / a².
+        units.column_density_cgs *= little_h.unwrap_or(1.0) / (a * a);
+    }
+    units
 }
 
 /// The sink particles of a PHANTOM dump (its second array block: x, y, z and the accretion
@@ -236,8 +519,7 @@ pub fn snapshot_frame(path: &Path) -> Result<(FrameData, snapshot::SnapshotHeade
         .map_err(|e| format!("{}: cannot open as HDF5: {e}", path.display()))?;
     if !ours {
         return Err(format!(
-            "{}: an HDF5 file without a /Phasma group, so not a Phasma snapshot: phasma render \
-             reads Phasma snapshots and PHANTOM dumps (other codes' HDF5 snapshots are not read yet)",
+            "{}: an HDF5 file without a /Phasma group, so not a Phasma snapshot",
             path.display()
         ));
     }
@@ -325,12 +607,59 @@ pub fn snapshot_frame(path: &Path) -> Result<(FrameData, snapshot::SnapshotHeade
     Ok((frame, header))
 }
 
-/// Reads any supported file as render data.
-pub fn load(path: &Path, types: &[i64]) -> Result<FrameData, String> {
-    if is_hdf5(path) {
-        from_snapshot(path)
+/// The formats `phasma render` reads, told apart by their content, not their names.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Format {
+    /// Phasma's own HDF5 snapshots (a `/Phasma` group).
+    Phasma,
+    /// Gadget-style HDF5: Gadget-2/3/4, SWIFT, GIZMO, AREPO.
+    GadgetHdf5,
+    /// PHANTOM's native dumps.
+    Phantom,
+}
+
+/// The format of `path`, from its first bytes and (for HDF5) its groups.
+pub fn detect(path: &Path) -> Result<Format, String> {
+    if !is_hdf5(path) {
+        return Ok(Format::Phantom);
+    }
+    let file = hdf5_metno::File::open(path)
+        .map_err(|e| format!("{}: cannot open as HDF5: {e}", path.display()))?;
+    if file.link_exists("Phasma") {
+        Ok(Format::Phasma)
+    } else if gadget_hdf5::is_gadget_hdf5(path) {
+        Ok(Format::GadgetHdf5)
     } else {
-        from_phantom(&Dump::read(path).map_err(|e| e.to_string())?, types)
+        Err(format!(
+            "{}: an HDF5 file that is neither a Phasma snapshot (no /Phasma group) nor in the \
+             Gadget layout (no /Header with NumPart_ThisFile): phasma render reads those, and \
+             PHANTOM dumps",
+            path.display()
+        ))
+    }
+}
+
+/// Reads any supported file as render data, keeping the particle types named in `types`
+/// (`--type`; each format's default where empty).
+pub fn load(path: &Path, types: &[String]) -> Result<FrameData, String> {
+    match detect(path)? {
+        Format::Phasma => {
+            if !types.is_empty() {
+                tracing::warn!(
+                    "{}: a Phasma snapshot's gas (and dust) are drawn; --type is for other formats",
+                    path.display()
+                );
+            }
+            from_snapshot(path)
+        }
+        Format::GadgetHdf5 => {
+            let snap = gadget_hdf5::Snapshot::open(path)?;
+            from_gadget(&snap, &gadget_types(types, &snap)?)
+        }
+        Format::Phantom => from_phantom(
+            &Dump::read(path).map_err(|e| e.to_string())?,
+            &parse_types(types)?,
+        ),
     }
 }
 
@@ -362,7 +691,19 @@ pub struct Rendered {
     pub movies: Vec<Movie>,
 }
 
-/// Renders every file with every spec: frame k of render NAME is file k (in the order given).
+/// The snapshots among `files`, in order: the parts of a multi-file snapshot (`NAME.0.hdf5`,
+/// `NAME.1.hdf5`, …, as a shell's `NAME.*.hdf5` gives them) are one snapshot, read together.
+fn distinct_snapshots(files: &[PathBuf]) -> Vec<PathBuf> {
+    let mut seen = std::collections::HashSet::new();
+    files
+        .iter()
+        .map(|f| gadget_hdf5::snapshot_key(f).unwrap_or_else(|| f.clone()))
+        .filter(|f| seen.insert(f.clone()))
+        .collect()
+}
+
+/// Renders every snapshot with every spec: frame k of render NAME is snapshot k (in the order
+/// given).
 pub fn run(req: &RenderRequest) -> Result<Rendered, String> {
     if req.files.is_empty() {
         return Err("no files to render".into());
@@ -371,20 +712,19 @@ pub fn run(req: &RenderRequest) -> Result<Rendered, String> {
     if let Some(b) = req.backend {
         specs.iter_mut().for_each(|s| s.backend = b);
     }
-    let types = parse_types(&req.types)?;
+    let files = distinct_snapshots(&req.files);
     std::fs::create_dir_all(&req.out)
         .map_err(|e| format!("cannot create {}: {e}", req.out.display()))?;
     // The folder is ours while we draw (a run writing there would mix its frames with these).
     let _lock = folder::FolderLock::take(&req.out)?;
     folder::remove_temporaries(&req.out)?;
     let names: Vec<&str> = specs.iter().map(|s| s.name.as_str()).collect();
-    folder::remove_later_frames(&req.out, &names, req.files.len())?;
-    let results: Vec<Result<Vec<PathBuf>, String>> = req
-        .files
+    folder::remove_later_frames(&req.out, &names, files.len())?;
+    let results: Vec<Result<Vec<PathBuf>, String>> = files
         .par_iter()
         .enumerate()
         .map(|(k, path)| {
-            let data = load(path, &types)?;
+            let data = load(path, &req.types)?;
             if data.is_empty() {
                 return Err(format!(
                     "{}: no particles of the chosen types",
@@ -406,14 +746,14 @@ pub fn run(req: &RenderRequest) -> Result<Rendered, String> {
         written.extend(r?);
     }
     let mut movies = Vec::new();
-    if req.movie && req.files.len() > 1 {
+    if req.movie && files.len() > 1 {
         for spec in &specs {
             movies.push(movie::make(
                 &req.out,
                 &spec.name,
                 req.fps,
                 true,
-                req.files.len(),
+                files.len(),
             )?);
         }
     }
@@ -423,10 +763,72 @@ pub fn run(req: &RenderRequest) -> Result<Rendered, String> {
     })
 }
 
+/// `--list` of a Gadget-family snapshot: code, counts per type, header, units, each type's
+/// datasets (of the first file).
+fn list_gadget(path: &Path) -> Result<String, String> {
+    use std::fmt::Write;
+    let snap = gadget_hdf5::Snapshot::open(path)?;
+    let h = &snap.header;
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "{}: {} snapshot (Gadget-style HDF5) in {} file{}",
+        path.display(),
+        h.code.name(),
+        h.files.len(),
+        if h.files.len() == 1 { "" } else { "s" }
+    );
+    let counts: Vec<String> = h
+        .present()
+        .into_iter()
+        .map(|t| format!("{} {}", h.total[t], h.type_name(t)))
+        .collect();
+    let _ = writeln!(s, "particles: {}", counts.join(", "));
+    let _ = writeln!(
+        s,
+        "time {}, redshift {}, box {:?}, dimension {}, mass table {:?}",
+        h.time, h.redshift, h.box_size, h.dimension, h.mass_table
+    );
+    match h.units {
+        Some((l, m)) => {
+            let _ = writeln!(s, "units: length {l} cm, mass {m} g");
+        }
+        None => {
+            let _ = writeln!(s, "units: not stated (code units)");
+        }
+    }
+    if h.cosmological {
+        let _ = writeln!(
+            s,
+            "cosmological: comoving coordinates, a = {}, h = {}",
+            h.time,
+            h.hubble.map_or("not stated".into(), |v| v.to_string())
+        );
+    }
+    if let Some(k) = &h.kernel {
+        let _ = writeln!(s, "kernel: {k}");
+    }
+    let f = hdf5_metno::File::open(path).map_err(|e| format!("{}: {e}", path.display()))?;
+    for t in 0..h.total.len() {
+        let Ok(g) = f.group(&format!("PartType{t}")) else {
+            continue;
+        };
+        for name in g.member_names().unwrap_or_default() {
+            if let Ok(d) = g.dataset(&name) {
+                let _ = writeln!(s, "  PartType{t}/{name} {:?}", d.shape());
+            }
+        }
+    }
+    Ok(s)
+}
+
 /// `phasma render --list`: the header and the arrays of a file, as text.
 pub fn list(path: &Path) -> Result<String, String> {
     use std::fmt::Write;
     let mut s = String::new();
+    if detect(path)? == Format::GadgetHdf5 {
+        return list_gadget(path);
+    }
     if is_hdf5(path) {
         let h = snapshot::read_header(path)?;
         let _ = writeln!(

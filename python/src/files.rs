@@ -4,7 +4,10 @@
 use crate::errors::must_exist;
 use numpy::ndarray::Array2;
 use numpy::{IntoPyArray, PyArray1};
-use phasma::input::phantom::{Dump, HeaderValue};
+use phasma::input::{
+    self,
+    phantom::{Dump, HeaderValue},
+};
 use phasma::output::frames::FrameData;
 use phasma::render_files;
 use pyo3::exceptions::{PyOSError, PyValueError};
@@ -125,9 +128,24 @@ fn phantom_extras<'py>(
 /// `types` (names as `phasma render --type`: gas unless asked).
 pub fn read<'py>(py: Python<'py>, path: &Path, types: &[String]) -> PyResult<Bound<'py, PyDict>> {
     must_exist(path, "file")?;
-    let itypes = render_files::parse_types(types).map_err(PyValueError::new_err)?;
     let owned = path.to_path_buf();
-    if render_files::is_hdf5(path) {
+    let format = render_files::detect(path).map_err(PyOSError::new_err)?;
+    if format == render_files::Format::GadgetHdf5 {
+        let (frame, code) = py
+            .detach(|| {
+                let snap = input::gadget_hdf5::Snapshot::open(&owned)?;
+                let chosen = render_files::gadget_types(types, &snap)?;
+                Ok::<_, String>((render_files::from_gadget(&snap, &chosen)?, snap.header.code))
+            })
+            .map_err(PyOSError::new_err)?;
+        let d = frame_dict(py, frame)?;
+        d.set_item("format", "gadget-hdf5")?;
+        d.set_item("code", code.name())?;
+        d.set_item("path", path)?;
+        return Ok(d);
+    }
+    let itypes = render_files::parse_types(types).map_err(PyValueError::new_err)?;
+    if format == render_files::Format::Phasma {
         let (frame, header) = py
             .detach(|| render_files::snapshot_frame(&owned))
             .map_err(PyOSError::new_err)?;

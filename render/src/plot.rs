@@ -24,6 +24,8 @@ pub struct Annotation {
     /// Simulation time shown as "t = 0.20" (with `time_decimals` decimals).
     pub time: Option<f64>,
     pub time_decimals: usize,
+    /// The clock's name in that legend: "t" where empty; "z" (redshift) for cosmological runs.
+    pub time_name: &'static str,
     pub title: String,
 }
 
@@ -35,8 +37,20 @@ impl Annotation {
             bar_label: bar_label.into(),
             time: None,
             time_decimals: 2,
+            time_name: "t",
             title: String::new(),
         }
+    }
+
+    /// "t = 0.20" (or "z = 2.00"), where a time is set.
+    pub fn time_text(&self) -> Option<String> {
+        let name = if self.time_name.is_empty() {
+            "t"
+        } else {
+            self.time_name
+        };
+        self.time
+            .map(|t| format!("{name} = {t:.*}", self.time_decimals))
     }
     pub fn with_time(mut self, t: f64) -> Self {
         self.time = Some(t);
@@ -358,8 +372,7 @@ pub fn figure(
     }
     frame(&mut img, map, st.line, BLACK);
     axes(&mut img, &st, map, grid.x_range, grid.y_range, ann);
-    if let Some(t) = ann.time {
-        let text = format!("t = {t:.*}", ann.time_decimals);
+    if let Some(text) = ann.time_text() {
         outlined(
             &mut img,
             &text,
@@ -734,11 +747,7 @@ pub fn line_plot(p: &LinePlot, width: u32) -> Result<(RgbImage, Option<f64>)> {
     let entries: Vec<(String, [u8; 3])> = std::iter::once((format!("{marker} SPH"), blue))
         .chain(p.exact.map(|_| ("━ exact".to_string(), BLACK)))
         .chain(l1.map(|e| (format!("L1 error = {e:.3e}"), BLACK)))
-        .chain(
-            p.annotation
-                .time
-                .map(|t| (format!("t = {t:.*}", p.annotation.time_decimals), BLACK)),
-        )
+        .chain(p.annotation.time_text().map(|t| (t, BLACK)))
         .collect();
     for (text, c) in entries {
         draw(

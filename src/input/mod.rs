@@ -1,3 +1,6 @@
-//! Reading particle data that Phasma did not write: PHANTOM's native dumps.
+//! Reading particle data that Phasma did not write: PHANTOM's native dumps, Gadget-style HDF5
+//! snapshots (Gadget, SWIFT, GIZMO, AREPO), and smoothing lengths for data that has none.
 
+pub mod gadget_hdf5;
 pub mod phantom;
+pub mod smoothing;

@@ -349,6 +349,15 @@ impl<V: Vector> Simulation<V> {
         self.timings.tree += t0.elapsed();
     }
 
+    /// The density pass alone, over every particle: h and ρ from the neighbours (for data that
+    /// has no smoothing lengths and is to be drawn, not stepped). The particles end in tree order.
+    pub fn densities_only(&mut self) -> DensityStats {
+        self.wrap_positions();
+        self.rebuild_tree();
+        self.density_scratch.ensure();
+        self.density_pass(None)
+    }
+
     /// Computes densities and forces of the initial state (called by the first step if needed).
     pub fn initialise(&mut self) {
         if self.initialised {

@@ -22,6 +22,8 @@ pub type ExactProfile = std::sync::Arc<dyn Fn(f64, f64) -> f64 + Send + Sync>;
 pub struct FrameData {
     pub dim: usize,
     pub time: f64,
+    /// What `time` is, for the legend: "t", or "z" (the redshift) for a cosmological snapshot.
+    pub time_name: &'static str,
     pub step: u64,
     pub kernel: Kernel,
     pub x: Vec<f64>,
@@ -241,6 +243,7 @@ impl FrameData {
         FrameData {
             dim: V::DIM,
             time: at.0,
+            time_name: "t",
             step: at.1,
             kernel,
             x: axis(0),
@@ -574,7 +577,8 @@ pub fn draw(
     let image = match spec.style {
         FrameStyle::Publication => {
             let (xl, yl) = axis_names(spec, data.units.as_ref());
-            let ann = Annotation::new(&xl, &yl, &bar).with_time(data.time);
+            let mut ann = Annotation::new(&xl, &yl, &bar).with_time(data.time);
+            ann.time_name = data.time_name;
             let (mut image, layout) =
                 phasma_render::figure(&grid, &colours, &ann, spec.figure_width as u32)
                     .map_err(fail)?;

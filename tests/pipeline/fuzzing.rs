@@ -198,3 +198,28 @@ fn the_snapshot_readers_survive_edited_snapshots() {
     });
     assert!(tried > 20, "only {tried} inputs in the time given");
 }
+
+#[test]
+fn the_gadget_reader_survives_edited_snapshots() {
+    // Unedited, the template reads: the gas, and every type.
+    let template = phasma::fuzzing::gadget_template();
+    let data = phasma::render_files::load(template, &["all".into()]).unwrap();
+    assert_eq!(data.real, 140, "both files' gas and dark matter");
+    let scratch = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("fuzz-gadget");
+    std::fs::create_dir_all(&scratch).unwrap();
+    // Edits: operation, group, name, argument bytes.
+    let seeds: Vec<Vec<u8>> = (0..8u8)
+        .flat_map(|op| (0..3u8).map(move |g| vec![op, g, op.wrapping_mul(5), 1, 2, op, g, 3]))
+        .collect();
+    let dict: &[&[u8]] = &[
+        &[0, 1, 0],
+        &[2, 1, 3, 0],
+        &[6, 0, 1, 5],
+        &[7, 0, 2],
+        &[1, 1, 2, 0],
+    ];
+    let tried = fuzz("gadget", &seeds, dict, |data| {
+        phasma::fuzzing::gadget_edits(data, &scratch)
+    });
+    assert!(tried > 20, "only {tried} inputs in the time given");
+}

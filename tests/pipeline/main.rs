@@ -7,6 +7,7 @@ mod common;
 mod folders;
 mod fuzzing;
 mod interrupt;
+mod other_codes;
 mod phantom_dumps;
 mod recording;
 mod render_command;

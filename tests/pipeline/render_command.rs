@@ -137,37 +137,19 @@ fn bad_render_options_and_bad_files_are_named() {
 }
 
 #[test]
-fn another_codes_hdf5_snapshot_is_named_as_such_not_as_a_failed_restart() {
-    let out = fresh_dir("render-gadget");
-    // A Gadget-style file: /Header with NumPart_ThisFile, /PartType0 with coordinates.
-    let path = out.join("snapshot_000.hdf5");
+fn an_hdf5_file_of_no_known_layout_is_named_as_such() {
+    let out = fresh_dir("render-unknown-hdf5");
+    // HDF5, but neither Phasma's (/Phasma) nor Gadget's (/Header with NumPart_ThisFile).
+    let path = out.join("mesh.h5");
     {
         let f = hdf5_metno::File::create(&path).unwrap();
-        let header = f.create_group("Header").unwrap();
-        header
-            .new_attr::<u32>()
-            .shape(6)
-            .create("NumPart_ThisFile")
-            .unwrap()
-            .write_raw(&[2u32, 0, 0, 0, 0, 0][..])
-            .unwrap();
-        let gas = f.create_group("PartType0").unwrap();
-        gas.new_dataset::<f64>()
-            .shape([2, 3])
-            .create("Coordinates")
-            .unwrap()
-            .write_raw(&[0.0f64; 6][..])
-            .unwrap();
+        f.create_group("Grid").unwrap();
     }
     let e = render(&request(vec![path.clone()], &[], &out.join("frames")))
         .map(|_| ())
         .unwrap_err();
-    assert_eq!(
-        e,
-        format!(
-            "{}: an HDF5 file without a /Phasma group, so not a Phasma snapshot: phasma render \
-             reads Phasma snapshots and PHANTOM dumps (other codes' HDF5 snapshots are not read yet)",
-            path.display()
-        )
+    assert!(
+        e.contains("neither a Phasma snapshot") && e.contains("nor in the Gadget layout"),
+        "{e}"
     );
 }

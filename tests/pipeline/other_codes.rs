@@ -1,0 +1,602 @@
+//! Snapshots of other codes: Gadget-style HDF5 files written here to each code's published
+//! layout (Gadget-2's header types and single-precision coordinates in two files, SWIFT's names,
+//! 64-bit counts, kernel and units, AREPO's cells without smoothing lengths), read by
+//! `phasma render` with the counts, masses and positions they hold, and drawn exactly as the same
+//! particles given as plain arrays are.
+
+use crate::common::fresh_dir;
+use hdf5_metno as hdf5;
+use phasma::input::gadget_hdf5::{Code, Snapshot};
+use phasma::output::frames::FrameData;
+use phasma::render_files::{self, RenderRequest};
+use phasma::scenes::plummer::{Uniform, plummer_positions};
+use std::path::Path;
+
+/// Particles of one type as a test writes them.
+#[derive(Clone, Default)]
+struct Type {
+    pos: Vec<[f64; 3]>,
+    /// None: the MassTable's entry.
+    m: Option<Vec<f64>>,
+    h: Option<Vec<f64>>,
+    rho: Option<Vec<f64>>,
+    u: Option<Vec<f64>>,
+}
+
+impl Type {
+    fn slice(&self, r: std::ops::Range<usize>) -> Type {
+        let cut = |v: &Option<Vec<f64>>| v.as_ref().map(|v| v[r.clone()].to_vec());
+        Type {
+            pos: self.pos[r.clone()].to_vec(),
+            m: cut(&self.m),
+            h: cut(&self.h),
+            rho: cut(&self.rho),
+            u: cut(&self.u),
+        }
+    }
+}
+
+#[derive(Clone, Copy, PartialEq)]
+enum Layout {
+    Gadget2,
+    Swift,
+    Arepo,
+}
+
+/// Writes one file of a snapshot: `here` the types in this file, `total` the whole snapshot's
+/// counts.
+fn write(
+    path: &Path,
+    layout: Layout,
+    here: &[(usize, Type)],
+    total: &[u64],
+    mass_table: &[f64],
+    files: usize,
+) {
+    let f = hdf5::File::create(path).unwrap();
+    let header = f.create_group("Header").unwrap();
+    let mut this = vec![0u64; total.len()];
+    for (t, p) in here {
+        this[*t] = p.pos.len() as u64;
+    }
+    match layout {
+        // Gadget-2: int32 and uint32 counts, a scalar box, float32 coordinates.
+        Layout::Gadget2 | Layout::Arepo => {
+            let this32: Vec<i32> = this.iter().map(|&c| c as i32).collect();
+            let total32: Vec<u32> = total.iter().map(|&c| c as u32).collect();
+            header
+                .new_attr::<i32>()
+                .shape(this32.len())
+                .create("NumPart_ThisFile")
+                .unwrap()
+                .write_raw(&this32)
+                .unwrap();
+            header
+                .new_attr::<u32>()
+                .shape(total32.len())
+                .create("NumPart_Total")
+                .unwrap()
+                .write_raw(&total32)
+                .unwrap();
+            header
+                .new_attr::<u32>()
+                .shape(total.len())
+                .create("NumPart_Total_HighWord")
+                .unwrap()
+                .write_raw(&vec![0u32; total.len()])
+                .unwrap();
+            header
+                .new_attr::<i32>()
+                .create("NumFilesPerSnapshot")
+                .unwrap()
+                .write_scalar(&(files as i32))
+                .unwrap();
+            header
+                .new_attr::<f64>()
+                .create("BoxSize")
+                .unwrap()
+                .write_scalar(&10.0)
+                .unwrap();
+        }
+        // SWIFT: 64-bit counts, a box per axis, its code, kernel and unit groups.
+        Layout::Swift => {
+            header
+                .new_attr::<u64>()
+                .shape(this.len())
+                .create("NumPart_ThisFile")
+                .unwrap()
+                .write_raw(&this)
+                .unwrap();
+            header
+                .new_attr::<u64>()
+                .shape(total.len())
+                .create("NumPart_Total")
+                .unwrap()
+                .write_raw(total)
+                .unwrap();
+            header
+                .new_attr::<i32>()
+                .create("NumFilesPerSnapshot")
+                .unwrap()
+                .write_scalar(&(files as i32))
+                .unwrap();
+            header
+                .new_attr::<f64>()
+                .shape(3)
+                .create("BoxSize")
+                .unwrap()
+                .write_raw(&[10.0, 10.0, 10.0])
+                .unwrap();
+            header
+                .new_attr::<i32>()
+                .create("Dimension")
+                .unwrap()
+                .write_scalar(&3)
+                .unwrap();
+            let fixed = |g: &hdf5::Group, name: &str, value: &str| {
+                g.new_attr::<hdf5::types::FixedAscii<64>>()
+                    .create(name)
+                    .unwrap()
+                    .write_scalar(&hdf5::types::FixedAscii::<64>::from_ascii(value).unwrap())
+                    .unwrap();
+            };
+            fixed(&f.create_group("Code").unwrap(), "Code", "SWIFT");
+            let scheme = f.create_group("HydroScheme").unwrap();
+            fixed(&scheme, "Kernel function", "Wendland C4");
+            let units = f.create_group("Units").unwrap();
+            for (name, v) in [
+                ("Unit length in cgs (U_L)", 3.0856775814913673e21),
+                ("Unit mass in cgs (U_M)", 1.98841e43),
+            ] {
+                units
+                    .new_attr::<f64>()
+                    .create(name)
+                    .unwrap()
+                    .write_scalar(&v)
+                    .unwrap();
+            }
+            f.create_group("Cosmology")
+                .unwrap()
+                .new_attr::<i32>()
+                .create("Cosmological run")
+                .unwrap()
+                .write_scalar(&0)
+                .unwrap();
+        }
+    }
+    if layout == Layout::Arepo {
+        f.create_group("Config")
+            .unwrap()
+            .new_attr::<i32>()
+            .create("VORONOI")
+            .unwrap()
+            .write_scalar(&1)
+            .unwrap();
+    }
+    header
+        .new_attr::<f64>()
+        .shape(mass_table.len())
+        .create("MassTable")
+        .unwrap()
+        .write_raw(mass_table)
+        .unwrap();
+    for (name, v) in [("Time", 0.25), ("Redshift", 0.0)] {
+        header
+            .new_attr::<f64>()
+            .create(name)
+            .unwrap()
+            .write_scalar(&v)
+            .unwrap();
+    }
+    let swift = layout == Layout::Swift;
+    for (t, p) in here {
+        let g = f.create_group(&format!("PartType{t}")).unwrap();
+        let flat: Vec<f64> = p.pos.iter().flatten().copied().collect();
+        if swift {
+            g.new_dataset::<f64>()
+                .shape([p.pos.len(), 3])
+                .create("Coordinates")
+                .unwrap()
+                .write_raw(&flat)
+                .unwrap();
+        } else {
+            let single: Vec<f32> = flat.iter().map(|&v| v as f32).collect();
+            g.new_dataset::<f32>()
+                .shape([p.pos.len(), 3])
+                .create("Coordinates")
+                .unwrap()
+                .write_raw(&single)
+                .unwrap();
+        }
+        let ids: Vec<u64> = (0..p.pos.len() as u64).collect();
+        g.new_dataset::<u64>()
+            .shape(ids.len())
+            .create("ParticleIDs")
+            .unwrap()
+            .write_raw(&ids)
+            .unwrap();
+        let names = if swift {
+            [
+                "Masses",
+                "SmoothingLengths",
+                "Densities",
+                "InternalEnergies",
+            ]
+        } else {
+            ["Masses", "SmoothingLength", "Density", "InternalEnergy"]
+        };
+        for (name, values) in names.iter().zip([&p.m, &p.h, &p.rho, &p.u]) {
+            if let Some(v) = values {
+                g.new_dataset::<f64>()
+                    .shape(v.len())
+                    .create(*name)
+                    .unwrap()
+                    .write_raw(v)
+                    .unwrap();
+            }
+        }
+    }
+}
+
+/// A gas blob: `n` particles spread over a Plummer profile of scale 1, each of mass 1/n, with
+/// kernel support radii H (as Gadget stores them) of 0.3–0.5.
+fn blob(n: usize, seed: u64) -> (Type, Vec<f64>) {
+    let mut u = Uniform(seed);
+    let pos: Vec<[f64; 3]> = plummer_positions(n, &mut u)
+        .into_iter()
+        .map(|p| (p * 0.5).to_array())
+        .collect();
+    let support: Vec<f64> = (0..n).map(|_| 0.3 + 0.2 * u.sample()).collect();
+    let rho: Vec<f64> = (0..n).map(|_| 1.0 + u.sample()).collect();
+    let gas = Type {
+        pos,
+        m: Some(vec![1.0 / n as f64; n]),
+        h: Some(support.clone()),
+        rho: Some(rho),
+        u: Some(vec![1.5; n]),
+    };
+    (gas, support)
+}
+
+/// The same particles as plain arrays, drawn directly: the reference for a file's frame.
+fn plain(
+    data: &FrameData,
+    x: Vec<f64>,
+    y: Vec<f64>,
+    z: Vec<f64>,
+    m: Vec<f64>,
+    h: Vec<f64>,
+) -> FrameData {
+    FrameData {
+        x,
+        y,
+        z,
+        m,
+        h,
+        ..data.clone()
+    }
+}
+
+fn column_grid(data: &FrameData, dir: &Path) -> Vec<f64> {
+    let mut spec = phasma::output::render_spec::RenderSpec::column("sigma");
+    spec.raw = true;
+    spec.extent = Some([-2.0, 2.0, -2.0, 2.0]);
+    spec.pixels = [128, 128];
+    phasma::output::frames::draw(&spec, data, None, 0, dir).unwrap();
+    phasma_render::output::read_npy(dir.join("sigma_00000.npy"))
+        .unwrap()
+        .1
+}
+
+fn axes(pos: &[[f64; 3]], single: bool) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
+    let r = |v: f64| if single { v as f32 as f64 } else { v };
+    (
+        pos.iter().map(|p| r(p[0])).collect(),
+        pos.iter().map(|p| r(p[1])).collect(),
+        pos.iter().map(|p| r(p[2])).collect(),
+    )
+}
+
+#[test]
+fn a_gadget_2_snapshot_in_two_files_reads_and_draws_as_its_particles() {
+    let dir = fresh_dir("gadget2");
+    let (gas, support) = blob(600, 1);
+    // Dark matter with its mass in the MassTable and no smoothing lengths.
+    let mut u = Uniform(7);
+    let dm = Type {
+        pos: plummer_positions(400, &mut u)
+            .into_iter()
+            .map(|p| p.to_array())
+            .collect(),
+        ..Type::default()
+    };
+    let table = [0.0, 0.01, 0.0, 0.0, 0.0, 0.0];
+    let total = [600, 400, 0, 0, 0, 0];
+    write(
+        &dir.join("snap_005.0.hdf5"),
+        Layout::Gadget2,
+        &[(0, gas.slice(0..350)), (1, dm.slice(0..100))],
+        &total,
+        &table,
+        2,
+    );
+    write(
+        &dir.join("snap_005.1.hdf5"),
+        Layout::Gadget2,
+        &[(0, gas.slice(350..600)), (1, dm.slice(100..400))],
+        &total,
+        &table,
+        2,
+    );
+    // Either part opens the whole snapshot.
+    let snap = Snapshot::open(&dir.join("snap_005.1.hdf5")).unwrap();
+    assert_eq!(snap.header.code, Code::Gadget);
+    assert_eq!(snap.header.total, total.to_vec());
+    assert_eq!(snap.header.files.len(), 2);
+    let data = render_files::load(&dir.join("snap_005.0.hdf5"), &[]).unwrap();
+    assert_eq!(data.real, 600, "the gas by default");
+    assert!((data.m.iter().sum::<f64>() - 1.0).abs() < 1e-12);
+    assert_eq!(data.kernel, phasma::Kernel::CubicM4);
+    // Gadget's SmoothingLength is the support radius: h = H / 2 for the cubic spline.
+    let (x, y, z) = axes(&gas.pos, true);
+    assert_eq!((&data.x, &data.y, &data.z), (&x, &y, &z));
+    let h: Vec<f64> = support.iter().map(|s| s / 2.0).collect();
+    assert_eq!(data.h, h);
+    let reference = plain(&data, x, y, z, gas.m.clone().unwrap(), h);
+    let (a, b) = (dir.join("file"), dir.join("plain"));
+    std::fs::create_dir_all(&a).unwrap();
+    std::fs::create_dir_all(&b).unwrap();
+    assert_eq!(column_grid(&data, &a), column_grid(&reference, &b));
+
+    // The dark matter: its mass from the table, its h found from its neighbours.
+    let dm_data = render_files::load(&dir.join("snap_005.0.hdf5"), &["dm".into()]).unwrap();
+    assert_eq!(dm_data.real, 400);
+    assert!((dm_data.m.iter().sum::<f64>() - 4.0).abs() < 1e-12);
+    assert!(dm_data.h.iter().all(|&h| h > 0.0 && h.is_finite()));
+
+    // `phasma render snap_005.*.hdf5` draws one frame of the whole snapshot.
+    let out = dir.join("frames");
+    let done = render_files::run(&RenderRequest {
+        files: vec![dir.join("snap_005.0.hdf5"), dir.join("snap_005.1.hdf5")],
+        sets: vec!["name=sigma".into()],
+        out: out.clone(),
+        movie: true,
+        fps: 10,
+        types: vec!["all".into()],
+        ..RenderRequest::default()
+    })
+    .unwrap();
+    assert_eq!(done.frames.len(), 1);
+    assert!(done.movies.is_empty());
+}
+
+#[test]
+fn a_swift_snapshot_reads_its_names_kernel_h_convention_and_units() {
+    let dir = fresh_dir("swift");
+    let (gas, support) = blob(500, 3);
+    // SWIFT stores h = H / γ (γ = 2.207940 for Wendland C4).
+    let gamma = 2.207940;
+    let mut stored = gas.clone();
+    stored.h = Some(support.iter().map(|s| s / gamma).collect());
+    let path = dir.join("swift_0003.hdf5");
+    write(
+        &path,
+        Layout::Swift,
+        &[(0, stored.clone())],
+        // Current SWIFT counts seven types (neutrinos last).
+        &[500, 0, 0, 0, 0, 0, 0],
+        &[0.0; 7],
+        1,
+    );
+    let snap = Snapshot::open(&path).unwrap();
+    assert_eq!(snap.header.code, Code::Swift);
+    assert_eq!(snap.header.kernel.as_deref(), Some("Wendland C4"));
+    let data = render_files::load(&path, &[]).unwrap();
+    assert_eq!(data.kernel, phasma::Kernel::WendlandC4);
+    let h: Vec<f64> = stored
+        .h
+        .as_ref()
+        .unwrap()
+        .iter()
+        .map(|s| s * gamma / 2.0)
+        .collect();
+    assert_eq!(data.h, h);
+    for (a, b) in h.iter().zip(&support) {
+        assert!((a / (b / 2.0) - 1.0).abs() < 1e-14);
+    }
+    let units = data.units.clone().expect("SWIFT states its units");
+    assert_eq!(units.length, "kpc");
+    assert!(
+        (units.column_density_cgs / (1.98841e43 / 3.0856775814913673e21f64.powi(2)) - 1.0).abs()
+            < 1e-12
+    );
+    let (x, y, z) = axes(&gas.pos, false);
+    let reference = plain(&data, x, y, z, gas.m.clone().unwrap(), h);
+    let (a, b) = (dir.join("file"), dir.join("plain"));
+    std::fs::create_dir_all(&a).unwrap();
+    std::fs::create_dir_all(&b).unwrap();
+    assert_eq!(column_grid(&data, &a), column_grid(&reference, &b));
+}
+
+#[test]
+fn arepo_cells_get_h_and_rho_from_their_neighbours() {
+    let dir = fresh_dir("arepo");
+    // A Plummer sphere of 20 000 cells of equal mass: the density found from the neighbours
+    // against ρ(r) = 3M/(4πa³) (1 + r²/a²)^(−5/2).
+    let n = 20_000;
+    let mut u = Uniform(11);
+    let pos: Vec<[f64; 3]> = plummer_positions(n, &mut u)
+        .into_iter()
+        .map(|p| p.to_array())
+        .collect();
+    let cells = Type {
+        pos: pos.clone(),
+        m: Some(vec![1.0 / n as f64; n]),
+        rho: Some(vec![1.0; n]),
+        ..Type::default()
+    };
+    let path = dir.join("snap_000.hdf5");
+    write(
+        &path,
+        Layout::Arepo,
+        &[(0, cells)],
+        &[n as u64, 0, 0, 0, 0, 0],
+        &[0.0; 6],
+        1,
+    );
+    let snap = Snapshot::open(&path).unwrap();
+    assert_eq!(snap.header.code, Code::Arepo);
+    let data = render_files::load(&path, &[]).unwrap();
+    // The masses of the Plummer sphere cut at 10 a: M = (1 + 1/100)^(−3/2) of the whole.
+    let m_cut = (1.0f64 + 0.01).powf(-1.5);
+    // Random points (unlike SPH particles, which order themselves) put the particle's own
+    // kernel weight on top of its neighbours' on average: E[ρ_SPH] = ρ + m W(0, h), with
+    // W(0, h) = 1/(π h³) for the cubic spline (+18 % at hfact 1.2).
+    let m = 1.0 / n as f64;
+    let mut ratios: Vec<f64> = pos
+        .iter()
+        .zip(data.rho.iter().zip(&data.h))
+        .filter_map(|(p, (&rho, &h))| {
+            let r2 = p[0] * p[0] + p[1] * p[1] + p[2] * p[2];
+            (r2 < 1.0).then(|| {
+                let exact = 3.0 / (4.0 * std::f64::consts::PI * m_cut) * (1.0 + r2).powf(-2.5);
+                let own = m / (std::f64::consts::PI * h * h * h);
+                (rho - own) / exact
+            })
+        })
+        .collect();
+    ratios.sort_by(f64::total_cmp);
+    let median = ratios[ratios.len() / 2];
+    assert!(
+        (median - 1.0).abs() < 0.03,
+        "median (ρ − m W(0))/ρ_exact {median} inside r < a over {} cells",
+        ratios.len()
+    );
+    // And h = hfact (m/ρ)^(1/3) with the cubic spline's hfact.
+    for (h, rho) in data.h.iter().zip(&data.rho) {
+        let expected = 1.2 * (1.0 / n as f64 / rho).cbrt();
+        assert!(
+            (h / expected - 1.0).abs() < 1e-3,
+            "h {h} against {expected}"
+        );
+    }
+}
+
+#[test]
+fn damaged_gadget_files_are_named_with_the_dataset_at_fault() {
+    let dir = fresh_dir("gadget-damaged");
+    // A header without its totals (the minimal file a user once tried).
+    let path = dir.join("snapshot_000.hdf5");
+    {
+        let f = hdf5::File::create(&path).unwrap();
+        let header = f.create_group("Header").unwrap();
+        header
+            .new_attr::<u32>()
+            .shape(6)
+            .create("NumPart_ThisFile")
+            .unwrap()
+            .write_raw(&[2u32, 0, 0, 0, 0, 0][..])
+            .unwrap();
+    }
+    let e = render_files::load(&path, &[]).map(|_| ()).unwrap_err();
+    assert!(e.contains("/Header has no attribute NumPart_Total"), "{e}");
+    // Coordinates shorter than the header's count.
+    let (gas, _) = blob(50, 5);
+    let path = dir.join("short.hdf5");
+    write(
+        &path,
+        Layout::Gadget2,
+        &[(0, gas.clone())],
+        &[60, 0, 0, 0, 0, 0],
+        &[0.0; 6],
+        1,
+    );
+    {
+        let f = hdf5::File::open_rw(&path).unwrap();
+        let header = f.group("Header").unwrap();
+        header.delete_attr("NumPart_ThisFile").unwrap();
+        header
+            .new_attr::<i32>()
+            .shape(6)
+            .create("NumPart_ThisFile")
+            .unwrap()
+            .write_raw(&[60i32, 0, 0, 0, 0, 0][..])
+            .unwrap();
+    }
+    let e = render_files::load(&path, &[]).map(|_| ()).unwrap_err();
+    assert!(
+        e.contains("/PartType0/Coordinates has shape [50, 3], expected [60, 3]"),
+        "{e}"
+    );
+    // A missing part of a multi-file snapshot.
+    let path = dir.join("multi.0.hdf5");
+    write(
+        &path,
+        Layout::Gadget2,
+        &[(0, gas)],
+        &[100, 0, 0, 0, 0, 0],
+        &[0.0; 6],
+        2,
+    );
+    let e = render_files::load(&path, &[]).map(|_| ()).unwrap_err();
+    assert!(e.contains("multi.1.hdf5 is missing"), "{e}");
+    // An unknown type name.
+    let e = render_files::load(&dir.join("short.hdf5"), &["quasars".into()])
+        .map(|_| ())
+        .unwrap_err();
+    assert!(e.contains("--type quasars"), "{e}");
+}
+
+#[test]
+fn a_cosmological_gadget_snapshot_is_drawn_comoving_per_h_at_its_redshift() {
+    let dir = fresh_dir("gadget-cosmo");
+    let (gas, _) = blob(300, 9);
+    let path = dir.join("snap_020.hdf5");
+    write(
+        &path,
+        Layout::Gadget2,
+        &[(0, gas)],
+        &[300, 0, 0, 0, 0, 0],
+        &[0.0; 6],
+        1,
+    );
+    let (kpc, mass) = (3.0856775814913673e21, 1.989e43);
+    {
+        let f = hdf5::File::open_rw(&path).unwrap();
+        let header = f.group("Header").unwrap();
+        for name in ["Time", "Redshift"] {
+            header.delete_attr(name).unwrap();
+        }
+        for (name, v) in [
+            ("Time", 0.5),
+            ("Redshift", 1.0),
+            ("Omega0", 0.3),
+            ("OmegaLambda", 0.7),
+            ("HubbleParam", 0.7),
+            ("UnitLength_in_cm", kpc),
+            ("UnitMass_in_g", mass),
+        ] {
+            header
+                .new_attr::<f64>()
+                .create(name)
+                .unwrap()
+                .write_scalar(&v)
+                .unwrap();
+        }
+    }
+    let snap = Snapshot::open(&path).unwrap();
+    assert!(snap.header.cosmological);
+    let data = render_files::load(&path, &[]).unwrap();
+    assert_eq!((data.time_name, data.time), ("z", 1.0));
+    let units = data.units.clone().unwrap();
+    assert_eq!(units.length, "ckpc/h");
+    // Σ in physical g cm⁻²: (mass/h) / (a kpc/h)² per code unit.
+    let expected = mass * 0.7 / (kpc * kpc * 0.25);
+    assert!((units.column_density_cgs / expected - 1.0).abs() < 1e-12);
+    let listing = render_files::list(&path).unwrap();
+    assert!(
+        listing.contains("Gadget-2/3 snapshot") && listing.contains("300 gas"),
+        "{listing}"
+    );
+    assert!(listing.contains("cosmological: comoving coordinates, a = 0.5, h = 0.7"));
+}
