@@ -3,8 +3,8 @@
 //! files drawn in parallel, then a movie of each render.
 
 use crate::dim::Vector;
-use crate::input::gadget_hdf5;
 use crate::input::phantom::{self, Dump};
+use crate::input::{gadget_binary, gadget_hdf5};
 use crate::options::{Options, Source, Visitor};
 use crate::output::folder;
 use crate::output::frames::{self, FrameData, Units};
@@ -207,9 +207,8 @@ const SWIFT_KERNELS: [(&str, f64, Kernel, bool); 6] = [
 
 /// The kernel a Gadget-family snapshot is drawn with, and SWIFT's γ_K (1 for the others, which
 /// store the support radius itself).
-fn gadget_kernel(snap: &gadget_hdf5::Snapshot) -> (Kernel, f64) {
+fn gadget_kernel(path: &Path, h: &gadget_hdf5::Header) -> (Kernel, f64) {
     use gadget_hdf5::Code;
-    let h = &snap.header;
     match h.code {
         Code::Swift => {
             let name = h.kernel.clone().unwrap_or_default().to_lowercase();
@@ -219,7 +218,7 @@ fn gadget_kernel(snap: &gadget_hdf5::Snapshot) -> (Kernel, f64) {
                         tracing::warn!(
                             "{}: SWIFT's {k} kernel is drawn with the {} of the same support \
                              (Phasma has no {k} kernel): the maps are close, not exact",
-                            snap.path.display(),
+                            path.display(),
                             kernel.name()
                         );
                     }
@@ -230,7 +229,7 @@ fn gadget_kernel(snap: &gadget_hdf5::Snapshot) -> (Kernel, f64) {
                     tracing::warn!(
                         "{}: SWIFT's kernel '{name}' is not known here: drawn as the cubic \
                          spline (γ = {})",
-                        snap.path.display(),
+                        path.display(),
                         h.kernel_gamma.unwrap_or(1.825742)
                     );
                     (Kernel::CubicM4, h.kernel_gamma.unwrap_or(1.825742))
@@ -244,7 +243,7 @@ fn gadget_kernel(snap: &gadget_hdf5::Snapshot) -> (Kernel, f64) {
                 tracing::warn!(
                     "{}: GIZMO's kernel {id} (Kernel_Function_ID) is drawn as the cubic spline of \
                      the same support: the maps are close, not exact",
-                    snap.path.display()
+                    path.display()
                 );
             }
             (Kernel::CubicM4, 1.0)
@@ -254,8 +253,7 @@ fn gadget_kernel(snap: &gadget_hdf5::Snapshot) -> (Kernel, f64) {
 
 /// Parses `--type` names for a Gadget-family snapshot (each code's names: gas, dm, disk, bulge,
 /// stars, bh; SWIFT's dm_background, sinks, neutrinos; or all).
-pub fn gadget_types(names: &[String], snap: &gadget_hdf5::Snapshot) -> Result<Vec<usize>, String> {
-    let header = &snap.header;
+pub fn gadget_types(names: &[String], header: &gadget_hdf5::Header) -> Result<Vec<usize>, String> {
     if names.is_empty() {
         // The gas, or every type there is in an N-body snapshot.
         if header.total[0] > 0 {
@@ -291,12 +289,21 @@ pub fn gadget_types(names: &[String], snap: &gadget_hdf5::Snapshot) -> Result<Ve
 /// lengths or densities (dark matter, stars, AREPO's cells) both are found from the neighbours
 /// of its own type, and the log says so.
 pub fn from_gadget(snap: &gadget_hdf5::Snapshot, types: &[usize]) -> Result<FrameData, String> {
-    let header = &snap.header;
-    let (kernel, gamma) = gadget_kernel(snap);
+    gadget_frame(&snap.path, &snap.header, types, &|t| snap.read_type(t))
+}
+
+/// [`from_gadget`] for any reader of the Gadget family: `read(t)` gives the particles of type t.
+pub fn gadget_frame(
+    path: &Path,
+    header: &gadget_hdf5::Header,
+    types: &[usize],
+    read: &dyn Fn(usize) -> Result<gadget_hdf5::Particles, String>,
+) -> Result<FrameData, String> {
+    let (kernel, gamma) = gadget_kernel(path, header);
     let chosen: u64 = types.iter().map(|&t| header.total[t]).sum();
     crate::memory::check_particles(
         chosen as f64,
-        &format!("{}'s chosen particle types", snap.path.display()),
+        &format!("{}'s chosen particle types", path.display()),
         crate::memory::available_bytes(),
     )?;
     let (mut x, mut y, mut z, mut m, mut h, mut rho) = (
@@ -314,20 +321,20 @@ pub fn from_gadget(snap: &gadget_hdf5::Snapshot, types: &[usize]) -> Result<Fram
         if header.total[t] == 0 {
             continue;
         }
-        let p = snap.read_type(t)?;
+        let p = read(t)?;
         let n = p.pos.len();
         let named = |k: usize| format!("particle {k} of type {t} ({})", header.type_name(t));
         if let Some(k) = p.pos.iter().position(|r| r.iter().any(|c| !c.is_finite())) {
             return Err(format!(
                 "{}: {} has a non-finite position: the file is damaged",
-                snap.path.display(),
+                path.display(),
                 named(k)
             ));
         }
         if let Some(k) = p.m.iter().position(|&v| !(v > 0.0 && v.is_finite())) {
             return Err(format!(
                 "{}: {} has mass {}: must be > 0",
-                snap.path.display(),
+                path.display(),
                 named(k),
                 p.m[k]
             ));
@@ -337,12 +344,12 @@ pub fn from_gadget(snap: &gadget_hdf5::Snapshot, types: &[usize]) -> Result<Fram
                 if let Some(k) = hs.iter().position(|&v| !(v > 0.0 && v.is_finite())) {
                     return Err(format!(
                         "{}: {} has smoothing length {}: must be > 0",
-                        snap.path.display(),
+                        path.display(),
                         named(k),
                         hs[k]
                     ));
                 }
-                let support = snap.support_radius(hs, gamma);
+                let support = gadget_hdf5::support_radius(header.code, hs, gamma);
                 let r = kernel.radius();
                 (support.iter().map(|s| s / r).collect(), rs.clone())
             }
@@ -356,7 +363,7 @@ pub fn from_gadget(snap: &gadget_hdf5::Snapshot, types: &[usize]) -> Result<Fram
                 )?;
                 tracing::info!(
                     "{}: type {t} ({}) has no {}: h and ρ of its {n} particles found from their                      neighbours ({} kernel, hfact {}) in {:.2} s",
-                    snap.path.display(),
+                    path.display(),
                     header.type_name(t),
                     if p.h.is_none() {
                         "smoothing lengths"
@@ -614,6 +621,8 @@ pub enum Format {
     Phasma,
     /// Gadget-style HDF5: Gadget-2/3/4, SWIFT, GIZMO, AREPO.
     GadgetHdf5,
+    /// Gadget's binary snapshots (SnapFormat 1 and 2).
+    GadgetBinary,
     /// PHANTOM's native dumps.
     Phantom,
 }
@@ -621,6 +630,9 @@ pub enum Format {
 /// The format of `path`, from its first bytes and (for HDF5) its groups.
 pub fn detect(path: &Path) -> Result<Format, String> {
     if !is_hdf5(path) {
+        if gadget_binary::is_gadget_binary(path) {
+            return Ok(Format::GadgetBinary);
+        }
         return Ok(Format::Phantom);
     }
     let file = hdf5_metno::File::open(path)
@@ -654,7 +666,16 @@ pub fn load(path: &Path, types: &[String]) -> Result<FrameData, String> {
         }
         Format::GadgetHdf5 => {
             let snap = gadget_hdf5::Snapshot::open(path)?;
-            from_gadget(&snap, &gadget_types(types, &snap)?)
+            from_gadget(&snap, &gadget_types(types, &snap.header)?)
+        }
+        Format::GadgetBinary => {
+            let (header, parts) = gadget_binary::read(path)?;
+            let chosen = gadget_types(types, &header)?;
+            // Each type is handed over once (not copied).
+            let parts = std::cell::RefCell::new(parts);
+            gadget_frame(path, &header, &chosen, &|t| {
+                Ok(std::mem::take(&mut parts.borrow_mut()[t]))
+            })
         }
         Format::Phantom => from_phantom(
             &Dump::read(path).map_err(|e| e.to_string())?,
@@ -697,7 +718,11 @@ fn distinct_snapshots(files: &[PathBuf]) -> Vec<PathBuf> {
     let mut seen = std::collections::HashSet::new();
     files
         .iter()
-        .map(|f| gadget_hdf5::snapshot_key(f).unwrap_or_else(|| f.clone()))
+        .map(|f| {
+            gadget_hdf5::snapshot_key(f)
+                .or_else(|| gadget_binary::snapshot_key(f))
+                .unwrap_or_else(|| f.clone())
+        })
         .filter(|f| seen.insert(f.clone()))
         .collect()
 }
@@ -826,8 +851,45 @@ fn list_gadget(path: &Path) -> Result<String, String> {
 pub fn list(path: &Path) -> Result<String, String> {
     use std::fmt::Write;
     let mut s = String::new();
-    if detect(path)? == Format::GadgetHdf5 {
-        return list_gadget(path);
+    match detect(path)? {
+        Format::GadgetHdf5 => return list_gadget(path),
+        Format::GadgetBinary => {
+            let (h, parts) = gadget_binary::read(path)?;
+            let counts: Vec<String> = h
+                .present()
+                .into_iter()
+                .map(|t| format!("{} {}", h.total[t], h.type_name(t)))
+                .collect();
+            let fields = |p: &gadget_hdf5::Particles| {
+                let mut f = vec!["POS", "MASS"];
+                for (name, has) in [
+                    ("VEL", p.vel.is_some()),
+                    ("ID", p.id.is_some()),
+                    ("U", p.u.is_some()),
+                    ("RHO", p.rho.is_some()),
+                    ("HSML", p.h.is_some()),
+                ] {
+                    if has {
+                        f.push(name);
+                    }
+                }
+                f.join(" ")
+            };
+            return Ok(format!(
+                "{}: Gadget binary snapshot in {} file{}\nparticles: {}\ntime {}, redshift {}, \
+                 box {}, mass table {:?}\ngas blocks: {}\n",
+                path.display(),
+                h.files.len(),
+                if h.files.len() == 1 { "" } else { "s" },
+                counts.join(", "),
+                h.time,
+                h.redshift,
+                h.box_size[0],
+                h.mass_table,
+                fields(&parts[0])
+            ));
+        }
+        _ => {}
     }
     if is_hdf5(path) {
         let h = snapshot::read_header(path)?;

@@ -157,22 +157,28 @@ def imshow(image: Any, extent: Optional[Sequence[float]] = None, ax: Any = None,
 
 
 def read(path: Any, types: Optional[Sequence[str]] = None) -> dict:
-    """Reads a PHANTOM dump (full or small, either byte order) or a Phasma HDF5 snapshot into a
-    dict of NumPy arrays and the header, with the readers ``phasma render`` uses.
+    """Reads a PHANTOM dump (full or small, either byte order), a Phasma HDF5 snapshot, or a
+    Gadget-style snapshot (HDF5 from Gadget-2/3/4, SWIFT, GIZMO or AREPO, multi-file ones whole;
+    Gadget's binary formats 1 and 2) into a dict of NumPy arrays and the header, with the readers
+    ``phasma render`` uses (smoothing lengths converted to Phasma's h; found from the neighbours
+    where the file has none).
 
     Keys: ``x``, ``y``, ``z``, ``m``, ``h``, ``rho`` (float64, one value per particle drawn:
     PHANTOM's dead and accreted particles, h <= 0, are left out, as are Phasma's fixed boundary
     particles), the other quantities under their render names (``u``, ``vx``, ``vy``, ``vz``,
     ``speed``, ``pressure``, ``cs``, ``alpha``, ``divv``, ``dust_fraction``, ...), ``id`` (the
-    particle's index in a PHANTOM dump), ``time``, ``dimension``, ``kernel`` (for the map
+    particle's index in a PHANTOM dump), ``time`` (the redshift of a cosmological snapshot, when
+    ``time_name`` is "z"), ``time_name``, ``dimension``, ``kernel`` (for the map
     functions' ``kernel``), ``sinks`` (n x 4: x, y, z, accretion radius), ``units`` (None in
     code units; else the length unit's name and g cm^-2 per code column density), ``header``,
-    ``format`` ("phantom" or "phasma"), ``periodic``; PHANTOM dumps also ``arrays`` (every
+    ``format`` ("phantom", "phasma", "gadget-hdf5" with ``code``, or "gadget-binary"),
+    ``periodic``; PHANTOM dumps also ``arrays`` (every
     stored array by its tag, for the particles kept) and ``code_units`` (udist, umass, utime in
     cgs); two-fluid Phasma snapshots ``dust`` (the dust particles, as a dict of the same kind).
 
-    types: PHANTOM particle types to keep: "gas" (the default), "dust", "boundary", "star",
-    "dark matter", "bulge", "dead", or "all".
+    types: particle types to keep, by the format's names: PHANTOM's "gas" (the default),
+    "dust", "boundary", "star", "dark matter", "bulge", "dead"; Gadget's "gas", "dm", "disk",
+    "bulge", "stars", "bh" (SWIFT's also "dm_background", "sinks", "neutrinos"); or "all".
     """
     if isinstance(types, str):
         types = [types]

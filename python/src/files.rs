@@ -25,6 +25,7 @@ fn frame_dict<'py>(py: Python<'py>, f: FrameData) -> PyResult<Bound<'py, PyDict>
     let d = PyDict::new(py);
     d.set_item("dimension", f.dim)?;
     d.set_item("time", f.time)?;
+    d.set_item("time_name", f.time_name)?;
     d.set_item("kernel", f.kernel.name())?;
     d.set_item("x", floats(py, f.x))?;
     if f.dim >= 2 {
@@ -124,17 +125,26 @@ fn phantom_extras<'py>(
     Ok(())
 }
 
-/// Reads `path` (PHANTOM dump or Phasma HDF5 snapshot), keeping the PHANTOM particle types in
-/// `types` (names as `phasma render --type`: gas unless asked).
+/// Reads `path` (a PHANTOM dump, a Phasma snapshot, a Gadget-style HDF5 or binary snapshot),
+/// keeping the particle types in `types` (names as `phasma render --type`: gas unless asked).
 pub fn read<'py>(py: Python<'py>, path: &Path, types: &[String]) -> PyResult<Bound<'py, PyDict>> {
     must_exist(path, "file")?;
     let owned = path.to_path_buf();
     let format = render_files::detect(path).map_err(PyOSError::new_err)?;
+    if format == render_files::Format::GadgetBinary {
+        let frame = py
+            .detach(|| render_files::load(&owned, types))
+            .map_err(PyOSError::new_err)?;
+        let d = frame_dict(py, frame)?;
+        d.set_item("format", "gadget-binary")?;
+        d.set_item("path", path)?;
+        return Ok(d);
+    }
     if format == render_files::Format::GadgetHdf5 {
         let (frame, code) = py
             .detach(|| {
                 let snap = input::gadget_hdf5::Snapshot::open(&owned)?;
-                let chosen = render_files::gadget_types(types, &snap)?;
+                let chosen = render_files::gadget_types(types, &snap.header)?;
                 Ok::<_, String>((render_files::from_gadget(&snap, &chosen)?, snap.header.code))
             })
             .map_err(PyOSError::new_err)?;

@@ -6,10 +6,19 @@
 //! read here together. Each code names a few fields its own way (`SmoothingLength` or SWIFT's
 //! `SmoothingLengths`, `Density` or `Densities`) and means its own thing by the smoothing length:
 //! Gadget, GIZMO and AREPO store the kernel's support radius H, SWIFT stores h with H = γ_K h
-//! (γ_K of its kernel, Dehnen & Aly 2012). [`Snapshot::support_radius`] gives H for every code.
+//! (γ_K of its kernel, Dehnen & Aly 2012). [`support_radius`] gives H for every code.
 
 use hdf5_metno as hdf5;
 use std::path::{Path, PathBuf};
+
+/// The kernel's support radius H of each particle from the smoothing lengths `h` a code stored:
+/// SWIFT stores h = H / γ_K (`gamma`); the others store H itself.
+pub fn support_radius(code: Code, h: &[f64], gamma: f64) -> Vec<f64> {
+    match code {
+        Code::Swift => h.iter().map(|&v| v * gamma).collect(),
+        _ => h.to_vec(),
+    }
+}
 
 /// The code that wrote a snapshot, from its own marks.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -316,15 +325,6 @@ impl Snapshot {
                 kernel_id,
             },
         })
-    }
-
-    /// The kernel's support radius H of each particle from the stored smoothing lengths `h`:
-    /// SWIFT stores h = H / γ_K; the others store H itself. `gamma` is SWIFT's γ_K.
-    pub fn support_radius(&self, h: &[f64], gamma: f64) -> Vec<f64> {
-        match self.header.code {
-            Code::Swift => h.iter().map(|&v| v * gamma).collect(),
-            _ => h.to_vec(),
-        }
     }
 
     /// The particles of type `t`, from every file. Each dataset's length is checked against the

@@ -600,3 +600,201 @@ fn a_cosmological_gadget_snapshot_is_drawn_comoving_per_h_at_its_redshift() {
     );
     assert!(listing.contains("cosmological: comoving coordinates, a = 0.5, h = 0.7"));
 }
+
+/// Writes a Gadget binary snapshot file (format 1 or 2, either byte order, single or double
+/// precision) of gas with every block and dark matter whose mass is in the header's table.
+#[allow(clippy::too_many_arguments)]
+fn write_binary(
+    path: &Path,
+    format: u8,
+    big: bool,
+    double: bool,
+    gas: &Type,
+    dm: &Type,
+    totals: [u32; 6],
+    files: i32,
+) {
+    let mut out: Vec<u8> = Vec::new();
+    let u32b = |v: u32| {
+        if big {
+            v.to_be_bytes()
+        } else {
+            v.to_le_bytes()
+        }
+    };
+    let i32b = |v: i32| {
+        if big {
+            v.to_be_bytes()
+        } else {
+            v.to_le_bytes()
+        }
+    };
+    let f64b = |v: f64| {
+        if big {
+            v.to_be_bytes()
+        } else {
+            v.to_le_bytes()
+        }
+    };
+    let real = |v: f64| -> Vec<u8> {
+        if double {
+            f64b(v).to_vec()
+        } else if big {
+            (v as f32).to_be_bytes().to_vec()
+        } else {
+            (v as f32).to_le_bytes().to_vec()
+        }
+    };
+    let mut record = |name: &str, payload: Vec<u8>| {
+        if format == 2 {
+            let mut label = name.as_bytes().to_vec();
+            label.resize(4, b' ');
+            label.extend(i32b(payload.len() as i32 + 8));
+            out.extend(u32b(8));
+            out.extend(&label);
+            out.extend(u32b(8));
+        }
+        out.extend(u32b(payload.len() as u32));
+        out.extend(&payload);
+        out.extend(u32b(payload.len() as u32));
+    };
+    let (ng, nd) = (gas.pos.len(), dm.pos.len());
+    let mut head = Vec::new();
+    for n in [ng, nd, 0, 0, 0, 0] {
+        head.extend(i32b(n as i32));
+    }
+    for m in [0.0, 0.01, 0.0, 0.0, 0.0, 0.0] {
+        head.extend(f64b(m));
+    }
+    head.extend(f64b(0.75)); // time
+    head.extend(f64b(0.0)); // redshift
+    head.extend(i32b(0));
+    head.extend(i32b(0));
+    for n in totals {
+        head.extend(u32b(n));
+    }
+    head.extend(i32b(0)); // flag_cooling
+    head.extend(i32b(files));
+    for v in [10.0, 0.0, 0.0, 0.7] {
+        head.extend(f64b(v)); // box, Ω₀, Ω_Λ, h
+    }
+    head.resize(256, 0);
+    record("HEAD", head);
+    let all: Vec<&[f64; 3]> = gas.pos.iter().chain(&dm.pos).collect();
+    record(
+        "POS",
+        all.iter()
+            .flat_map(|p| p.iter().flat_map(|&c| real(c)))
+            .collect(),
+    );
+    record(
+        "VEL",
+        all.iter()
+            .flat_map(|_| [0.5, -0.5, 0.25].into_iter().flat_map(real))
+            .collect(),
+    );
+    let ids: Vec<u8> = (0..(ng + nd) as u32).flat_map(u32b).collect();
+    record("ID", ids);
+    record(
+        "MASS",
+        gas.m
+            .as_ref()
+            .unwrap()
+            .iter()
+            .flat_map(|&m| real(m))
+            .collect(),
+    );
+    for (name, v) in [("U", &gas.u), ("RHO", &gas.rho), ("HSML", &gas.h)] {
+        record(
+            name,
+            v.as_ref().unwrap().iter().flat_map(|&x| real(x)).collect(),
+        );
+    }
+    std::fs::write(path, out).unwrap();
+}
+
+#[test]
+fn gadget_binary_snapshots_of_both_formats_read_as_their_particles() {
+    let dir = fresh_dir("gadget-binary");
+    let (gas, support) = blob(400, 13);
+    let mut u = Uniform(17);
+    let dm = Type {
+        pos: plummer_positions(200, &mut u)
+            .into_iter()
+            .map(|p| p.to_array())
+            .collect(),
+        ..Type::default()
+    };
+    // Format 1, little-endian, single precision, in two files.
+    write_binary(
+        &dir.join("snap_001.0"),
+        1,
+        false,
+        false,
+        &gas.slice(0..150),
+        &dm.slice(0..50),
+        [400, 200, 0, 0, 0, 0],
+        2,
+    );
+    write_binary(
+        &dir.join("snap_001.1"),
+        1,
+        false,
+        false,
+        &gas.slice(150..400),
+        &dm.slice(50..200),
+        [400, 200, 0, 0, 0, 0],
+        2,
+    );
+    // Format 2, big-endian, double precision, one file.
+    write_binary(
+        &dir.join("snap_002"),
+        2,
+        true,
+        true,
+        &gas,
+        &dm,
+        [400, 200, 0, 0, 0, 0],
+        1,
+    );
+    for (file, single) in [("snap_001.1", true), ("snap_002", false)] {
+        let path = dir.join(file);
+        assert_eq!(
+            render_files::detect(&path).unwrap(),
+            render_files::Format::GadgetBinary
+        );
+        let data = render_files::load(&path, &[]).unwrap();
+        assert_eq!(data.real, 400, "{file}");
+        let (x, y, z) = axes(&gas.pos, single);
+        assert_eq!((&data.x, &data.y, &data.z), (&x, &y, &z), "{file}");
+        let r = |v: f64| if single { v as f32 as f64 } else { v };
+        let h: Vec<f64> = support.iter().map(|s| r(*s) / 2.0).collect();
+        assert_eq!(data.h, h, "{file}: HSML is the support radius");
+        assert!((data.m.iter().sum::<f64>() - 1.0).abs() < 1e-6, "{file}");
+        let dm_data = render_files::load(&path, &["dm".into()]).unwrap();
+        assert_eq!(dm_data.real, 200);
+        assert!((dm_data.m.iter().sum::<f64>() - 2.0).abs() < 1e-12);
+    }
+    // Both parts given: one frame.
+    let done = render_files::run(&RenderRequest {
+        files: vec![dir.join("snap_001.0"), dir.join("snap_001.1")],
+        sets: vec!["name=sigma".into()],
+        out: dir.join("frames"),
+        ..RenderRequest::default()
+    })
+    .unwrap();
+    assert_eq!(done.frames.len(), 1);
+    // A damaged closing marker is named by its byte offset.
+    let mut bytes = std::fs::read(dir.join("snap_002")).unwrap();
+    let pos_end = 16 + 264 + 16 + 4 + 600 * 24; // label, header, label, POS opening + payload
+    bytes[pos_end] ^= 0xff;
+    std::fs::write(dir.join("damaged"), &bytes).unwrap();
+    let e = render_files::load(&dir.join("damaged"), &[])
+        .map(|_| ())
+        .unwrap_err();
+    assert!(
+        e.contains(&format!("byte {pos_end}"))
+            && e.contains("wrong record marker closing the record of block POS"),
+        "{e}"
+    );
+}
