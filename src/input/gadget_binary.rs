@@ -91,7 +91,10 @@ fn parse_header(r: &Records, h: &[u8], at: usize) -> Result<RawHeader, String> {
 
 /// The blocks of one file by name (format 2's labels; format 1's in Gadget-2's order), with the
 /// offset of each for messages.
-fn blocks<'a>(r: &mut Records<'a>, format: u8) -> Result<Vec<(String, usize, &'a [u8])>, String> {
+/// A block: its name, the offset of its record, its payload.
+type Block<'a> = (String, usize, &'a [u8]);
+
+fn blocks<'a>(r: &mut Records<'a>, format: u8) -> Result<Vec<Block<'a>>, String> {
     let mut out = Vec::new();
     const ORDER: [&str; 8] = ["HEAD", "POS", "VEL", "ID", "MASS", "U", "RHO", "HSML"];
     let mut k = 0;
@@ -163,12 +166,12 @@ pub fn read(path: &Path) -> Result<(Header, Vec<Particles>), String> {
         let mut r = Records::new(file, bytes, big);
         read_part(&mut r, format, &table_mass, &mut types)?;
     }
-    for t in 0..6 {
-        if types[t].pos.len() as u64 != raw.total[t] && raw.total[t] > 0 {
+    for (t, p) in types.iter().enumerate() {
+        if p.pos.len() as u64 != raw.total[t] && raw.total[t] > 0 {
             return Err(format!(
                 "{}: the files hold {} particles of type {t}, the header's total is {}",
                 path.display(),
-                types[t].pos.len(),
+                p.pos.len(),
                 raw.total[t]
             ));
         }
