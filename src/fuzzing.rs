@@ -404,3 +404,14 @@ fn edit(
     }
     Ok(())
 }
+
+/// The binary readers without a structure of their own to edit (Gadget's binary formats, tipsy,
+/// PHANTOM's dumps): `data` is the file, detected and read as `phasma render` reads it (every
+/// type), and listed.
+pub fn binary_file(data: &[u8], scratch: &Path) -> Result<(), String> {
+    let path = scratch.join("file.bin");
+    std::fs::write(&path, data).map_err(|e| format!("cannot write {}: {e}", path.display()))?;
+    let _ = crate::render_files::load(&path, &["all".to_string()]);
+    let _ = crate::render_files::list(&path);
+    Ok(())
+}

@@ -4,7 +4,7 @@
 
 use crate::dim::Vector;
 use crate::input::phantom::{self, Dump};
-use crate::input::{gadget_binary, gadget_hdf5};
+use crate::input::{gadget_binary, gadget_hdf5, tipsy};
 use crate::options::{Options, Source, Visitor};
 use crate::output::folder;
 use crate::output::frames::{self, FrameData, Units};
@@ -623,6 +623,8 @@ pub enum Format {
     GadgetHdf5,
     /// Gadget's binary snapshots (SnapFormat 1 and 2).
     GadgetBinary,
+    /// Tipsy files (Gasoline, ChaNGa).
+    Tipsy,
     /// PHANTOM's native dumps.
     Phantom,
 }
@@ -632,6 +634,9 @@ pub fn detect(path: &Path) -> Result<Format, String> {
     if !is_hdf5(path) {
         if gadget_binary::is_gadget_binary(path) {
             return Ok(Format::GadgetBinary);
+        }
+        if tipsy::is_tipsy(path) {
+            return Ok(Format::Tipsy);
         }
         return Ok(Format::Phantom);
     }
@@ -654,7 +659,8 @@ pub fn detect(path: &Path) -> Result<Format, String> {
 /// Reads any supported file as render data, keeping the particle types named in `types`
 /// (`--type`; each format's default where empty).
 pub fn load(path: &Path, types: &[String]) -> Result<FrameData, String> {
-    match detect(path)? {
+    let format = detect(path)?;
+    match format {
         Format::Phasma => {
             if !types.is_empty() {
                 tracing::warn!(
@@ -668,8 +674,12 @@ pub fn load(path: &Path, types: &[String]) -> Result<FrameData, String> {
             let snap = gadget_hdf5::Snapshot::open(path)?;
             from_gadget(&snap, &gadget_types(types, &snap.header)?)
         }
-        Format::GadgetBinary => {
-            let (header, parts) = gadget_binary::read(path)?;
+        Format::GadgetBinary | Format::Tipsy => {
+            let (header, parts) = if format == Format::Tipsy {
+                tipsy::read(path)?
+            } else {
+                gadget_binary::read(path)?
+            };
             let chosen = gadget_types(types, &header)?;
             // Each type is handed over once (not copied).
             let parts = std::cell::RefCell::new(parts);
@@ -853,8 +863,12 @@ pub fn list(path: &Path) -> Result<String, String> {
     let mut s = String::new();
     match detect(path)? {
         Format::GadgetHdf5 => return list_gadget(path),
-        Format::GadgetBinary => {
-            let (h, parts) = gadget_binary::read(path)?;
+        f @ (Format::GadgetBinary | Format::Tipsy) => {
+            let (h, parts) = if f == Format::Tipsy {
+                tipsy::read(path)?
+            } else {
+                gadget_binary::read(path)?
+            };
             let counts: Vec<String> = h
                 .present()
                 .into_iter()
@@ -876,9 +890,14 @@ pub fn list(path: &Path) -> Result<String, String> {
                 f.join(" ")
             };
             return Ok(format!(
-                "{}: Gadget binary snapshot in {} file{}\nparticles: {}\ntime {}, redshift {}, \
-                 box {}, mass table {:?}\ngas blocks: {}\n",
+                "{}: {} in {} file{}\nparticles: {}\ntime {}, redshift {}, box {}, mass table \
+                 {:?}\ngas fields: {}\n",
                 path.display(),
+                if f == Format::Tipsy {
+                    "tipsy file"
+                } else {
+                    "Gadget binary snapshot"
+                },
                 h.files.len(),
                 if h.files.len() == 1 { "" } else { "s" },
                 counts.join(", "),

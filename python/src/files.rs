@@ -131,12 +131,20 @@ pub fn read<'py>(py: Python<'py>, path: &Path, types: &[String]) -> PyResult<Bou
     must_exist(path, "file")?;
     let owned = path.to_path_buf();
     let format = render_files::detect(path).map_err(PyOSError::new_err)?;
-    if format == render_files::Format::GadgetBinary {
+    if matches!(
+        format,
+        render_files::Format::GadgetBinary | render_files::Format::Tipsy
+    ) {
         let frame = py
             .detach(|| render_files::load(&owned, types))
             .map_err(PyOSError::new_err)?;
         let d = frame_dict(py, frame)?;
-        d.set_item("format", "gadget-binary")?;
+        let name = if format == render_files::Format::Tipsy {
+            "tipsy"
+        } else {
+            "gadget-binary"
+        };
+        d.set_item("format", name)?;
         d.set_item("path", path)?;
         return Ok(d);
     }

@@ -28,6 +28,8 @@ pub enum Code {
     Swift,
     Gizmo,
     Arepo,
+    /// Not Gadget's family, but read into the same types: tipsy files (gas, dark, stars).
+    Tipsy,
 }
 
 impl Code {
@@ -38,6 +40,7 @@ impl Code {
             Code::Swift => "SWIFT",
             Code::Gizmo => "GIZMO",
             Code::Arepo => "AREPO",
+            Code::Tipsy => "tipsy",
         }
     }
 }
@@ -209,6 +212,7 @@ impl Header {
     pub fn type_name(&self, t: usize) -> String {
         let names: &[&str] = match self.code {
             Code::Swift => &SWIFT_TYPES,
+            Code::Tipsy => &["gas", "dm", "stars"],
             _ => &GADGET_TYPES,
         };
         names

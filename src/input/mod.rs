@@ -6,3 +6,4 @@ pub mod gadget_hdf5;
 pub mod phantom;
 pub mod records;
 pub mod smoothing;
+pub mod tipsy;

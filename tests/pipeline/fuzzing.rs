@@ -223,3 +223,61 @@ fn the_gadget_reader_survives_edited_snapshots() {
     });
     assert!(tried > 20, "only {tried} inputs in the time given");
 }
+
+#[test]
+fn the_binary_readers_survive_mutated_files() {
+    use crate::other_codes::{blob, write_binary, write_tipsy};
+    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("fuzz-binary");
+    std::fs::create_dir_all(&dir).unwrap();
+    // Seeds: Gadget binary files of both formats and byte orders, tipsy files, PHANTOM dumps.
+    let (gas, _) = blob(30, 1);
+    let (dm, _) = blob(20, 2);
+    let mut seeds = Vec::new();
+    for (k, (format, big, double)) in [(1, false, false), (2, true, true), (1, true, true)]
+        .into_iter()
+        .enumerate()
+    {
+        let path = dir.join(format!("seed-gadget-{k}"));
+        write_binary(
+            &path,
+            format,
+            big,
+            double,
+            &gas,
+            &dm,
+            [30, 20, 0, 0, 0, 0],
+            1,
+        );
+        seeds.push(std::fs::read(&path).unwrap());
+    }
+    for (k, (big, padded)) in [(true, true), (false, false)].into_iter().enumerate() {
+        let path = dir.join(format!("seed-tipsy-{k}"));
+        write_tipsy(&path, big, padded, &gas, &dm, &dm);
+        seeds.push(std::fs::read(&path).unwrap());
+    }
+    let dumps = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/phantom-dumps");
+    for name in ["sod_nx32_00020", "dustywave_00005_small"] {
+        seeds.push(std::fs::read(dumps.join(name)).unwrap());
+    }
+    // Tokens: record markers and counts in both byte orders, special reals.
+    let dict: &[&[u8]] = &[
+        &256u32.to_le_bytes(),
+        &256u32.to_be_bytes(),
+        &8u32.to_le_bytes(),
+        b"HEAD",
+        b"POS ",
+        b"MASS",
+        &u32::MAX.to_le_bytes(),
+        &i32::MIN.to_be_bytes(),
+        &f32::NAN.to_le_bytes(),
+        &f64::INFINITY.to_be_bytes(),
+        &0u32.to_le_bytes(),
+        &3i32.to_be_bytes(),
+    ];
+    let scratch = dir.join("scratch");
+    std::fs::create_dir_all(&scratch).unwrap();
+    let tried = fuzz("binary", &seeds, dict, |data| {
+        phasma::fuzzing::binary_file(data, &scratch)
+    });
+    assert!(tried > 100, "only {tried} inputs in the time given");
+}

@@ -14,7 +14,7 @@ use std::path::Path;
 
 /// Particles of one type as a test writes them.
 #[derive(Clone, Default)]
-struct Type {
+pub(crate) struct Type {
     pos: Vec<[f64; 3]>,
     /// None: the MassTable's entry.
     m: Option<Vec<f64>>,
@@ -240,7 +240,7 @@ fn write(
 
 /// A gas blob: `n` particles spread over a Plummer profile of scale 1, each of mass 1/n, with
 /// kernel support radii H (as Gadget stores them) of 0.3–0.5.
-fn blob(n: usize, seed: u64) -> (Type, Vec<f64>) {
+pub(crate) fn blob(n: usize, seed: u64) -> (Type, Vec<f64>) {
     let mut u = Uniform(seed);
     let pos: Vec<[f64; 3]> = plummer_positions(n, &mut u)
         .into_iter()
@@ -604,7 +604,7 @@ fn a_cosmological_gadget_snapshot_is_drawn_comoving_per_h_at_its_redshift() {
 /// Writes a Gadget binary snapshot file (format 1 or 2, either byte order, single or double
 /// precision) of gas with every block and dark matter whose mass is in the header's table.
 #[allow(clippy::too_many_arguments)]
-fn write_binary(
+pub(crate) fn write_binary(
     path: &Path,
     format: u8,
     big: bool,
@@ -796,5 +796,106 @@ fn gadget_binary_snapshots_of_both_formats_read_as_their_particles() {
         e.contains(&format!("byte {pos_end}"))
             && e.contains("wrong record marker closing the record of block POS"),
         "{e}"
+    );
+}
+
+/// Writes a tipsy file (big-endian XDR with the padded 32-byte header, or little-endian with the
+/// 28-byte one) of gas, dark and star particles.
+pub(crate) fn write_tipsy(
+    path: &Path,
+    big: bool,
+    padded: bool,
+    gas: &Type,
+    dark: &Type,
+    stars: &Type,
+) {
+    let mut out = Vec::new();
+    let i = |v: i32| {
+        if big {
+            v.to_be_bytes()
+        } else {
+            v.to_le_bytes()
+        }
+    };
+    let f = |v: f64| {
+        if big {
+            (v as f32).to_be_bytes()
+        } else {
+            (v as f32).to_le_bytes()
+        }
+    };
+    out.extend(if big {
+        0.5f64.to_be_bytes()
+    } else {
+        0.5f64.to_le_bytes()
+    });
+    let (ng, nd, ns) = (gas.pos.len(), dark.pos.len(), stars.pos.len());
+    for n in [ng + nd + ns, 3, ng, nd, ns] {
+        out.extend(i(n as i32));
+    }
+    if padded {
+        out.extend(i(0));
+    }
+    for (k, p, extra) in [(0, gas, 5), (1, dark, 2), (2, stars, 4)] {
+        for (j, r) in p.pos.iter().enumerate() {
+            out.extend(f(p.m.as_ref().map_or(0.002, |m| m[j])));
+            for c in r {
+                out.extend(f(*c));
+            }
+            for v in [0.1, 0.2, 0.3] {
+                out.extend(f(v));
+            }
+            for e in 0..extra {
+                out.extend(f(if k == 0 && e == 0 {
+                    1.0 + j as f64
+                } else {
+                    0.01
+                }));
+            }
+        }
+    }
+    std::fs::write(path, out).unwrap();
+}
+
+#[test]
+fn tipsy_files_in_either_byte_order_read_their_three_types() {
+    let dir = fresh_dir("tipsy");
+    let (gas, _) = blob(300, 21);
+    let mut u = Uniform(23);
+    let mut cloud = |n: usize| Type {
+        pos: plummer_positions(n, &mut u)
+            .into_iter()
+            .map(|p| p.to_array())
+            .collect(),
+        ..Type::default()
+    };
+    let (dark, stars) = (cloud(200), cloud(100));
+    for (name, big, padded) in [("xdr.bin", true, true), ("native.bin", false, false)] {
+        let path = dir.join(name);
+        write_tipsy(&path, big, padded, &gas, &dark, &stars);
+        assert_eq!(
+            render_files::detect(&path).unwrap(),
+            render_files::Format::Tipsy,
+            "{name}"
+        );
+        let data = render_files::load(&path, &[]).unwrap();
+        assert_eq!(data.real, 300, "{name}: the gas by default");
+        let (x, y, z) = axes(&gas.pos, true);
+        assert_eq!((&data.x, &data.y, &data.z), (&x, &y, &z), "{name}");
+        assert!((data.m.iter().sum::<f64>() - 1.0).abs() < 1e-5, "{name}");
+        // hsmooth is a softening: h comes from the neighbours.
+        assert!(data.h.iter().all(|&h| h > 0.0 && h.is_finite()), "{name}");
+        let all = render_files::load(&path, &["all".into()]).unwrap();
+        assert_eq!(all.real, 600, "{name}");
+        let star = render_files::load(&path, &["stars".into()]).unwrap();
+        assert_eq!(star.real, 100, "{name}");
+        assert!((star.m.iter().sum::<f64>() - 0.2).abs() < 1e-6, "{name}");
+    }
+    // One byte short: no longer a tipsy file, and named as what it is not.
+    let bytes = std::fs::read(dir.join("xdr.bin")).unwrap();
+    std::fs::write(dir.join("cut.bin"), &bytes[..bytes.len() - 1]).unwrap();
+    assert_ne!(
+        render_files::detect(&dir.join("cut.bin")).unwrap(),
+        render_files::Format::Tipsy
     );
 }
