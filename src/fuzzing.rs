@@ -405,8 +405,8 @@ fn edit(
     Ok(())
 }
 
-/// The binary readers without a structure of their own to edit (Gadget's binary formats, tipsy,
-/// PHANTOM's dumps): `data` is the file, detected and read as `phasma render` reads it (every
+/// The readers of whole files (Gadget's binary formats, tipsy, PHANTOM's dumps, text tables,
+/// `.npy` arrays): `data` is the file, detected and read as `phasma render` reads it (every
 /// type), and listed.
 pub fn binary_file(data: &[u8], scratch: &Path) -> Result<(), String> {
     let path = scratch.join("file.bin");

@@ -4,7 +4,7 @@
 
 use crate::dim::Vector;
 use crate::input::phantom::{self, Dump};
-use crate::input::{gadget_binary, gadget_hdf5, tipsy};
+use crate::input::{columns, gadget_binary, gadget_hdf5, tipsy};
 use crate::options::{Options, Source, Visitor};
 use crate::output::folder;
 use crate::output::frames::{self, FrameData, Units};
@@ -460,6 +460,150 @@ pub fn gadget_frame(
     })
 }
 
+/// Particles given as named columns (text tables, `.npy`) as render data: x (y, z where given:
+/// the dimension follows), m (or mass), h (or hsml, smoothing_length; found from the neighbours
+/// in 3D where absent), rho (or density; m (hfact/h)^d with the cubic spline's hfact where
+/// absent), and every other column by its name (`quantity = "temperature"` draws a column
+/// called temperature; u, vx, vy, vz are the built-in quantities).
+pub fn from_columns(
+    path: &Path,
+    cols: &crate::input::columns::Columns,
+) -> Result<FrameData, String> {
+    use crate::output::render_spec::{ArrayQuantity, QUANTITIES};
+    let n = cols.rows();
+    if n == 0 {
+        return Err(format!("{}: no rows", path.display()));
+    }
+    let x = cols
+        .get(&["x"])
+        .ok_or_else(|| format!("{}: no column x", path.display()))?
+        .to_vec();
+    let (y, z) = (cols.get(&["y"]), cols.get(&["z"]));
+    let dim = if z.is_some() {
+        3
+    } else if y.is_some() {
+        2
+    } else {
+        1
+    };
+    let m = cols
+        .get(&["m", "mass", "masses"])
+        .ok_or_else(|| {
+            format!(
+                "{}: no column m (or mass): every particle needs its mass",
+                path.display()
+            )
+        })?
+        .to_vec();
+    let named = |k: usize| format!("{}: row {} (counting from 1)", path.display(), k + 1);
+    for (name, v) in [("x", Some(&x[..])), ("y", y), ("z", z), ("m", Some(&m[..]))] {
+        if let Some(v) = v
+            && let Some(k) = v
+                .iter()
+                .position(|c| !c.is_finite() || (name == "m" && *c <= 0.0))
+        {
+            return Err(format!("{} has {name} = {}", named(k), v[k]));
+        }
+    }
+    let kernel = Kernel::CubicM4;
+    let hfact = kernel.default_hfact();
+    let (h, rho) = match cols.get(&["h", "hsml", "smoothing_length", "smoothinglength"]) {
+        Some(h) => {
+            if let Some(k) = h.iter().position(|v| !(v.is_finite() && *v > 0.0)) {
+                return Err(format!("{} has h = {}: must be > 0", named(k), h[k]));
+            }
+            let rho = match cols.get(&["rho", "density"]) {
+                Some(r) => r.to_vec(),
+                None => h
+                    .iter()
+                    .zip(&m)
+                    .map(|(h, m)| m * (hfact / h).powi(dim as i32))
+                    .collect(),
+            };
+            (h.to_vec(), rho)
+        }
+        None if dim == 3 => {
+            let pos: Vec<[f64; 3]> = (0..n)
+                .map(|k| [x[k], y.expect("3D")[k], z.expect("3D")[k]])
+                .collect();
+            tracing::info!(
+                "{}: no smoothing lengths: h and ρ of the {n} particles found from their \
+                 neighbours (cubic spline, hfact {hfact})",
+                path.display()
+            );
+            crate::input::smoothing::from_neighbours(&pos, &m, kernel, hfact)?
+        }
+        None => {
+            return Err(format!(
+                "{}: no column h: a {dim}D table needs its smoothing lengths (they are found from \
+                 the neighbours in 3D only)",
+                path.display()
+            ));
+        }
+    };
+    let known = [
+        "x",
+        "y",
+        "z",
+        "m",
+        "mass",
+        "masses",
+        "h",
+        "hsml",
+        "smoothing_length",
+        "smoothinglength",
+        "rho",
+        "density",
+    ];
+    let mut fields = Vec::new();
+    for (name, v) in cols.names.iter().zip(&cols.values) {
+        if known.iter().any(|k| name.eq_ignore_ascii_case(k)) {
+            continue;
+        }
+        let q = QUANTITIES
+            .iter()
+            .find(|(q, _)| q == name)
+            .map(|(_, q)| *q)
+            .unwrap_or_else(|| Quantity::Array(ArrayQuantity::of(name, 1, 0)));
+        fields.push((q, v.clone()));
+    }
+    if let (Some(vx), Some(vy), Some(vz)) =
+        (cols.get(&["vx"]), cols.get(&["vy"]), cols.get(&["vz"]))
+    {
+        fields.push((
+            Quantity::Speed,
+            (0..n)
+                .map(|k| DVec3::new(vx[k], vy[k], vz[k]).length())
+                .collect(),
+        ));
+    }
+    fields.push((Quantity::SmoothingLength, h.clone()));
+    Ok(FrameData {
+        dim,
+        time: 0.0,
+        time_name: "t",
+        step: 0,
+        kernel,
+        x,
+        y: y.map_or_else(Vec::new, <[f64]>::to_vec),
+        z: z.map_or_else(Vec::new, <[f64]>::to_vec),
+        m,
+        h,
+        rho,
+        id: (0..n as u32).collect(),
+        real: n,
+        periodic: [false; 3],
+        box_min: DVec3::ZERO,
+        box_max: DVec3::ZERO,
+        reach: kernel.radius(),
+        units: None,
+        fields,
+        dust: None,
+        is_dust: false,
+        sinks: Vec::new(),
+    })
+}
+
 /// A Gadget-family snapshot's units: axes in the code's length unit (comoving — "c" — and per
 /// h in cosmological Gadget, GIZMO and AREPO runs; SWIFT uses no h), column densities in
 /// physical g cm⁻² (Σ_phys = Σ_comoving / a²).
@@ -625,6 +769,10 @@ pub enum Format {
     GadgetBinary,
     /// Tipsy files (Gasoline, ChaNGa).
     Tipsy,
+    /// Particles as named columns: CSV or whitespace text with a header line.
+    Text,
+    /// A NumPy `.npy` structured array (or N × 3–5 reals: x y z m h).
+    Npy,
     /// PHANTOM's native dumps.
     Phantom,
 }
@@ -637,6 +785,17 @@ pub fn detect(path: &Path) -> Result<Format, String> {
         }
         if tipsy::is_tipsy(path) {
             return Ok(Format::Tipsy);
+        }
+        let mut head = vec![0u8; 4096];
+        let got = std::fs::File::open(path)
+            .and_then(|mut f| std::io::Read::read(&mut f, &mut head))
+            .unwrap_or(0);
+        head.truncate(got);
+        if columns::is_npy(&head) {
+            return Ok(Format::Npy);
+        }
+        if columns::is_text_table(&head) {
+            return Ok(Format::Text);
         }
         return Ok(Format::Phantom);
     }
@@ -687,6 +846,8 @@ pub fn load(path: &Path, types: &[String]) -> Result<FrameData, String> {
                 Ok(std::mem::take(&mut parts.borrow_mut()[t]))
             })
         }
+        Format::Text => from_columns(path, &columns::read_text(path)?),
+        Format::Npy => from_columns(path, &columns::read_npy(path)?),
         Format::Phantom => from_phantom(
             &Dump::read(path).map_err(|e| e.to_string())?,
             &parse_types(types)?,
@@ -906,6 +1067,24 @@ pub fn list(path: &Path) -> Result<String, String> {
                 h.box_size[0],
                 h.mass_table,
                 fields(&parts[0])
+            ));
+        }
+        f @ (Format::Text | Format::Npy) => {
+            let cols = if f == Format::Npy {
+                columns::read_npy(path)?
+            } else {
+                columns::read_text(path)?
+            };
+            return Ok(format!(
+                "{}: {} of {} rows, columns: {}\n",
+                path.display(),
+                if f == Format::Npy {
+                    "NumPy array"
+                } else {
+                    "text table"
+                },
+                cols.rows(),
+                cols.names.join(" ")
             ));
         }
         _ => {}

@@ -1,5 +1,5 @@
-//! Fuzzes the binary readers `phasma render` detects by content (Gadget's binary formats 1 and
-//! 2, tipsy, PHANTOM dumps): any bytes must give particles or an error, never a panic.
+//! Fuzzes the whole-file readers `phasma render` detects by content (Gadget's binary formats 1 and
+//! 2, tipsy, PHANTOM dumps, text tables, .npy): any bytes must give particles or an error.
 #![no_main]
 
 use libfuzzer_sys::fuzz_target;

@@ -229,7 +229,8 @@ fn the_binary_readers_survive_mutated_files() {
     use crate::other_codes::{blob, write_binary, write_tipsy};
     let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("fuzz-binary");
     std::fs::create_dir_all(&dir).unwrap();
-    // Seeds: Gadget binary files of both formats and byte orders, tipsy files, PHANTOM dumps.
+    // Seeds: Gadget binary files of both formats and byte orders, tipsy files, PHANTOM dumps,
+    // tables.
     let (gas, _) = blob(30, 1);
     let (dm, _) = blob(20, 2);
     let mut seeds = Vec::new();
@@ -259,6 +260,22 @@ fn the_binary_readers_survive_mutated_files() {
     for name in ["sod_nx32_00020", "dustywave_00005_small"] {
         seeds.push(std::fs::read(dumps.join(name)).unwrap());
     }
+    // Tables: a CSV and a structured .npy.
+    seeds.push(b"x,y,z,m,h,u\n0,0,0,1,0.5,1\n1,0,0,1,0.5,2\n0,1,0,1,0.5,3\n".to_vec());
+    let mut npy = b"\x93NUMPY\x01\x00".to_vec();
+    let mut h = "{'descr': [('x', '<f8'), ('m', '<f4')], 'fortran_order': False, 'shape': (2,), }"
+        .to_string();
+    while (10 + h.len() + 1) % 64 != 0 {
+        h.push(' ');
+    }
+    h.push('\n');
+    npy.extend((h.len() as u16).to_le_bytes());
+    npy.extend(h.as_bytes());
+    for v in [0.5f64, 1.5] {
+        npy.extend(v.to_le_bytes());
+        npy.extend(1.0f32.to_le_bytes());
+    }
+    seeds.push(npy);
     // Tokens: record markers and counts in both byte orders, special reals.
     let dict: &[&[u8]] = &[
         &256u32.to_le_bytes(),
@@ -273,6 +290,10 @@ fn the_binary_readers_survive_mutated_files() {
         &f64::INFINITY.to_be_bytes(),
         &0u32.to_le_bytes(),
         &3i32.to_be_bytes(),
+        b"'shape': (",
+        b"('y', '>i8'), ",
+        b",nan,",
+        b"1e308",
     ];
     let scratch = dir.join("scratch");
     std::fs::create_dir_all(&scratch).unwrap();

@@ -899,3 +899,124 @@ fn tipsy_files_in_either_byte_order_read_their_three_types() {
         render_files::Format::Tipsy
     );
 }
+
+/// A `.npy` file of `header` (the dict's text) and `data`, version 1.0, padded as NumPy pads.
+fn write_npy(path: &Path, header: &str, data: &[u8]) {
+    let mut h = header.to_string();
+    while (10 + h.len() + 1) % 64 != 0 {
+        h.push(' ');
+    }
+    h.push('\n');
+    let mut out = b"\x93NUMPY\x01\x00".to_vec();
+    out.extend((h.len() as u16).to_le_bytes());
+    out.extend(h.as_bytes());
+    out.extend(data);
+    std::fs::write(path, out).unwrap();
+}
+
+#[test]
+fn columns_of_text_and_numpy_arrays_read_as_their_particles() {
+    let dir = fresh_dir("columns");
+    let (gas, support) = blob(200, 31);
+    let h: Vec<f64> = support.iter().map(|s| s / 2.0).collect();
+    let m = 1.0 / 200.0;
+    // CSV with a header line, and whitespace text with a commented one; a column of our own.
+    let mut csv = String::from("x,y,z,m,h,temperature\n");
+    let mut txt = String::from("# x y z mass hsml temperature\n");
+    for (k, p) in gas.pos.iter().enumerate() {
+        csv += &format!(
+            "{:e},{:e},{:e},{m:e},{:e},{}\n",
+            p[0],
+            p[1],
+            p[2],
+            h[k],
+            100 + k
+        );
+        txt += &format!(
+            "{:e} {:e} {:e} {m:e} {:e} {}\n",
+            p[0],
+            p[1],
+            p[2],
+            h[k],
+            100 + k
+        );
+    }
+    std::fs::write(dir.join("particles.csv"), &csv).unwrap();
+    std::fs::write(dir.join("particles.txt"), &txt).unwrap();
+    // A structured .npy (x, y, z as float64; m float32; h float64; an int field) and a plain
+    // N × 5 array.
+    let mut data = Vec::new();
+    let mut plain = Vec::new();
+    for (k, p) in gas.pos.iter().enumerate() {
+        for c in p {
+            data.extend(c.to_le_bytes());
+        }
+        data.extend((m as f32).to_le_bytes());
+        data.extend(h[k].to_le_bytes());
+        data.extend((100 + k as i32).to_le_bytes());
+        for v in [p[0], p[1], p[2], m, h[k]] {
+            plain.extend(v.to_le_bytes());
+        }
+    }
+    write_npy(
+        &dir.join("structured.npy"),
+        "{'descr': [('x', '<f8'), ('y', '<f8'), ('z', '<f8'), ('m', '<f4'), ('h', '<f8'), ('temperature', '<i4')], 'fortran_order': False, 'shape': (200,), }",
+        &data,
+    );
+    write_npy(
+        &dir.join("plain.npy"),
+        "{'descr': '<f8', 'fortran_order': False, 'shape': (200, 5), }",
+        &plain,
+    );
+    for (file, format, m_exact) in [
+        ("particles.csv", render_files::Format::Text, m),
+        ("particles.txt", render_files::Format::Text, m),
+        ("structured.npy", render_files::Format::Npy, m as f32 as f64),
+        ("plain.npy", render_files::Format::Npy, m),
+    ] {
+        let path = dir.join(file);
+        assert_eq!(render_files::detect(&path).unwrap(), format, "{file}");
+        let d = render_files::load(&path, &[]).unwrap();
+        assert_eq!((d.dim, d.real), (3, 200), "{file}");
+        let (x, y, z) = axes(&gas.pos, false);
+        assert_eq!((&d.x, &d.y, &d.z, &d.h), (&x, &y, &z, &h), "{file}");
+        assert!(d.m.iter().all(|&v| v == m_exact), "{file}");
+        // ρ = m (hfact/h)³ where the table gives none.
+        assert!((d.rho[0] - m_exact * (1.2 / h[0]).powi(3)).abs() < 1e-12 * d.rho[0]);
+        if file != "plain.npy" {
+            let t = d
+                .fields
+                .iter()
+                .find(|(q, _)| q.name() == "temperature")
+                .map(|(_, v)| v.clone())
+                .expect("the table's own column");
+            assert_eq!(t[7], 107.0, "{file}");
+        }
+    }
+    // A bad value is named by its line and column.
+    std::fs::write(
+        dir.join("bad.csv"),
+        "x,y,z,m,h\n0,0,0,1,0.1\n0,0,zero,1,0.1\n",
+    )
+    .unwrap();
+    let e = render_files::load(&dir.join("bad.csv"), &[])
+        .map(|_| ())
+        .unwrap_err();
+    assert!(
+        e.contains("line 3, column 3 (z): 'zero' is not a number"),
+        "{e}"
+    );
+    // An npy whose data is shorter than its shape says.
+    write_npy(
+        &dir.join("short.npy"),
+        "{'descr': '<f8', 'fortran_order': False, 'shape': (300, 5), }",
+        &plain,
+    );
+    let e = render_files::load(&dir.join("short.npy"), &[])
+        .map(|_| ())
+        .unwrap_err();
+    assert!(
+        e.contains("8000 bytes of data for 300 rows of 40 bytes (12000 expected)"),
+        "{e}"
+    );
+}
