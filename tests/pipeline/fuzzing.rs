@@ -262,19 +262,18 @@ fn the_binary_readers_survive_mutated_files() {
     }
     // Tables: a CSV and a structured .npy.
     seeds.push(b"x,y,z,m,h,u\n0,0,0,1,0.5,1\n1,0,0,1,0.5,2\n0,1,0,1,0.5,3\n".to_vec());
-    let mut npy = b"\x93NUMPY\x01\x00".to_vec();
-    let mut h = "{'descr': [('x', '<f8'), ('m', '<f4')], 'fortran_order': False, 'shape': (2,), }"
-        .to_string();
-    while (10 + h.len() + 1) % 64 != 0 {
-        h.push(' ');
-    }
-    h.push('\n');
-    npy.extend((h.len() as u16).to_le_bytes());
-    npy.extend(h.as_bytes());
+    let mut values = Vec::new();
     for v in [0.5f64, 1.5] {
-        npy.extend(v.to_le_bytes());
-        npy.extend(1.0f32.to_le_bytes());
+        values.extend(v.to_le_bytes());
+        values.extend(1.0f32.to_le_bytes());
     }
+    let npy_path = dir.join("seed.npy");
+    crate::other_codes::write_npy(
+        &npy_path,
+        "{'descr': [('x', '<f8'), ('m', '<f4')], 'fortran_order': False, 'shape': (2,), }",
+        &values,
+    );
+    let npy = std::fs::read(&npy_path).unwrap();
     seeds.push(npy);
     // Tokens: record markers and counts in both byte orders, special reals.
     let dict: &[&[u8]] = &[

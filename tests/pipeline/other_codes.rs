@@ -901,9 +901,9 @@ fn tipsy_files_in_either_byte_order_read_their_three_types() {
 }
 
 /// A `.npy` file of `header` (the dict's text) and `data`, version 1.0, padded as NumPy pads.
-fn write_npy(path: &Path, header: &str, data: &[u8]) {
+pub(crate) fn write_npy(path: &Path, header: &str, data: &[u8]) {
     let mut h = header.to_string();
-    while (10 + h.len() + 1) % 64 != 0 {
+    while !(10 + h.len() + 1).is_multiple_of(64) {
         h.push(' ');
     }
     h.push('\n');
