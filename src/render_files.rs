@@ -4,7 +4,7 @@
 
 use crate::dim::Vector;
 use crate::input::phantom::{self, Dump};
-use crate::input::{columns, gadget_binary, gadget_hdf5, tipsy};
+use crate::input::{columns, gadget_binary, gadget_hdf5, phantom_hdf5, tipsy};
 use crate::options::{Options, Source, Visitor};
 use crate::output::folder;
 use crate::output::frames::{self, FrameData, Units};
@@ -775,6 +775,8 @@ pub enum Format {
     Npy,
     /// PHANTOM's native dumps.
     Phantom,
+    /// PHANTOM's HDF5 dumps (`/header`, `/particles/xyz`).
+    PhantomHdf5,
 }
 
 /// The format of `path`, from its first bytes and (for HDF5) its groups.
@@ -803,13 +805,15 @@ pub fn detect(path: &Path) -> Result<Format, String> {
         .map_err(|e| format!("{}: cannot open as HDF5: {e}", path.display()))?;
     if file.link_exists("Phasma") {
         Ok(Format::Phasma)
+    } else if phantom_hdf5::is_phantom_hdf5(&file) {
+        Ok(Format::PhantomHdf5)
     } else if gadget_hdf5::is_gadget_hdf5(path) {
         Ok(Format::GadgetHdf5)
     } else {
         Err(format!(
             "{}: an HDF5 file that is neither a Phasma snapshot (no /Phasma group) nor in the \
-             Gadget layout (no /Header with NumPart_ThisFile): phasma render reads those, and \
-             PHANTOM dumps",
+             Gadget layout (no /Header with NumPart_ThisFile) nor a PHANTOM HDF5 dump (no \
+             /particles/xyz): phasma render reads those, and PHANTOM's native dumps",
             path.display()
         ))
     }
@@ -848,6 +852,7 @@ pub fn load(path: &Path, types: &[String]) -> Result<FrameData, String> {
         }
         Format::Text => from_columns(path, &columns::read_text(path)?),
         Format::Npy => from_columns(path, &columns::read_npy(path)?),
+        Format::PhantomHdf5 => from_phantom(&phantom_hdf5::read(path)?, &parse_types(types)?),
         Format::Phantom => from_phantom(
             &Dump::read(path).map_err(|e| e.to_string())?,
             &parse_types(types)?,
@@ -1022,7 +1027,8 @@ fn list_gadget(path: &Path) -> Result<String, String> {
 pub fn list(path: &Path) -> Result<String, String> {
     use std::fmt::Write;
     let mut s = String::new();
-    match detect(path)? {
+    let format = detect(path)?;
+    match format {
         Format::GadgetHdf5 => return list_gadget(path),
         f @ (Format::GadgetBinary | Format::Tipsy) => {
             let (h, parts) = if f == Format::Tipsy {
@@ -1089,7 +1095,7 @@ pub fn list(path: &Path) -> Result<String, String> {
         }
         _ => {}
     }
-    if is_hdf5(path) {
+    if format == Format::Phasma {
         let h = snapshot::read_header(path)?;
         let _ = writeln!(
             s,
@@ -1114,15 +1120,23 @@ pub fn list(path: &Path) -> Result<String, String> {
         }
         return Ok(s);
     }
-    let d = Dump::read(path).map_err(|e| e.to_string())?;
-    let _ = writeln!(
-        s,
-        "{}: PHANTOM {} dump, {}-endian, default real*{}",
-        path.display(),
-        if d.full { "full" } else { "small" },
-        if d.big_endian { "big" } else { "little" },
-        d.default_real
-    );
+    let d = if format == Format::PhantomHdf5 {
+        phantom_hdf5::read(path)?
+    } else {
+        Dump::read(path).map_err(|e| e.to_string())?
+    };
+    if format == Format::PhantomHdf5 {
+        let _ = writeln!(s, "{}: PHANTOM HDF5 dump", path.display());
+    } else {
+        let _ = writeln!(
+            s,
+            "{}: PHANTOM {} dump, {}-endian, default real*{}",
+            path.display(),
+            if d.full { "full" } else { "small" },
+            if d.big_endian { "big" } else { "little" },
+            d.default_real
+        );
+    }
     let _ = writeln!(s, "file id: {}", d.file_id);
     let (ud, um, ut) = d.units();
     let _ = writeln!(s, "units: udist {ud} cm, umass {um} g, utime {ut} s");

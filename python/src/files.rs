@@ -183,9 +183,13 @@ pub fn read<'py>(py: Python<'py>, path: &Path, types: &[String]) -> PyResult<Bou
         d.set_item("path", path)?;
         return Ok(d);
     }
-    let dump = py
-        .detach(|| Dump::read(&owned))
-        .map_err(|e| PyOSError::new_err(e.to_string()))?;
+    let dump = if format == render_files::Format::PhantomHdf5 {
+        py.detach(|| input::phantom_hdf5::read(&owned))
+            .map_err(PyOSError::new_err)?
+    } else {
+        py.detach(|| Dump::read(&owned))
+            .map_err(|e| PyOSError::new_err(e.to_string()))?
+    };
     let frame = render_files::from_phantom(&dump, &itypes).map_err(PyOSError::new_err)?;
     let ids: Vec<usize> = frame.id.iter().map(|&i| i as usize).collect();
     let d = frame_dict(py, frame)?;

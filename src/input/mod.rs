@@ -5,6 +5,7 @@ pub mod columns;
 pub mod gadget_binary;
 pub mod gadget_hdf5;
 pub mod phantom;
+pub mod phantom_hdf5;
 pub mod records;
 pub mod smoothing;
 pub mod tipsy;

@@ -1020,3 +1020,118 @@ fn columns_of_text_and_numpy_arrays_read_as_their_particles() {
         "{e}"
     );
 }
+
+#[test]
+fn a_phantom_hdf5_dump_reads_and_draws_as_the_native_dump_it_was_made_from() {
+    use phasma::input::phantom::{Dump, HeaderValue, Values};
+    let dir = fresh_dir("phantom-hdf5");
+    let native =
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/phantom-dumps/sod_nx32_00020");
+    let d = Dump::read(&native).unwrap();
+    // The layout phantom2hdf5 writes: /header values as datasets, /particles with xyz as N × 3,
+    // h as float32 and itype as int8.
+    let path = dir.join("sod_00020.h5");
+    {
+        let f = hdf5::File::create(&path).unwrap();
+        let header = f.create_group("header").unwrap();
+        let mut tags: Vec<&str> = d.header.iter().map(|(t, _)| t.as_str()).collect();
+        tags.dedup();
+        for tag in tags {
+            if header.link_exists(tag) {
+                continue;
+            }
+            let values: Vec<&HeaderValue> = d
+                .header
+                .iter()
+                .filter(|(t, _)| t == tag)
+                .map(|(_, v)| v)
+                .collect();
+            if values.iter().all(|v| matches!(v, HeaderValue::Int(_))) {
+                let ints: Vec<i64> = values
+                    .iter()
+                    .map(|v| match v {
+                        HeaderValue::Int(i) => *i,
+                        HeaderValue::Real(_) => unreachable!(),
+                    })
+                    .collect();
+                header
+                    .new_dataset::<i64>()
+                    .shape(ints.len())
+                    .create(tag)
+                    .unwrap()
+                    .write_raw(&ints)
+                    .unwrap();
+            } else {
+                let reals: Vec<f64> = values
+                    .iter()
+                    .map(|v| match v {
+                        HeaderValue::Int(i) => *i as f64,
+                        HeaderValue::Real(x) => *x,
+                    })
+                    .collect();
+                header
+                    .new_dataset::<f64>()
+                    .shape(reals.len())
+                    .create(tag)
+                    .unwrap()
+                    .write_raw(&reals)
+                    .unwrap();
+            }
+        }
+        let p = f.create_group("particles").unwrap();
+        let (x, y, z) = (
+            d.array("x").unwrap(),
+            d.array("y").unwrap(),
+            d.array("z").unwrap(),
+        );
+        let xyz: Vec<f64> = (0..x.len()).flat_map(|i| [x[i], y[i], z[i]]).collect();
+        p.new_dataset::<f64>()
+            .shape([x.len(), 3])
+            .create("xyz")
+            .unwrap()
+            .write_raw(&xyz)
+            .unwrap();
+        let h: Vec<f32> = d.array("h").unwrap().iter().map(|&v| v as f32).collect();
+        p.new_dataset::<f32>()
+            .shape(h.len())
+            .create("h")
+            .unwrap()
+            .write_raw(&h)
+            .unwrap();
+        let itype: Vec<i8> = d.itype().unwrap().iter().map(|&t| t as i8).collect();
+        p.new_dataset::<i8>()
+            .shape(itype.len())
+            .create("itype")
+            .unwrap()
+            .write_raw(&itype)
+            .unwrap();
+        if let Some(u) = d.particles().unwrap().get("u").map(Values::to_f64) {
+            p.new_dataset::<f64>()
+                .shape(u.len())
+                .create("u")
+                .unwrap()
+                .write_raw(&u)
+                .unwrap();
+        }
+    }
+    assert_eq!(
+        render_files::detect(&path).unwrap(),
+        render_files::Format::PhantomHdf5
+    );
+    let (a, b) = (
+        render_files::load(&native, &[]).unwrap(),
+        render_files::load(&path, &[]).unwrap(),
+    );
+    assert_eq!(a.real, b.real);
+    assert_eq!(
+        (&a.x, &a.y, &a.z, &a.h, &a.m, &a.rho),
+        (&b.x, &b.y, &b.z, &b.h, &b.m, &b.rho)
+    );
+    assert_eq!(a.time, b.time);
+    let (da, db) = (dir.join("native"), dir.join("hdf5"));
+    std::fs::create_dir_all(&da).unwrap();
+    std::fs::create_dir_all(&db).unwrap();
+    assert_eq!(column_grid(&a, &da), column_grid(&b, &db));
+    let listing = render_files::list(&path).unwrap();
+    assert!(listing.contains("PHANTOM HDF5 dump"), "{listing}");
+}
