@@ -592,7 +592,7 @@ fn drive<V: Vector>(sim: &mut Simulation<V>, ctx: &Context) -> Result<Driven, St
     let out = &cfg.output;
     let t_end = cfg.scene.t_end();
     let name = &cfg.name;
-    let quantities: Vec<Quantity> = cfg.renders.iter().map(|r| r.quantity).collect();
+    let quantities: Vec<Quantity> = cfg.renders.iter().flat_map(|r| r.quantities()).collect();
     frames::check_arrays(&cfg.renders, &sim.particles)?;
     let restarted = ctx.restart.is_some();
     let (mut dump_index, mut frame_index) = match ctx.restart {

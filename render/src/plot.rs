@@ -593,6 +593,81 @@ pub fn l1_error(x: &[f64], y: &[f64], f: &dyn Fn(f64) -> f64) -> f64 {
     if largest > 0.0 { mean / largest } else { mean }
 }
 
+/// One arrow of a vector plot, in the map's data coordinates: its centre and its vector.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Arrow {
+    pub x: f64,
+    pub y: f64,
+    pub dx: f64,
+    pub dy: f64,
+}
+
+/// Draws a vector plot onto the map occupying pixel rectangle `rect` ([x0, y0, x1, y1), y down)
+/// of `img`, whose data ranges are `grid`'s: each arrow centred on its point, the longest
+/// `longest` pixels long and the others in proportion (as SPLASH draws them), in white with a
+/// dark edge so that they show on any colour map; and a legend arrow of the largest magnitude in
+/// the map's lower right corner, labelled with it.
+pub fn arrows(img: &mut RgbImage, rect: [u32; 4], grid: &Grid, arrows: &[Arrow], longest: f64) {
+    let largest = arrows.iter().map(|a| a.dx.hypot(a.dy)).fold(0.0, f64::max);
+    if !(largest > 0.0 && largest.is_finite()) {
+        return;
+    }
+    let [x0, y0, x1, y1] = rect.map(f64::from);
+    let (sx, sy) = (
+        (x1 - x0) / (grid.x_range[1] - grid.x_range[0]),
+        (y1 - y0) / (grid.y_range[1] - grid.y_range[0]),
+    );
+    let s = (img.width() as f64 / 800.0).max(0.5);
+    let width = (1.6 * s).max(1.0);
+    let clip = rect.map(i64::from);
+    let per_unit = longest / largest;
+    let one = |img: &mut RgbImage, cx: f64, cy: f64, dx: f64, dy: f64, w: f64, c: [u8; 3]| {
+        // Pixel coordinates, y down; the head at the tip, its barbs 30° either side.
+        let (ux, uy) = (dx * per_unit, -dy * per_unit);
+        let (a, b) = (
+            (cx - 0.5 * ux, cy - 0.5 * uy),
+            (cx + 0.5 * ux, cy + 0.5 * uy),
+        );
+        let len = ux.hypot(uy);
+        if len < 0.5 {
+            return;
+        }
+        let head = (0.3 * len).max(3.0 * s).min(len);
+        let (ex, ey) = (ux / len, uy / len);
+        segment(img, a, b, w, c, clip);
+        for turn in [0.5236f64, -0.5236] {
+            let (cs, sn) = (turn.cos(), turn.sin());
+            let (hx, hy) = (-(ex * cs - ey * sn), -(ex * sn + ey * cs));
+            segment(img, b, (b.0 + head * hx, b.1 + head * hy), w, c, clip);
+        }
+    };
+    for pass in [(width + 2.0 * s, BLACK), (width, WHITE)] {
+        for a in arrows {
+            let (cx, cy) = (
+                x0 + (a.x - grid.x_range[0]) * sx,
+                y1 - (a.y - grid.y_range[0]) * sy,
+            );
+            one(img, cx, cy, a.dx, a.dy, pass.0, pass.1);
+        }
+    }
+    // The legend: an arrow of the largest magnitude, and its value.
+    let (lx, ly) = (x1 - 10.0 * s - 0.5 * longest, y1 - 14.0 * s);
+    for pass in [(width + 2.0 * s, BLACK), (width, WHITE)] {
+        one(img, lx, ly, largest, 0.0, pass.0, pass.1);
+    }
+    let label = format!("{largest:.3}");
+    let font = (13.0 * s) as f32;
+    let text_x = (lx - 0.5 * longest) as f32 - 8.0 * s as f32 - 0.6 * font * label.len() as f32;
+    outlined(
+        img,
+        &label,
+        text_x,
+        (ly - 0.6 * f64::from(font)) as f32,
+        font,
+        s as f32,
+    );
+}
+
 /// Antialiased disc of radius r at (cx, cy).
 fn disc(img: &mut RgbImage, cx: f64, cy: f64, r: f64, c: [u8; 3]) {
     let (x0, x1) = ((cx - r - 1.0).floor() as i64, (cx + r + 1.0).ceil() as i64);

@@ -9,12 +9,14 @@ use std::path::{Path, PathBuf};
 /// The lock file's name inside an output folder.
 pub const LOCK_NAME: &str = ".phasma.lock";
 
-/// The files `dir/PREFIX_NNNNN.EXT` (five or more digits), with their numbers, in order.
+/// The regular files `dir/PREFIX_NNNNN.EXT` (five or more digits), with their numbers, in order.
 pub fn numbered(dir: &Path, prefix: &str, ext: &str) -> Result<Vec<(usize, PathBuf)>, String> {
     let entries =
         std::fs::read_dir(dir).map_err(|e| format!("cannot list {}: {e}", dir.display()))?;
     let mut found: Vec<(usize, PathBuf)> = entries
         .filter_map(|e| e.ok())
+        // Files only: a folder of that name is not a frame or snapshot to count or remove.
+        .filter(|e| e.file_type().is_ok_and(|t| t.is_file()))
         .filter_map(|e| {
             let name = e.file_name().to_string_lossy().into_owned();
             let digits = name

@@ -5,7 +5,7 @@ use crate::boundary::Domain;
 use crate::dim::Vector;
 use crate::integrate::Simulation;
 use crate::output::render_spec::{
-    FrameStyle, Plane, ProfileAxis, Quantity, RenderKind, RenderSpec,
+    FrameStyle, Plane, ProfileAxis, Quantity, RenderKind, RenderSpec, Vectors,
 };
 use crate::particles::{ParticleKind, Particles as SphParticles};
 use glam::DVec3;
@@ -396,6 +396,9 @@ pub struct RenderedFrame {
 /// Checks that `spec` can be drawn for data of dimension `dim` (before the run starts).
 pub fn check_spec(spec: &RenderSpec, dim: usize) -> Result<(), String> {
     let fail = |why: &str| Err(format!("render '{}': {why}", spec.name));
+    if spec.vectors != Vectors::None && spec.kind == RenderKind::Profile {
+        return fail("vectors are drawn over maps, not profiles");
+    }
     match spec.kind {
         RenderKind::Profile => Ok(()),
         _ if dim == 1 => fail("1D data can only be drawn as a profile (type = \"profile\")"),
@@ -574,24 +577,32 @@ pub fn draw(
             }
         })
         .collect();
-    let image = match spec.style {
+    let arrows = match spec.vectors {
+        Vectors::None => Vec::new(),
+        Vectors::Velocity => velocity_arrows(spec, data, &particles, &view, &opts)?,
+    };
+    let (mut image, rect) = match spec.style {
         FrameStyle::Publication => {
             let (xl, yl) = axis_names(spec, data.units.as_ref());
             let mut ann = Annotation::new(&xl, &yl, &bar).with_time(data.time);
             ann.time_name = data.time_name;
-            let (mut image, layout) =
+            let (image, layout) =
                 phasma_render::figure(&grid, &colours, &ann, spec.figure_width as u32)
                     .map_err(fail)?;
-            phasma_render::plot::mark(&mut image, layout.map, &grid, &markers);
-            image
+            (image, layout.map)
         }
         FrameStyle::Bare => {
-            let mut image = phasma_render::plot::bare(&grid, &colours).map_err(fail)?;
+            let image = phasma_render::plot::bare(&grid, &colours).map_err(fail)?;
             let rect = [0, 0, image.width(), image.height()];
-            phasma_render::plot::mark(&mut image, rect, &grid, &markers);
-            image
+            (image, rect)
         }
     };
+    phasma_render::plot::mark(&mut image, rect, &grid, &markers);
+    if !arrows.is_empty() {
+        // The longest arrow spans 90 % of a cell.
+        let cell = f64::from(rect[2] - rect[0]) / spec.vector_cells as f64;
+        phasma_render::plot::arrows(&mut image, rect, &grid, &arrows, 0.9 * cell);
+    }
     let t_image = t0.elapsed();
     phasma_render::output::write_png(&path, &image).map_err(fail)?;
     tracing::trace!(
@@ -610,6 +621,71 @@ pub fn draw(
         image,
         l1: None,
     })
+}
+
+/// The velocity's image-plane components averaged (density-weighted, as SPLASH's vector plots)
+/// over `vector_cells` cells across the view, one arrow per cell that holds mass.
+fn velocity_arrows(
+    spec: &RenderSpec,
+    data: &FrameData,
+    particles: &phasma_render::Particles,
+    view: &View,
+    opts: &RenderOptions,
+) -> Result<Vec<phasma_render::plot::Arrow>, String> {
+    let fail = |e: phasma_render::RenderError| format!("render '{}': vectors: {e}", spec.name);
+    let component = |q: Quantity| -> Result<&[f64], String> {
+        data.quantity(q).ok_or_else(|| {
+            format!(
+                "render '{}': vectors = \"velocity\" needs the particles' velocities ({} is missing)",
+                spec.name,
+                q.name()
+            )
+        })
+    };
+    let (vx, vy) = (component(Quantity::Vx)?, component(Quantity::Vy)?);
+    let vz = data.quantity(Quantity::Vz).filter(|v| v.len() == vx.len());
+    // Into the view's axes (2D data are drawn as they are).
+    let (mut a, mut b) = (Vec::with_capacity(vx.len()), Vec::with_capacity(vx.len()));
+    for i in 0..vx.len() {
+        let v = DVec3::new(vx[i], vy[i], vz.map_or(0.0, |z| z[i]));
+        let w = if data.dim == 3 { view.rotation * v } else { v };
+        a.push(w.x);
+        b.push(w.y);
+    }
+    let cells_x = spec.vector_cells;
+    let cells_y = ((cells_x * view.height) as f64 / view.width as f64)
+        .round()
+        .max(1.0) as usize;
+    let coarse = View {
+        width: cells_x,
+        height: cells_y,
+        ..view.clone()
+    };
+    let weighted = phasma_render::Weighting::DensityWeighted;
+    let gx = phasma_render::project(particles, &a, weighted, &coarse, opts).map_err(fail)?;
+    let gy = phasma_render::project(particles, &b, weighted, &coarse, opts).map_err(fail)?;
+    let mass = phasma_render::column_density(particles, &coarse, opts).map_err(fail)?;
+    let most = mass.data.iter().copied().fold(0.0, f64::max);
+    let (dx, dy) = (
+        (coarse.x_range[1] - coarse.x_range[0]) / cells_x as f64,
+        (coarse.y_range[1] - coarse.y_range[0]) / cells_y as f64,
+    );
+    let mut arrows = Vec::new();
+    for j in 0..cells_y {
+        for i in 0..cells_x {
+            // Cells with next to no mass have no velocity to show.
+            if mass.at(i, j) <= 1e-3 * most {
+                continue;
+            }
+            arrows.push(phasma_render::plot::Arrow {
+                x: coarse.x_range[0] + (i as f64 + 0.5) * dx,
+                y: coarse.y_range[0] + (j as f64 + 0.5) * dy,
+                dx: gx.at(i, j),
+                dy: gy.at(i, j),
+            });
+        }
+    }
+    Ok(arrows)
 }
 
 fn draw_profile(

@@ -20,6 +20,16 @@ pub enum RenderKind {
     Profile,
 }
 
+/// A vector field drawn as arrows over a map.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Vectors {
+    None,
+    /// The velocity's components in the image plane.
+    Velocity,
+}
+
+pub const VECTORS: &[(&str, Vectors)] = &[("none", Vectors::None), ("velocity", Vectors::Velocity)];
+
 pub const RENDER_KINDS: &[(&str, RenderKind)] = &[
     ("column", RenderKind::Column),
     ("projection", RenderKind::Projection),
@@ -241,6 +251,10 @@ pub struct RenderSpec {
     pub exact: bool,
     /// Which renderer draws the maps.
     pub backend: Backend,
+    /// A vector field drawn as arrows over the map.
+    pub vectors: Vectors,
+    /// Vector plots: arrows across the map.
+    pub vector_cells: usize,
 }
 
 impl Default for RenderSpec {
@@ -265,11 +279,22 @@ impl Default for RenderSpec {
             profile_axis: ProfileAxis::X,
             exact: true,
             backend: Backend::Auto,
+            vectors: Vectors::None,
+            vector_cells: 24,
         }
     }
 }
 
 impl RenderSpec {
+    /// The quantities this render needs of the particles besides positions, masses, h and ρ.
+    pub fn quantities(&self) -> Vec<Quantity> {
+        let mut q = vec![self.quantity];
+        if self.vectors == Vectors::Velocity {
+            q.extend([Quantity::Vx, Quantity::Vy, Quantity::Vz]);
+        }
+        q
+    }
+
     pub fn column(name: &str) -> Self {
         RenderSpec {
             name: name.into(),
@@ -429,6 +454,19 @@ impl Options for RenderSpec {
             "exact",
             &mut self.exact,
             "profiles: draw the scene's analytic solution and its L1 error, where it has one",
+        );
+        v.choice(
+            "vectors",
+            &mut self.vectors,
+            VECTORS,
+            "maps: arrows of a vector field over the map, as SPLASH draws them (none, or velocity: its image-plane components, density-weighted over cells)",
+        );
+        v.count(
+            "vector_cells",
+            &mut self.vector_cells,
+            4,
+            200,
+            "vector plots: arrows across the map",
         );
         if v.is_reading() {
             if self.name.is_empty()

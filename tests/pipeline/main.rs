@@ -4,6 +4,7 @@
 mod bench_matrix;
 mod cli;
 mod common;
+mod figures;
 mod folders;
 mod fuzzing;
 mod interrupt;
