@@ -635,7 +635,7 @@ pub fn arrows(img: &mut RgbImage, rect: [u32; 4], grid: &Grid, arrows: &[Arrow],
         let head = (0.3 * len).max(3.0 * s).min(len);
         let (ex, ey) = (ux / len, uy / len);
         segment(img, a, b, w, c, clip);
-        for turn in [0.5236f64, -0.5236] {
+        for turn in [std::f64::consts::FRAC_PI_6, -std::f64::consts::FRAC_PI_6] {
             let (cs, sn) = (turn.cos(), turn.sin());
             let (hx, hy) = (-(ex * cs - ey * sn), -(ex * sn + ey * cs));
             segment(img, b, (b.0 + head * hx, b.1 + head * hy), w, c, clip);
