@@ -107,7 +107,7 @@ pub fn render(
 ) -> Result<(), String> {
     if list {
         for f in &req.files {
-            print!("{}", crate::render_files::list(f)?);
+            print!("{}", crate::render_files::list_as(f, req.format)?);
         }
         return Ok(());
     }

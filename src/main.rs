@@ -62,7 +62,8 @@ enum Command {
     },
     /// Render PHANTOM dumps or Phasma snapshots (one frame per file and render, then movies).
     Render {
-        /// Files to render: PHANTOM dumps (full or small) or Phasma HDF5 snapshots.
+        /// Files to render: PHANTOM dumps (native or HDF5), Phasma snapshots, Gadget, SWIFT,
+        /// GIZMO or AREPO snapshots (HDF5 or Gadget binary), tipsy files, CSV/text tables, .npy.
         #[arg(required = true)]
         files: Vec<PathBuf>,
         /// Render options, the keys of a scene file's [[render]] table, e.g. --set type=slice
@@ -75,9 +76,14 @@ enum Command {
         /// Output folder.
         #[arg(long, short, default_value = "out/render")]
         out: PathBuf,
-        /// PHANTOM particle types to draw (gas, dust, boundary, star, ..., all; default gas).
+        /// Particle types to draw, by the format's names (PHANTOM: gas, dust, boundary, star,
+        /// ...; Gadget: gas, dm, disk, bulge, stars, bh; all), default the gas.
         #[arg(long = "type", value_name = "TYPE")]
         types: Vec<String>,
+        /// The files' format, where their content is not to decide it: phasma, gadget-hdf5,
+        /// gadget-binary, tipsy, text, npy, phantom, phantom-hdf5.
+        #[arg(long, value_name = "FORMAT")]
+        format: Option<phasma::render_files::Format>,
         /// No movie, even with several files.
         #[arg(long)]
         no_movie: bool,
@@ -258,6 +264,7 @@ fn main() -> ExitCode {
             list,
             threads,
             backend,
+            format,
         } => commands::render(
             phasma::render_files::RenderRequest {
                 files,
@@ -268,6 +275,7 @@ fn main() -> ExitCode {
                 movie: !no_movie,
                 fps,
                 backend,
+                format,
             },
             list,
             threads,

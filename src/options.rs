@@ -710,6 +710,49 @@ impl<'a> Visitor<'a> {
         self.emit(key, text, &format!("{doc} [{range} each, 1 to {max_len}]"));
     }
 
+    /// A list of 1 to `max_len` finite reals, or the string `none_word` for `None`.
+    pub fn optional_real_list(
+        &mut self,
+        key: &str,
+        value: &mut Option<Vec<f64>>,
+        none_word: &str,
+        max_len: usize,
+        doc: &str,
+    ) {
+        if let Some(found) = self.lookup(key) {
+            let xs: Option<Vec<f64>> = found
+                .value
+                .as_array()
+                .and_then(|a| a.iter().map(number).collect());
+            match (xs, found.value.as_str()) {
+                (Some(xs), _)
+                    if !xs.is_empty()
+                        && xs.len() <= max_len
+                        && xs.iter().all(|x| x.is_finite()) =>
+                {
+                    *value = Some(xs)
+                }
+                (None, Some(s)) if s == none_word => *value = None,
+                _ => self.error(
+                    &found,
+                    key,
+                    format!("expected a list of 1 to {max_len} finite numbers or \"{none_word}\""),
+                ),
+            }
+        }
+        let text = match value {
+            Some(xs) => format!(
+                "[{}]",
+                xs.iter()
+                    .map(|&x| real_text(x))
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            ),
+            None => format!("\"{none_word}\""),
+        };
+        self.emit(key, text, doc);
+    }
+
     /// A fixed-length list of reals, or the string `none_word` for `None`.
     pub fn optional_reals<const N: usize>(
         &mut self,

@@ -31,6 +31,8 @@ pub struct RenderRequest {
     pub fps: usize,
     /// The renderer for every map, overriding each render's `backend`.
     pub backend: Option<phasma_render::Backend>,
+    /// The files' format, where it is not to be detected from their content.
+    pub format: Option<Format>,
 }
 
 /// The renders of a request: a `[[render]]` list from a file, or one render from `--set`.
@@ -779,6 +781,38 @@ pub enum Format {
     PhantomHdf5,
 }
 
+/// The names `--format` takes, with their formats.
+pub const FORMATS: &[(&str, Format)] = &[
+    ("phasma", Format::Phasma),
+    ("gadget-hdf5", Format::GadgetHdf5),
+    ("gadget-binary", Format::GadgetBinary),
+    ("tipsy", Format::Tipsy),
+    ("text", Format::Text),
+    ("npy", Format::Npy),
+    ("phantom", Format::Phantom),
+    ("phantom-hdf5", Format::PhantomHdf5),
+];
+
+impl std::str::FromStr for Format {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Format, String> {
+        FORMATS
+            .iter()
+            .find(|(name, _)| *name == s)
+            .map(|(_, f)| *f)
+            .ok_or_else(|| {
+                format!(
+                    "--format {s}: not a format ({})",
+                    FORMATS
+                        .iter()
+                        .map(|(n, _)| *n)
+                        .collect::<Vec<_>>()
+                        .join(", ")
+                )
+            })
+    }
+}
+
 /// The format of `path`, from its first bytes and (for HDF5) its groups.
 pub fn detect(path: &Path) -> Result<Format, String> {
     if !is_hdf5(path) {
@@ -822,7 +856,15 @@ pub fn detect(path: &Path) -> Result<Format, String> {
 /// Reads any supported file as render data, keeping the particle types named in `types`
 /// (`--type`; each format's default where empty).
 pub fn load(path: &Path, types: &[String]) -> Result<FrameData, String> {
-    let format = detect(path)?;
+    load_as(path, types, None)
+}
+
+/// [`load`] as `format` (`--format`), or as detected where `None`.
+pub fn load_as(path: &Path, types: &[String], format: Option<Format>) -> Result<FrameData, String> {
+    let format = match format {
+        Some(f) => f,
+        None => detect(path)?,
+    };
     match format {
         Format::Phasma => {
             if !types.is_empty() {
@@ -925,7 +967,7 @@ pub fn run(req: &RenderRequest) -> Result<Rendered, String> {
         .par_iter()
         .enumerate()
         .map(|(k, path)| {
-            let data = load(path, &req.types)?;
+            let data = load_as(path, &req.types, req.format)?;
             if data.is_empty() {
                 return Err(format!(
                     "{}: no particles of the chosen types",
@@ -1025,9 +1067,17 @@ fn list_gadget(path: &Path) -> Result<String, String> {
 
 /// `phasma render --list`: the header and the arrays of a file, as text.
 pub fn list(path: &Path) -> Result<String, String> {
+    list_as(path, None)
+}
+
+/// [`list`] as `format` (`--format`), or as detected where `None`.
+pub fn list_as(path: &Path, format: Option<Format>) -> Result<String, String> {
     use std::fmt::Write;
     let mut s = String::new();
-    let format = detect(path)?;
+    let format = match format {
+        Some(f) => f,
+        None => detect(path)?,
+    };
     match format {
         Format::GadgetHdf5 => return list_gadget(path),
         f @ (Format::GadgetBinary | Format::Tipsy) => {

@@ -668,6 +668,83 @@ pub fn arrows(img: &mut RgbImage, rect: [u32; 4], grid: &Grid, arrows: &[Arrow],
     );
 }
 
+/// Draws contour lines of `field` at `levels` onto the map occupying pixel rectangle `rect` of
+/// `img` (the field's data ranges spanning the rectangle), by marching squares between pixel
+/// centres with linear interpolation along the edges; a saddle is resolved by the mean of its
+/// four corners. Lines are dark, with a light edge, so that they show on any colour map.
+pub fn contours(img: &mut RgbImage, rect: [u32; 4], field: &Grid, levels: &[f64]) {
+    let [x0, y0, x1, y1] = rect.map(f64::from);
+    let (w, h) = (field.width, field.height);
+    if w < 2 || h < 2 {
+        return;
+    }
+    let px = |i: f64| x0 + (i + 0.5) / w as f64 * (x1 - x0);
+    let py = |j: f64| y1 - (j + 0.5) / h as f64 * (y1 - y0);
+    let s = (img.width() as f64 / 800.0).max(0.5);
+    let clip = rect.map(i64::from);
+    let mut lines: Vec<((f64, f64), (f64, f64))> = Vec::new();
+    for &level in levels.iter().filter(|l| l.is_finite()) {
+        for j in 0..h - 1 {
+            for i in 0..w - 1 {
+                // Corners counter-clockwise from the lower left.
+                let c = [
+                    field.at(i, j),
+                    field.at(i + 1, j),
+                    field.at(i + 1, j + 1),
+                    field.at(i, j + 1),
+                ];
+                if c.iter().any(|v| !v.is_finite()) {
+                    continue;
+                }
+                let above: [bool; 4] = c.map(|v| v >= level);
+                let case = above
+                    .iter()
+                    .enumerate()
+                    .fold(0, |k, (b, &a)| k | (usize::from(a) << b));
+                if case == 0 || case == 15 {
+                    continue;
+                }
+                let corner = |k: usize| -> (f64, f64) {
+                    match k {
+                        0 => (i as f64, j as f64),
+                        1 => (i as f64 + 1.0, j as f64),
+                        2 => (i as f64 + 1.0, j as f64 + 1.0),
+                        _ => (i as f64, j as f64 + 1.0),
+                    }
+                };
+                // The crossing on edge k (from corner k to corner k+1).
+                let cross = |k: usize| -> (f64, f64) {
+                    let (a, b) = (k, (k + 1) % 4);
+                    let t = ((level - c[a]) / (c[b] - c[a])).clamp(0.0, 1.0);
+                    let (pa, pb) = (corner(a), corner(b));
+                    (px(pa.0 + t * (pb.0 - pa.0)), py(pa.1 + t * (pb.1 - pa.1)))
+                };
+                // Edges whose ends differ, paired; a saddle pairs by the centre's side.
+                let edges: Vec<usize> =
+                    (0..4).filter(|&k| above[k] != above[(k + 1) % 4]).collect();
+                let pairs: Vec<(usize, usize)> = if edges.len() == 4 {
+                    let centre_above = c.iter().sum::<f64>() / 4.0 >= level;
+                    if centre_above == above[0] {
+                        vec![(0, 1), (2, 3)]
+                    } else {
+                        vec![(3, 0), (1, 2)]
+                    }
+                } else {
+                    vec![(edges[0], edges[1])]
+                };
+                for (a, b) in pairs {
+                    lines.push((cross(a), cross(b)));
+                }
+            }
+        }
+    }
+    for (width, colour) in [((2.6 * s).max(1.5), WHITE), ((1.2 * s).max(1.0), BLACK)] {
+        for &(a, b) in &lines {
+            segment(img, a, b, width, colour, clip);
+        }
+    }
+}
+
 /// Antialiased disc of radius r at (cx, cy).
 fn disc(img: &mut RgbImage, cx: f64, cy: f64, r: f64, c: [u8; 3]) {
     let (x0, x1) = ((cx - r - 1.0).floor() as i64, (cx + r + 1.0).ceil() as i64);

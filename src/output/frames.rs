@@ -5,7 +5,7 @@ use crate::boundary::Domain;
 use crate::dim::Vector;
 use crate::integrate::Simulation;
 use crate::output::render_spec::{
-    FrameStyle, Plane, ProfileAxis, Quantity, RenderKind, RenderSpec, Vectors,
+    Contours, FrameStyle, Plane, ProfileAxis, Quantity, RenderKind, RenderSpec, Vectors,
 };
 use crate::particles::{ParticleKind, Particles as SphParticles};
 use glam::DVec3;
@@ -399,6 +399,9 @@ pub fn check_spec(spec: &RenderSpec, dim: usize) -> Result<(), String> {
     if spec.vectors != Vectors::None && spec.kind == RenderKind::Profile {
         return fail("vectors are drawn over maps, not profiles");
     }
+    if spec.contours != Contours::None && spec.kind == RenderKind::Profile {
+        return fail("contours are drawn over maps, not profiles");
+    }
     match spec.kind {
         RenderKind::Profile => Ok(()),
         _ if dim == 1 => fail("1D data can only be drawn as a profile (type = \"profile\")"),
@@ -598,6 +601,9 @@ pub fn draw(
         }
     };
     phasma_render::plot::mark(&mut image, rect, &grid, &markers);
+    if let Some((field, levels)) = contour_lines(spec, data, &particles, &view, &opts, &grid)? {
+        phasma_render::plot::contours(&mut image, rect, &field, &levels);
+    }
     if !arrows.is_empty() {
         // The longest arrow spans 90 % of a cell.
         let cell = f64::from(rect[2] - rect[0]) / spec.vector_cells as f64;
@@ -621,6 +627,70 @@ pub fn draw(
         image,
         l1: None,
     })
+}
+
+/// The field contours are drawn of (the map, or another quantity mapped as this render maps
+/// its own) and the levels: given, or `contour_count` spread over the field's colour range
+/// (log-spaced on a log scale), the range's ends left out.
+fn contour_lines(
+    spec: &RenderSpec,
+    data: &FrameData,
+    particles: &phasma_render::Particles,
+    view: &View,
+    opts: &RenderOptions,
+    map: &phasma_render::Grid,
+) -> Result<Option<(phasma_render::Grid, Vec<f64>)>, String> {
+    let fail = |e: phasma_render::RenderError| format!("render '{}': contours: {e}", spec.name);
+    let (field, limits) = match spec.contours {
+        Contours::None => return Ok(None),
+        Contours::Map => (map.clone(), spec.limits),
+        Contours::Of(q) => {
+            let values = data.quantity(q).ok_or_else(|| {
+                format!(
+                    "render '{}': contours of {}: the particles have no such quantity",
+                    spec.name,
+                    q.name()
+                )
+            })?;
+            let grid = match spec.kind {
+                RenderKind::Slice => {
+                    phasma_render::slice(particles, values, spec.normalised, view, opts)
+                }
+                RenderKind::Projection => {
+                    phasma_render::project(particles, values, spec.weighting, view, opts)
+                }
+                _ => phasma_render::project(
+                    particles,
+                    values,
+                    phasma_render::Weighting::DensityWeighted,
+                    view,
+                    opts,
+                ),
+            }
+            .map_err(fail)?;
+            (grid, None)
+        }
+    };
+    let levels = match &spec.contour_levels {
+        Some(levels) => levels.clone(),
+        None => {
+            let (lo, hi) = colour_scale(&spec.colour_map, spec.log, limits, &field)
+                .and_then(|c| c.resolve(&field))
+                .map_err(fail)?;
+            let n = spec.contour_count;
+            (1..=n)
+                .map(|k| {
+                    let f = k as f64 / (n + 1) as f64;
+                    if spec.log && lo > 0.0 {
+                        lo * (hi / lo).powf(f)
+                    } else {
+                        lo + f * (hi - lo)
+                    }
+                })
+                .collect()
+        }
+    };
+    Ok(Some((field, levels)))
 }
 
 /// The velocity's image-plane components averaged (density-weighted, as SPLASH's vector plots)

@@ -255,6 +255,22 @@ pub struct RenderSpec {
     pub vectors: Vectors,
     /// Vector plots: arrows across the map.
     pub vector_cells: usize,
+    /// Contour lines drawn over the map: of the map itself, or of another quantity's map.
+    pub contours: Contours,
+    /// The contour levels, or `None` for `contour_count` levels spread over the contoured map's
+    /// colour range (log-spaced on a log scale).
+    pub contour_levels: Option<Vec<f64>>,
+    pub contour_count: usize,
+}
+
+/// What contour lines are drawn of.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Contours {
+    None,
+    /// The map's own values.
+    Map,
+    /// Another quantity, mapped as the render maps its own (projection or cross section).
+    Of(Quantity),
 }
 
 impl Default for RenderSpec {
@@ -281,6 +297,9 @@ impl Default for RenderSpec {
             backend: Backend::Auto,
             vectors: Vectors::None,
             vector_cells: 24,
+            contours: Contours::None,
+            contour_levels: None,
+            contour_count: 5,
         }
     }
 }
@@ -291,6 +310,9 @@ impl RenderSpec {
         let mut q = vec![self.quantity];
         if self.vectors == Vectors::Velocity {
             q.extend([Quantity::Vx, Quantity::Vy, Quantity::Vz]);
+        }
+        if let Contours::Of(c) = self.contours {
+            q.push(c);
         }
         q
     }
@@ -467,6 +489,43 @@ impl Options for RenderSpec {
             4,
             200,
             "vector plots: arrows across the map",
+        );
+        let mut contours = match self.contours {
+            Contours::None => "none".to_string(),
+            Contours::Map => "map".to_string(),
+            Contours::Of(q) => q.name().to_string(),
+        };
+        v.text(
+            "contours",
+            &mut contours,
+            "maps: contour lines over the map, of the map itself (map), of another quantity's map (its name), or none",
+        );
+        if v.is_reading() {
+            match contours.as_str() {
+                "none" => self.contours = Contours::None,
+                "map" => self.contours = Contours::Map,
+                name => match Quantity::parse(name) {
+                    Some(q) => self.contours = Contours::Of(q),
+                    None => v.invalid(
+                        "contours",
+                        &format!("'{name}' is not none, map or a quantity"),
+                    ),
+                },
+            }
+        }
+        v.optional_real_list(
+            "contour_levels",
+            &mut self.contour_levels,
+            "auto",
+            64,
+            "contours: the levels, in the contoured map's units, or \"auto\" (contour_count levels over its colour range)",
+        );
+        v.count(
+            "contour_count",
+            &mut self.contour_count,
+            1,
+            64,
+            "contours: how many automatic levels",
         );
         if v.is_reading() {
             if self.name.is_empty()

@@ -121,3 +121,75 @@ fn velocity_arrows_lie_along_the_flow_with_their_heads_downstream() {
     .unwrap_err();
     assert!(e.contains("vectors are drawn over maps"), "{e}");
 }
+
+#[test]
+fn contour_lines_lie_where_the_map_crosses_their_level() {
+    let dir = fresh_dir("figures-contours");
+    // A Gaussian cloud: a 24³ lattice over [−1, 1]³ whose masses fall off as exp(−r²/2σ²).
+    let (n, sigma) = (24, 0.3);
+    let mut csv = String::from("x,y,z,m,h\n");
+    for k in 0..n * n * n {
+        let (i, j, l) = (k % n, (k / n) % n, k / (n * n));
+        let c = |a: usize| -1.0 + 2.0 * (a as f64 + 0.5) / n as f64;
+        let r2 = c(i) * c(i) + c(j) * c(j) + c(l) * c(l);
+        let m = (-r2 / (2.0 * sigma * sigma)).exp() / (n * n * n) as f64;
+        csv += &format!("{},{},{},{m},{}\n", c(i), c(j), c(l), 2.4 / n as f64);
+    }
+    let file = dir.join("cloud.csv");
+    std::fs::write(&file, csv).unwrap();
+    let plain = render_bare(
+        &file,
+        &dir.join("plain"),
+        &["raw=true", "extent=[-1, 1, -1, 1]"],
+    );
+    let ((w, h), grid) = phasma_render::output::read_npy(dir.join("plain/map_00000.npy")).unwrap();
+    let peak = grid.iter().copied().fold(0.0, f64::max);
+    let level = 0.5 * peak;
+    let with = render_bare(
+        &file,
+        &dir.join("contoured"),
+        &[
+            "extent=[-1, 1, -1, 1]",
+            "contours=map",
+            &format!("contour_levels=[{level}]"),
+        ],
+    );
+    // Image pixel (x, y down) is grid cell (x, h − 1 − y).
+    let value = |x: i64, y: i64| -> Option<f64> {
+        (x >= 0 && y >= 0 && (x as usize) < w && (y as usize) < h)
+            .then(|| grid[(h - 1 - y as usize) * w + x as usize])
+    };
+    let mut changed = 0;
+    for y in 0..h as i64 {
+        for x in 0..w as i64 {
+            if with.get_pixel(x as u32, y as u32) == plain.get_pixel(x as u32, y as u32) {
+                continue;
+            }
+            changed += 1;
+            // Within the line's half-width of the crossing: the level lies between the values
+            // around the pixel.
+            let near: Vec<f64> = (-3..=3)
+                .flat_map(|dy| (-3..=3).map(move |dx| (dx, dy)))
+                .filter_map(|(dx, dy)| value(x + dx, y + dy))
+                .collect();
+            let (lo, hi) = near
+                .iter()
+                .fold((f64::INFINITY, 0.0f64), |(a, b), &v| (a.min(v), b.max(v)));
+            assert!(
+                lo <= level && level <= hi,
+                "pixel ({x}, {y}) changed, but the map there is {lo:.3e} to {hi:.3e} and the level {level:.3e}"
+            );
+        }
+    }
+    // The line goes round the cloud: more pixels than the circle's circumference.
+    let radius_px = {
+        // Where the map falls to half its peak along the middle row.
+        let row = h / 2;
+        let above = (0..w).filter(|&i| grid[row * w + i] >= level).count();
+        above as f64 / 2.0
+    };
+    assert!(
+        changed as f64 > 2.0 * std::f64::consts::PI * radius_px,
+        "{changed} pixels for a circle of radius {radius_px} px"
+    );
+}

@@ -1135,3 +1135,21 @@ fn a_phantom_hdf5_dump_reads_and_draws_as_the_native_dump_it_was_made_from() {
     let listing = render_files::list(&path).unwrap();
     assert!(listing.contains("PHANTOM HDF5 dump"), "{listing}");
 }
+
+#[test]
+fn a_format_given_overrides_the_content_and_a_wrong_one_is_named() {
+    let dir = fresh_dir("forced-format");
+    let path = dir.join("particles.dat");
+    std::fs::write(&path, "x y z m h\n0 0 0 1 0.5\n1 0 0 1 0.5\n0 1 0 1 0.5\n").unwrap();
+    let as_text = render_files::load_as(&path, &[], Some(render_files::Format::Text)).unwrap();
+    assert_eq!(as_text.real, 3);
+    let e = render_files::load_as(&path, &[], Some(render_files::Format::Npy))
+        .map(|_| ())
+        .unwrap_err();
+    assert!(e.contains("not a .npy file"), "{e}");
+    let e = "bogus".parse::<render_files::Format>().unwrap_err();
+    assert!(
+        e.contains("--format bogus: not a format (phasma, gadget-hdf5"),
+        "{e}"
+    );
+}
