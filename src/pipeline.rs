@@ -631,10 +631,8 @@ fn drive<V: Vector>(sim: &mut Simulation<V>, ctx: &Context) -> Result<Driven, St
     let mut handoff = Duration::ZERO;
     let mut snapshots = Vec::new();
     let snapshot_path = |k: usize| ctx.out_dir.join(format!("{name}_{k:05}.h5"));
-    // A snapshot written here and now (the final state, or a faulty one), not queued.
-    let write_now = |sim: &Simulation<V>, k: usize, frames: usize| {
-        let path = snapshot_path(k);
-        let data = SnapshotData::capture(
+    let capture = |sim: &Simulation<V>, k: usize, frames: usize| {
+        SnapshotData::capture(
             sim,
             cfg.scene.name(),
             name,
@@ -642,22 +640,18 @@ fn drive<V: Vector>(sim: &mut Simulation<V>, ctx: &Context) -> Result<Driven, St
             k,
             frames,
             &start,
-        );
-        let written = snapshot::write(&path, &data);
+        )
+    };
+    // A snapshot written here and now (the final state, or a faulty one), not queued.
+    let write_now = |sim: &Simulation<V>, k: usize, frames: usize| {
+        let path = snapshot_path(k);
+        let written = snapshot::write(&path, &capture(sim, k, frames));
         (path, written)
     };
 
     let queue_snapshot = |sim: &Simulation<V>, k: usize, frames: usize, handoff: &mut Duration| {
         let t0 = Instant::now();
-        let data = SnapshotData::capture(
-            sim,
-            cfg.scene.name(),
-            name,
-            ctx.scene_toml,
-            k,
-            frames,
-            &start,
-        );
+        let data = capture(sim, k, frames);
         let path = snapshot_path(k);
         ctx.output.send(Box::new(
             move |o: &mut OutputThread| match snapshot::write(&path, &data) {

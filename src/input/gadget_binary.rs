@@ -101,7 +101,7 @@ fn blocks<'a>(r: &mut Records<'a>, format: u8) -> Result<Vec<Block<'a>>, String>
     while !r.at_end() {
         let name = if format == 2 {
             let at = r.pos;
-            let label = r.record("a block label")?;
+            let label = r.record("a block label").map_err(|e| r.text(e))?;
             if label.len() != 8 {
                 return Err(r.fail(
                     at,
@@ -115,7 +115,7 @@ fn blocks<'a>(r: &mut Records<'a>, format: u8) -> Result<Vec<Block<'a>>, String>
                 .map_or_else(|| format!("block{k}"), |s| s.to_string())
         };
         let at = r.pos;
-        let payload = r.record(&format!("block {name}"))?;
+        let payload = r.record(&format!("block {name}")).map_err(|e| r.text(e))?;
         out.push((name, at, payload));
         k += 1;
     }
@@ -129,10 +129,10 @@ pub fn read(path: &Path) -> Result<(Header, Vec<Particles>), String> {
         sniff(&first).ok_or_else(|| format!("{}: not a Gadget binary snapshot", path.display()))?;
     let mut r = Records::new(path, &first, big);
     if format == 2 {
-        r.record("the HEAD label")?;
+        r.record("the HEAD label").map_err(|e| r.text(e))?;
     }
     let at = r.pos;
-    let head = r.record("the header")?;
+    let head = r.record("the header").map_err(|e| r.text(e))?;
     let raw = parse_header(&r, head, at)?;
     if !(1..=100_000).contains(&raw.num_files) {
         return Err(r.fail(
@@ -140,7 +140,7 @@ pub fn read(path: &Path) -> Result<(Header, Vec<Particles>), String> {
             format!("num_files = {}: expected a count", raw.num_files),
         ));
     }
-    let files = parts(path, raw.num_files as usize)?;
+    let files = super::multi_file_parts(path, raw.num_files as usize)?;
     let table_mass = raw.mass;
     if let Some(t) = (0..6).find(|&t| !(table_mass[t] >= 0.0 && table_mass[t].is_finite())) {
         return Err(r.fail(
@@ -312,36 +312,6 @@ fn extend<T>(into: &mut Option<Vec<T>>, more: Option<Vec<T>>) {
     }
 }
 
-/// The files NAME.0 … NAME.(n−1) of a snapshot whose part `path` is, or `path` alone.
-fn parts(path: &Path, count: usize) -> Result<Vec<PathBuf>, String> {
-    if count == 1 {
-        return Ok(vec![path.to_path_buf()]);
-    }
-    let name = path.file_name().unwrap_or_default().to_string_lossy();
-    let stem = name
-        .rsplit_once('.')
-        .filter(|(_, k)| k.parse::<usize>().is_ok())
-        .map(|(stem, _)| stem.to_string())
-        .ok_or_else(|| {
-            format!(
-                "{}: the header says the snapshot is in {count} files, but the name is not NAME.k",
-                path.display()
-            )
-        })?;
-    let dir = path.parent().unwrap_or(Path::new(""));
-    let files: Vec<PathBuf> = (0..count)
-        .map(|k| dir.join(format!("{stem}.{k}")))
-        .collect();
-    if let Some(missing) = files.iter().find(|f| !f.exists()) {
-        return Err(format!(
-            "{}: part of a snapshot in {count} files, but {} is missing",
-            path.display(),
-            missing.display()
-        ));
-    }
-    Ok(files)
-}
-
 /// The first part of the multi-file binary snapshot `path` belongs to (grouping its files).
 pub fn snapshot_key(path: &Path) -> Option<PathBuf> {
     use std::io::Read;
@@ -354,5 +324,8 @@ pub fn snapshot_key(path: &Path) -> Option<PathBuf> {
     if num_files <= 1 || num_files > 100_000 {
         return None;
     }
-    parts(path, num_files as usize).ok()?.into_iter().next()
+    super::multi_file_parts(path, num_files as usize)
+        .ok()?
+        .into_iter()
+        .next()
 }

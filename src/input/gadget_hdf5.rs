@@ -154,43 +154,6 @@ fn text(group: &hdf5::Group, name: &str) -> Option<String> {
         .map(|s| s.trim_end_matches('\0').trim().to_string())
 }
 
-/// The files of a multi-file snapshot whose part `path` is (`NAME.k.hdf5`, k from 0), or `path`.
-fn parts(path: &Path, count: usize) -> Result<Vec<PathBuf>, String> {
-    if count <= 1 {
-        return Ok(vec![path.to_path_buf()]);
-    }
-    let name = path.file_name().unwrap_or_default().to_string_lossy();
-    let (stem, ext) = name
-        .rsplit_once('.')
-        .and_then(|(rest, ext)| {
-            let (stem, k) = rest.rsplit_once('.')?;
-            k.parse::<usize>()
-                .ok()
-                .map(|_| (stem.to_string(), ext.to_string()))
-        })
-        .ok_or_else(|| {
-            format!(
-                "{}: the header says the snapshot is in {count} files, but the name is not \
-                 NAME.k.{}: expected its parts NAME.0.hdf5 … NAME.{}.hdf5",
-                path.display(),
-                name.rsplit('.').next().unwrap_or("hdf5"),
-                count - 1
-            )
-        })?;
-    let dir = path.parent().unwrap_or(Path::new(""));
-    let files: Vec<PathBuf> = (0..count)
-        .map(|k| dir.join(format!("{stem}.{k}.{ext}")))
-        .collect();
-    if let Some(missing) = files.iter().find(|f| !f.exists()) {
-        return Err(format!(
-            "{}: part of a snapshot in {count} files, but {} is missing",
-            path.display(),
-            missing.display()
-        ));
-    }
-    Ok(files)
-}
-
 /// The key that groups the parts of one multi-file snapshot (`DIR/NAME` of `DIR/NAME.k.hdf5`),
 /// so that `phasma render snap_010.*.hdf5` draws one frame, not one per part.
 pub fn snapshot_key(path: &Path) -> Option<PathBuf> {
@@ -203,7 +166,10 @@ pub fn snapshot_key(path: &Path) -> Option<PathBuf> {
     if count <= 1.0 {
         return None;
     }
-    let first = parts(path, count as usize).ok()?.into_iter().next()?;
+    let first = super::multi_file_parts(path, count as usize)
+        .ok()?
+        .into_iter()
+        .next()?;
     Some(first)
 }
 
@@ -261,7 +227,7 @@ impl Snapshot {
                 path.display()
             ));
         }
-        let files = parts(path, files_attr as usize)?;
+        let files = super::multi_file_parts(path, files_attr as usize)?;
         let low = per_type("NumPart_Total")?;
         let types = low.len();
         let high = reals(&header_group, "NumPart_Total_HighWord")

@@ -225,71 +225,42 @@ pub fn type_name(itype: i64) -> &'static str {
     }
 }
 
-/// A cursor over the file's bytes that checks every length against what is left.
+/// A cursor over the file's bytes that checks every length against what is left (Fortran
+/// records: `super::records`), with PHANTOM's errors.
 struct Reader<'a> {
-    path: &'a Path,
-    bytes: &'a [u8],
-    pos: usize,
-    big_endian: bool,
+    rec: super::records::Records<'a>,
 }
 
 impl<'a> Reader<'a> {
+    fn new(path: &'a Path, bytes: &'a [u8], big_endian: bool) -> Self {
+        Reader {
+            rec: super::records::Records::new(path, bytes, big_endian),
+        }
+    }
+
     fn fail(&self, offset: usize, message: impl Into<String>) -> DumpError {
         DumpError {
-            path: self.path.to_path_buf(),
+            path: self.rec.path.to_path_buf(),
             offset: offset as u64,
             message: message.into(),
         }
     }
 
     fn u32_at(&self, at: usize) -> Option<u32> {
-        let b: [u8; 4] = self.bytes.get(at..at + 4)?.try_into().ok()?;
-        Some(if self.big_endian {
-            u32::from_be_bytes(b)
-        } else {
-            u32::from_le_bytes(b)
-        })
+        self.rec.u32_at(at)
     }
 
     /// The next record's payload, with both length markers checked. `what` names the record
     /// for messages.
     fn record(&mut self, what: &str) -> Result<&'a [u8], DumpError> {
-        let start = self.pos;
-        let len = self.u32_at(start).ok_or_else(|| {
-            self.fail(
-                start,
-                format!(
-                    "the file ends ({} bytes) where the record of {what} should start",
-                    self.bytes.len()
-                ),
-            )
-        })? as usize;
-        let end = start + 4 + len;
-        if end + 4 > self.bytes.len() {
-            return Err(self.fail(
-                start,
-                format!(
-                    "the record of {what} claims {len} bytes but only {} remain: the file is truncated or the marker is wrong",
-                    self.bytes.len().saturating_sub(start + 8)
-                ),
-            ));
-        }
-        let closing = self.u32_at(end).expect("checked above") as usize;
-        if closing != len {
-            return Err(self.fail(
-                end,
-                format!(
-                    "wrong record marker closing the record of {what}: expected {len} (the opening marker at byte {start}), found {closing}"
-                ),
-            ));
-        }
-        self.pos = end + 4;
-        Ok(&self.bytes[start + 4..end])
+        self.rec
+            .record(what)
+            .map_err(|e| self.fail(e.offset, e.message))
     }
 
     /// A record that must hold exactly `n` items of `size` bytes.
     fn record_of(&mut self, what: &str, n: usize, size: usize) -> Result<&'a [u8], DumpError> {
-        let start = self.pos;
+        let start = self.rec.pos;
         let payload = self.record(what)?;
         let want = n.checked_mul(size).ok_or_else(|| {
             self.fail(
@@ -310,12 +281,7 @@ impl<'a> Reader<'a> {
     }
 
     fn int_in(&self, payload: &[u8], k: usize) -> i32 {
-        let b: [u8; 4] = payload[4 * k..4 * k + 4].try_into().expect("4 bytes");
-        if self.big_endian {
-            i32::from_be_bytes(b)
-        } else {
-            i32::from_le_bytes(b)
-        }
+        self.rec.i32_in(payload, 4 * k)
     }
 }
 
@@ -378,12 +344,7 @@ impl Dump {
         // The byte order: the first record is 24 (full) or 20 (small) bytes long and starts with
         // 60769.
         let probe = |big: bool| {
-            let r = Reader {
-                path,
-                bytes,
-                pos: 0,
-                big_endian: big,
-            };
+            let r = Reader::new(path, bytes, big);
             matches!(r.u32_at(0), Some(20 | 24)) && r.u32_at(4) == Some(MAGIC_INT1 as u32)
         };
         let big_endian = if probe(false) {
@@ -399,12 +360,7 @@ impl Dump {
                 ),
             });
         };
-        let mut r = Reader {
-            path,
-            bytes,
-            pos: 0,
-            big_endian,
-        };
+        let mut r = Reader::new(path, bytes, big_endian);
         let magic = r.record("the format check")?;
         let default_real = magic.len() - 16;
         let ints = [
@@ -440,7 +396,7 @@ impl Dump {
                 ),
             ));
         }
-        let id_at = r.pos;
+        let id_at = r.rec.pos;
         let id = r.record("the file identifier")?;
         let file_id = String::from_utf8_lossy(id).trim().to_string();
         let full = match file_id.as_bytes().first() {
@@ -464,10 +420,10 @@ impl Dump {
         let mut header = Vec::new();
         for t in DataType::ALL {
             let what = format!("the header's {} count", t.name(default_real));
-            let at = r.pos;
+            let at = r.rec.pos;
             let count = r.record_of(&what, 1, 4)?;
             let n = r.int_in(count, 0);
-            let remaining = bytes.len() - r.pos;
+            let remaining = bytes.len() - r.rec.pos;
             if n < 0 {
                 return Err(r.fail(
                     at,
@@ -515,7 +471,7 @@ impl Dump {
         }
 
         // The array blocks.
-        let at = r.pos;
+        let at = r.rec.pos;
         let rec = r.record_of("the number of array blocks", 1, 4)?;
         let nblocks = r.int_in(rec, 0);
         if nblocks < 0 || nblocks as usize > MAX_BLOCKS {
@@ -523,7 +479,7 @@ impl Dump {
         }
         let mut layout = Vec::with_capacity(nblocks as usize);
         for b in 0..nblocks as usize {
-            let at = r.pos;
+            let at = r.rec.pos;
             let rec = r.record_of(&format!("block {} header", b + 1), 1, 8 + 8 * 4)?;
             let len_bytes: [u8; 8] = rec[..8].try_into().expect("8 bytes");
             let length = if big_endian {
@@ -553,12 +509,12 @@ impl Dump {
             };
             for (t, &count) in DataType::ALL.iter().zip(counts) {
                 for _ in 0..count {
-                    let tag_at = r.pos;
+                    let tag_at = r.rec.pos;
                     let tag_rec =
                         r.record_of(&format!("an array tag of block {}", b + 1), 1, TAG_LEN)?;
                     let tag = tags(tag_rec).remove(0);
                     let size = t.size(default_real) as u64;
-                    let remaining = (bytes.len() - r.pos) as u64;
+                    let remaining = (bytes.len() - r.rec.pos) as u64;
                     if length.saturating_mul(size) > remaining {
                         return Err(r.fail(
                             tag_at,

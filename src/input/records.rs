@@ -28,6 +28,13 @@ pub fn read_file(path: &Path) -> Result<Vec<u8>, String> {
     std::fs::read(path).map_err(|e| format!("cannot read {}: {e}", path.display()))
 }
 
+/// A damaged record: where, and what was wrong.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RecordError {
+    pub offset: usize,
+    pub message: String,
+}
+
 /// A cursor over a file's bytes.
 pub struct Records<'a> {
     pub path: &'a Path,
@@ -50,6 +57,11 @@ impl<'a> Records<'a> {
         format!("{}: byte {offset}: {message}", self.path.display())
     }
 
+    /// A damaged record as text (the message with the file and offset).
+    pub fn text(&self, e: RecordError) -> String {
+        self.fail(e.offset, e.message)
+    }
+
     pub fn u32_at(&self, at: usize) -> Option<u32> {
         let b: [u8; 4] = self.bytes.get(at..at.checked_add(4)?)?.try_into().ok()?;
         Some(if self.big_endian {
@@ -64,10 +76,11 @@ impl<'a> Records<'a> {
     }
 
     /// The next record's payload, both markers checked; `what` names it in messages.
-    pub fn record(&mut self, what: &str) -> Result<&'a [u8], String> {
+    pub fn record(&mut self, what: &str) -> Result<&'a [u8], RecordError> {
         let start = self.pos;
+        let fail = |offset: usize, message: String| RecordError { offset, message };
         let len = self.u32_at(start).ok_or_else(|| {
-            self.fail(
+            fail(
                 start,
                 format!(
                     "the file ends ({} bytes) where the record of {what} should start",
@@ -77,7 +90,7 @@ impl<'a> Records<'a> {
         })? as usize;
         let end = start + 4 + len;
         if end + 4 > self.bytes.len() {
-            return Err(self.fail(
+            return Err(fail(
                 start,
                 format!(
                     "the record of {what} claims {len} bytes but only {} remain: the file is \
@@ -88,7 +101,7 @@ impl<'a> Records<'a> {
         }
         let closing = self.u32_at(end).expect("checked above") as usize;
         if closing != len {
-            return Err(self.fail(
+            return Err(fail(
                 end,
                 format!(
                     "wrong record marker closing the record of {what}: expected {len} (the \
