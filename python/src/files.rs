@@ -133,17 +133,19 @@ pub fn read<'py>(py: Python<'py>, path: &Path, types: &[String]) -> PyResult<Bou
     let format = render_files::detect(path).map_err(PyOSError::new_err)?;
     if matches!(
         format,
-        render_files::Format::GadgetBinary | render_files::Format::Tipsy
+        render_files::Format::GadgetBinary
+            | render_files::Format::Tipsy
+            | render_files::Format::Text
+            | render_files::Format::Npy
     ) {
         let frame = py
-            .detach(|| render_files::load(&owned, types))
+            .detach(|| render_files::load_as(&owned, types, Some(format)))
             .map_err(PyOSError::new_err)?;
         let d = frame_dict(py, frame)?;
-        let name = if format == render_files::Format::Tipsy {
-            "tipsy"
-        } else {
-            "gadget-binary"
-        };
+        let name = render_files::FORMATS
+            .iter()
+            .find(|(_, f)| *f == format)
+            .map_or("?", |(n, _)| *n);
         d.set_item("format", name)?;
         d.set_item("path", path)?;
         return Ok(d);
@@ -193,7 +195,12 @@ pub fn read<'py>(py: Python<'py>, path: &Path, types: &[String]) -> PyResult<Bou
     let frame = render_files::from_phantom(&dump, &itypes).map_err(PyOSError::new_err)?;
     let ids: Vec<usize> = frame.id.iter().map(|&i| i as usize).collect();
     let d = frame_dict(py, frame)?;
-    d.set_item("format", "phantom")?;
+    let name = if format == render_files::Format::PhantomHdf5 {
+        "phantom-hdf5"
+    } else {
+        "phantom"
+    };
+    d.set_item("format", name)?;
     phantom_extras(py, &d, &dump, &ids)?;
     d.set_item("path", path)?;
     Ok(d)

@@ -114,3 +114,35 @@ def test_damaged_files_raise_oserror_naming_the_file(tmp_path, content, words):
 def test_missing_file_is_file_not_found(tmp_path):
     with pytest.raises(FileNotFoundError, match="nothing_here"):
         phasma.read(tmp_path / "nothing_here")
+
+
+def test_tables_and_numpy_arrays_read_as_written(tmp_path):
+    """A CSV table and a structured .npy of the same particles give the same arrays; a column of
+    the table's own comes back under its name, and a 3D table without h gets h from the
+    neighbours."""
+    rng = np.random.default_rng(5)
+    n = 400
+    x, y, z = rng.normal(size=(3, n))
+    m = np.full(n, 1.0 / n)
+    h = 0.3 + 0.1 * rng.random(n)
+    temperature = 100.0 + np.arange(n)
+    csv = tmp_path / "cloud.csv"
+    np.savetxt(csv, np.column_stack([x, y, z, m, h, temperature]), delimiter=",",
+               header="x,y,z,m,h,temperature", comments="")
+    rec = np.zeros(n, dtype=[("x", "<f8"), ("y", "<f8"), ("z", "<f8"), ("m", "<f8"), ("h", "<f8"),
+                             ("temperature", "<f4")])
+    for k, v in zip(rec.dtype.names, [x, y, z, m, h, temperature]):
+        rec[k] = v
+    npy = tmp_path / "cloud.npy"
+    np.save(npy, rec)
+    a, b = phasma.read(csv), phasma.read(npy)
+    for key in ["x", "y", "z", "m", "h"]:
+        np.testing.assert_allclose(a[key], b[key], rtol=1e-15)
+    np.testing.assert_array_equal(a["temperature"], temperature)
+    np.testing.assert_array_equal(b["temperature"], temperature.astype("<f4"))
+    np.testing.assert_allclose(a["rho"], m * (1.2 / h) ** 3, rtol=1e-14)
+    # Without h: found from the neighbours (positive, finite, one per particle).
+    bare = tmp_path / "bare.csv"
+    np.savetxt(bare, np.column_stack([x, y, z, m]), delimiter=",", header="x,y,z,m", comments="")
+    c = phasma.read(bare)
+    assert len(c["h"]) == n and np.all(np.isfinite(c["h"])) and np.all(c["h"] > 0)
