@@ -42,20 +42,26 @@ pub fn remove_in_flight() -> usize {
         .count()
 }
 
-/// True for the names of the hidden temporary files Phasma writes before a rename: `.NAME.tmp`,
-/// `.NAME.tmpPID` (this module's), `.NAME.tmp.mp4` and `.NAME.frames.txt` (a movie's). A later
-/// run holding the folder removes those a killed process left.
+/// True for the names of the hidden temporary files Phasma writes before a rename, and only
+/// those (a later run holding the folder removes what a killed process left, so another
+/// program's hidden files must not match): `.NAME.tmpPID` (this module's) and `.NAME.tmp` (a
+/// snapshot's, an animated PNG's) where NAME is one of Phasma's outputs (`.png`, `.npy`,
+/// `.json`, `.toml`, `.h5`, `.apng`, `.ev`), and a movie's `.NAME.tmp.mp4` and
+/// `.NAME.frames.txt`.
 pub fn is_temporary(name: &str) -> bool {
+    const OURS: [&str; 7] = [".png", ".npy", ".json", ".toml", ".h5", ".apng", ".ev"];
     let Some(rest) = name.strip_prefix('.').filter(|r| r.len() > 1) else {
         return false;
     };
-    let pid_suffix = rest
-        .rsplit_once(".tmp")
-        .is_some_and(|(_, pid)| !pid.is_empty() && pid.bytes().all(|b| b.is_ascii_digit()));
-    rest.ends_with(".tmp")
-        || rest.ends_with(".tmp.mp4")
-        || rest.ends_with(".frames.txt")
-        || pid_suffix
+    let ours = |stem: &str| {
+        OURS.iter()
+            .any(|e| stem.len() > e.len() && stem.ends_with(e))
+    };
+    let with_pid = rest.rsplit_once(".tmp").is_some_and(|(stem, pid)| {
+        !pid.is_empty() && pid.bytes().all(|b| b.is_ascii_digit()) && ours(stem)
+    });
+    let plain = rest.strip_suffix(".tmp").is_some_and(ours);
+    with_pid || plain || rest.ends_with(".tmp.mp4") || rest.ends_with(".frames.txt")
 }
 
 /// Write `bytes` to `path` through a temporary sibling and a rename.

@@ -293,6 +293,8 @@ mod tests {
             ".density.frames.txt",
             ".density.apng.tmp",
             ".hidden_but_mine",
+            ".editor.tmp",
+            ".notes.txt.tmp123",
         ] {
             std::fs::write(dir.join(f), b"x").unwrap();
         }
@@ -307,7 +309,9 @@ mod tests {
         assert_eq!(
             left,
             [
+                ".editor.tmp",
                 ".hidden_but_mine",
+                ".notes.txt.tmp123",
                 "density_00000.png",
                 "density_notes.png",
                 "other_00009.png",

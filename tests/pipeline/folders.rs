@@ -63,12 +63,14 @@ fn a_stale_lock_and_a_killed_runs_temporary_files_are_cleared() {
         std::fs::write(dir.join(t), b"partial").unwrap();
     }
     std::fs::write(dir.join(".notes"), b"the user's own hidden file").unwrap();
+    std::fs::write(dir.join(".draft.tmp"), b"another program's temporary file").unwrap();
     run("sod", SMALL_SOD, &dir);
     let left = names(&dir);
     for t in temporaries {
         assert!(!left.iter().any(|n| n == t), "{t} is still there: {left:?}");
     }
     assert!(left.iter().any(|n| n == ".notes"), "{left:?}");
+    assert!(left.iter().any(|n| n == ".draft.tmp"), "{left:?}");
     assert!(!left.iter().any(|n| n == LOCK_NAME), "{left:?}");
 }
 
