@@ -699,15 +699,11 @@ impl<'a> Visitor<'a> {
                 None => self.error(&found, key, "expected a list of numbers".into()),
             }
         }
-        let text = format!(
-            "[{}]",
-            value
-                .iter()
-                .map(|&x| real_text(x))
-                .collect::<Vec<_>>()
-                .join(", ")
+        self.emit(
+            key,
+            list_text(value),
+            &format!("{doc} [{range} each, 1 to {max_len}]"),
         );
-        self.emit(key, text, &format!("{doc} [{range} each, 1 to {max_len}]"));
     }
 
     /// A list of 1 to `max_len` finite reals, or the string `none_word` for `None`.
@@ -741,13 +737,7 @@ impl<'a> Visitor<'a> {
             }
         }
         let text = match value {
-            Some(xs) => format!(
-                "[{}]",
-                xs.iter()
-                    .map(|&x| real_text(x))
-                    .collect::<Vec<_>>()
-                    .join(", ")
-            ),
+            Some(xs) => list_text(xs),
             None => format!("\"{none_word}\""),
         };
         self.emit(key, text, doc);
@@ -774,7 +764,7 @@ impl<'a> Visitor<'a> {
             }
         }
         let text = match value {
-            Some(xs) => format!("[{}]", xs.map(real_text).join(", ")),
+            Some(xs) => list_text(xs),
             None => format!("\"{none_word}\""),
         };
         self.emit(key, text, doc);
@@ -980,6 +970,12 @@ fn real_array<const N: usize>(v: &Value) -> Option<[f64; N]> {
 }
 
 /// The shortest text that reads back as the same f64, in TOML syntax.
+/// A list of reals as TOML: `[1, 2.5]`.
+fn list_text(xs: &[f64]) -> String {
+    let items: Vec<String> = xs.iter().map(|&x| real_text(x)).collect();
+    format!("[{}]", items.join(", "))
+}
+
 fn real_text(x: f64) -> String {
     if x == f64::INFINITY {
         "inf".into()

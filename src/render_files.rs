@@ -450,15 +450,11 @@ pub fn gadget_frame(
         rho,
         id,
         real: n,
-        periodic: [false; 3],
-        box_min: DVec3::ZERO,
         box_max: DVec3::from_array(header.box_size),
         reach: kernel.radius(),
         units,
         fields,
-        dust: None,
-        is_dust: false,
-        sinks: Vec::new(),
+        ..FrameData::default()
     })
 }
 
@@ -594,15 +590,9 @@ pub fn from_columns(
         rho,
         id: (0..n as u32).collect(),
         real: n,
-        periodic: [false; 3],
-        box_min: DVec3::ZERO,
-        box_max: DVec3::ZERO,
         reach: kernel.radius(),
-        units: None,
         fields,
-        dust: None,
-        is_dust: false,
-        sinks: Vec::new(),
+        ..FrameData::default()
     })
 }
 
@@ -816,24 +806,24 @@ impl std::str::FromStr for Format {
 /// The format of `path`, from its first bytes and (for HDF5) its groups.
 pub fn detect(path: &Path) -> Result<Format, String> {
     if !is_hdf5(path) {
-        if gadget_binary::is_gadget_binary(path) {
-            return Ok(Format::GadgetBinary);
-        }
-        if tipsy::is_tipsy(path) {
-            return Ok(Format::Tipsy);
-        }
+        // The first bytes (and the size) tell the others apart: read once for every check.
+        let len = std::fs::metadata(path).map_or(0, |m| if m.is_file() { m.len() } else { 0 });
         let mut head = vec![0u8; 4096];
         let got = std::fs::File::open(path)
             .and_then(|mut f| std::io::Read::read(&mut f, &mut head))
             .unwrap_or(0);
         head.truncate(got);
-        if columns::is_npy(&head) {
-            return Ok(Format::Npy);
-        }
-        if columns::is_text_table(&head) {
-            return Ok(Format::Text);
-        }
-        return Ok(Format::Phantom);
+        return Ok(if gadget_binary::sniff(&head).is_some() {
+            Format::GadgetBinary
+        } else if tipsy::fits(&head, len) {
+            Format::Tipsy
+        } else if columns::is_npy(&head) {
+            Format::Npy
+        } else if columns::is_text_table(&head) {
+            Format::Text
+        } else {
+            Format::Phantom
+        });
     }
     let file = hdf5_metno::File::open(path)
         .map_err(|e| format!("{}: cannot open as HDF5: {e}", path.display()))?;
@@ -841,7 +831,7 @@ pub fn detect(path: &Path) -> Result<Format, String> {
         Ok(Format::Phasma)
     } else if phantom_hdf5::is_phantom_hdf5(&file) {
         Ok(Format::PhantomHdf5)
-    } else if gadget_hdf5::is_gadget_hdf5(path) {
+    } else if gadget_hdf5::is_gadget_hdf5(&file) {
         Ok(Format::GadgetHdf5)
     } else {
         Err(format!(

@@ -31,16 +31,6 @@ pub fn sniff(bytes: &[u8]) -> Option<(u8, bool)> {
     None
 }
 
-/// True for a file that starts like a Gadget binary snapshot.
-pub fn is_gadget_binary(path: &Path) -> bool {
-    use std::io::Read;
-    let mut head = [0u8; 8];
-    std::fs::File::open(path)
-        .and_then(|mut f| f.read_exact(&mut head))
-        .is_ok()
-        && sniff(&head).is_some()
-}
-
 /// The 256-byte header's fields.
 struct RawHeader {
     npart: [u64; 6],

@@ -114,14 +114,12 @@ pub struct Snapshot {
 
 /// True for an HDF5 file in the Gadget layout (a `/Header` with `NumPart_ThisFile`) that is not
 /// one of Phasma's own snapshots.
-pub fn is_gadget_hdf5(path: &Path) -> bool {
-    hdf5::File::open(path).is_ok_and(|f| {
-        !f.link_exists("Phasma")
-            && f.group("Header").is_ok_and(|h| {
-                h.attr_names()
-                    .is_ok_and(|a| a.iter().any(|n| n == "NumPart_ThisFile"))
-            })
-    })
+pub fn is_gadget_hdf5(file: &hdf5::File) -> bool {
+    !file.link_exists("Phasma")
+        && file.group("Header").is_ok_and(|h| {
+            h.attr_names()
+                .is_ok_and(|a| a.iter().any(|n| n == "NumPart_ThisFile"))
+        })
 }
 
 fn h5(path: &Path, what: &str) -> impl Fn(hdf5::Error) -> String {

@@ -59,21 +59,10 @@ fn layout(head: &[u8], len: u64) -> Option<Layout> {
     None
 }
 
-/// True for a file whose header's counts account for its size exactly.
-pub fn is_tipsy(path: &Path) -> bool {
-    use std::io::Read;
-    let Ok(meta) = std::fs::metadata(path) else {
-        return false;
-    };
-    let mut head = [0u8; 28];
-    if !meta.is_file()
-        || std::fs::File::open(path)
-            .and_then(|mut f| f.read_exact(&mut head))
-            .is_err()
-    {
-        return false;
-    }
-    layout(&head, meta.len()).is_some()
+/// True for a file of `len` bytes starting with `head` whose header's counts account for its
+/// size exactly.
+pub fn fits(head: &[u8], len: u64) -> bool {
+    head.len() >= 28 && layout(head, len).is_some()
 }
 
 /// Reads a tipsy file: the header (types gas, dm, stars) and each type's particles.
