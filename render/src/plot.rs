@@ -11,8 +11,8 @@ use crate::text::{Anchor, blend, draw, measure, power_of_ten};
 use image::{Rgb, RgbImage};
 use std::path::Path;
 
-const BLACK: [u8; 3] = [0, 0, 0];
-const WHITE: [u8; 3] = [255, 255, 255];
+pub(crate) const BLACK: [u8; 3] = [0, 0, 0];
+pub(crate) const WHITE: [u8; 3] = [255, 255, 255];
 
 /// Labels of a figure. Empty strings are left out.
 #[derive(Clone, Debug, Default)]
@@ -758,7 +758,14 @@ fn disc(img: &mut RgbImage, cx: f64, cy: f64, r: f64, c: [u8; 3]) {
 }
 
 /// A line of width `w` from a to b (discs stamped along it, max-blended so overlaps stay flat).
-fn segment(img: &mut RgbImage, a: (f64, f64), b: (f64, f64), w: f64, c: [u8; 3], clip: [i64; 4]) {
+pub(crate) fn segment(
+    img: &mut RgbImage,
+    a: (f64, f64),
+    b: (f64, f64),
+    w: f64,
+    c: [u8; 3],
+    clip: [i64; 4],
+) {
     let len = ((b.0 - a.0).powi(2) + (b.1 - a.1).powi(2)).sqrt();
     let n = (len / 0.5).ceil().max(1.0) as usize;
     for k in 0..=n {

@@ -5,10 +5,12 @@ use crate::boundary::Domain;
 use crate::dim::Vector;
 use crate::integrate::Simulation;
 use crate::output::render_spec::{
-    Contours, FrameStyle, Plane, ProfileAxis, Quantity, RenderKind, RenderSpec, Vectors,
+    Contours, Follow, FrameStyle, Plane, ProfileAxis, Quantity, RenderKind, RenderSpec, SpinAxis,
+    VectorStyle, Vectors,
 };
 use crate::particles::{ParticleKind, Particles as SphParticles};
 use glam::DVec3;
+use phasma_render::streamlines::VectorField;
 use phasma_render::{
     Annotation, ColourScale, Kernel, Limits, LinePlot, Particles, RenderOptions, Style1D, View,
 };
@@ -402,6 +404,12 @@ pub fn check_spec(spec: &RenderSpec, dim: usize) -> Result<(), String> {
     if spec.contours != Contours::None && spec.kind == RenderKind::Profile {
         return fail("contours are drawn over maps, not profiles");
     }
+    if spec.camera.moves() && spec.kind == RenderKind::Profile {
+        return fail("camera paths (spin_axis, zoom, follow) move maps, not profiles");
+    }
+    if spec.camera.spin_axis != SpinAxis::None && dim != 3 {
+        return fail("a camera spin turns 3D data (2D data are drawn in their own plane)");
+    }
     match spec.kind {
         RenderKind::Profile => Ok(()),
         _ if dim == 1 => fail("1D data can only be drawn as a profile (type = \"profile\")"),
@@ -412,11 +420,13 @@ pub fn check_spec(spec: &RenderSpec, dim: usize) -> Result<(), String> {
     }
 }
 
-/// The view of a map render: plane, extra rotation, and the extent (given, or the particles'
-/// bounding box in view coordinates, widened to the pixel aspect ratio so pixels stay square).
-fn view_for(spec: &RenderSpec, data: &FrameData) -> View {
+/// The view of a map render at the frame's time: plane, extra rotation, the camera's spin, and
+/// the extent (given, or the particles' bounding box in view coordinates, widened to the pixel
+/// aspect ratio so pixels stay square), centred on the camera's target and zoomed.
+fn view_for(spec: &RenderSpec, data: &FrameData) -> Result<View, String> {
     let [w, h] = spec.pixels;
-    let rotation = spec.plane.rotation(spec.rotation);
+    let camera = &spec.camera;
+    let rotation = spec.plane.rotation(spec.rotation) * camera.spin(data.time);
     let view = match (spec.extent, data.box_extent()) {
         (Some([x0, x1, y0, y1]), _) => View::new([x0, x1], [y0, y1], w, h).with_rotation(rotation),
         // A periodic box: its corners.
@@ -434,11 +444,43 @@ fn view_for(spec: &RenderSpec, data: &FrameData) -> View {
         ),
         (None, None) => View::framing(rotation, (0..data.real()).map(|i| data.position(i)), w, h),
     };
-    view.with_slice(spec.slice_z)
+    let mut view = view.with_slice(spec.slice_z);
+    if !camera.moves() {
+        return Ok(view);
+    }
+    let target = match camera.follow {
+        Follow::None => None,
+        Follow::DensityMax => (0..data.real())
+            .max_by(|&a, &b| data.rho[a].total_cmp(&data.rho[b]))
+            .map(|i| data.position(i)),
+        Follow::Sink(k) => match data.sinks.get(k - 1) {
+            Some(s) => Some(DVec3::new(s[0], s[1], s[2])),
+            None => {
+                return Err(format!(
+                    "render '{}': follow = \"sink:{k}\", but the data have {} sink{}",
+                    spec.name,
+                    data.sinks.len(),
+                    if data.sinks.len() == 1 { "" } else { "s" }
+                ));
+            }
+        },
+    };
+    // 2D data are drawn in their own plane.
+    let target = target.map(|r| if data.dim == 3 { view.to_view(r) } else { r });
+    let [x0, x1] = view.x_range;
+    let [y0, y1] = view.y_range;
+    let (cx, cy) = target.map_or((0.5 * (x0 + x1), 0.5 * (y0 + y1)), |t| (t.x, t.y));
+    let half = 0.5 / camera.magnification(data.time);
+    view.x_range = [cx - half * (x1 - x0), cx + half * (x1 - x0)];
+    view.y_range = [cy - half * (y1 - y0), cy + half * (y1 - y0)];
+    if let Some(t) = target.filter(|_| data.dim == 3) {
+        view.slice_z += t.z;
+    }
+    Ok(view)
 }
 
 fn axis_names(spec: &RenderSpec, units: Option<&Units>) -> (String, String) {
-    let (x, y) = if spec.rotation != [0.0; 3] {
+    let (x, y) = if spec.rotation != [0.0; 3] || spec.camera.spin_axis != SpinAxis::None {
         ("x'", "y'")
     } else {
         match spec.plane {
@@ -502,9 +544,9 @@ pub fn draw(
         return draw_profile(spec, data, exact, path);
     }
     let t0 = std::time::Instant::now();
-    let view = view_for(spec, data);
+    let view = view_for(spec, data)?;
     // Periodic images for axis-aligned views: in-plane axes for projections, all for slices.
-    let axis_aligned = spec.rotation == [0.0; 3];
+    let axis_aligned = spec.rotation == [0.0; 3] && spec.camera.spin_axis == SpinAxis::None;
     let in_plane = match spec.plane {
         Plane::Xy => [true, true, false],
         Plane::Xz => [true, false, true],
@@ -580,9 +622,9 @@ pub fn draw(
             }
         })
         .collect();
-    let arrows = match spec.vectors {
-        Vectors::None => Vec::new(),
-        Vectors::Velocity => velocity_arrows(spec, data, &particles, &view, &opts)?,
+    let vectors = match spec.vectors {
+        Vectors::None => None,
+        Vectors::Velocity => Some(velocity_cells(spec, data, &particles, &view, &opts)?),
     };
     let (mut image, rect) = match spec.style {
         FrameStyle::Publication => {
@@ -604,10 +646,18 @@ pub fn draw(
     if let Some((field, levels)) = contour_lines(spec, data, &particles, &view, &opts, &grid)? {
         phasma_render::plot::contours(&mut image, rect, &field, &levels);
     }
-    if !arrows.is_empty() {
-        // The longest arrow spans 90 % of a cell.
+    if let Some(field) = &vectors {
         let cell = f64::from(rect[2] - rect[0]) / spec.vector_cells as f64;
-        phasma_render::plot::arrows(&mut image, rect, &grid, &arrows, 0.9 * cell);
+        match spec.vector_style {
+            // The longest arrow spans 90 % of a cell.
+            VectorStyle::Arrows => {
+                phasma_render::plot::arrows(&mut image, rect, &grid, &arrows_of(field), 0.9 * cell)
+            }
+            // Lines a cell apart.
+            VectorStyle::Streamlines => {
+                phasma_render::streamlines::streamlines(&mut image, rect, field, cell);
+            }
+        }
     }
     let t_image = t0.elapsed();
     phasma_render::output::write_png(&path, &image).map_err(fail)?;
@@ -694,14 +744,14 @@ fn contour_lines(
 }
 
 /// The velocity's image-plane components averaged (density-weighted, as SPLASH's vector plots)
-/// over `vector_cells` cells across the view, one arrow per cell that holds mass.
-fn velocity_arrows(
+/// over `vector_cells` cells across the view; cells with next to no mass hold none.
+fn velocity_cells(
     spec: &RenderSpec,
     data: &FrameData,
     particles: &phasma_render::Particles,
     view: &View,
     opts: &RenderOptions,
-) -> Result<Vec<phasma_render::plot::Arrow>, String> {
+) -> Result<VectorField, String> {
     let fail = |e: phasma_render::RenderError| format!("render '{}': vectors: {e}", spec.name);
     let component = |q: Quantity| -> Result<&[f64], String> {
         data.quantity(q).ok_or_else(|| {
@@ -736,26 +786,38 @@ fn velocity_arrows(
     let gy = phasma_render::project(particles, &b, weighted, &coarse, opts).map_err(fail)?;
     let mass = phasma_render::column_density(particles, &coarse, opts).map_err(fail)?;
     let most = mass.data.iter().copied().fold(0.0, f64::max);
+    Ok(VectorField {
+        x_range: coarse.x_range,
+        y_range: coarse.y_range,
+        nx: cells_x,
+        ny: cells_y,
+        vx: gx.data,
+        vy: gy.data,
+        valid: mass.data.iter().map(|&m| m > 1e-3 * most).collect(),
+    })
+}
+
+/// One arrow per cell of `field` that holds data, at the cell's centre.
+fn arrows_of(field: &VectorField) -> Vec<phasma_render::plot::Arrow> {
     let (dx, dy) = (
-        (coarse.x_range[1] - coarse.x_range[0]) / cells_x as f64,
-        (coarse.y_range[1] - coarse.y_range[0]) / cells_y as f64,
+        (field.x_range[1] - field.x_range[0]) / field.nx as f64,
+        (field.y_range[1] - field.y_range[0]) / field.ny as f64,
     );
     let mut arrows = Vec::new();
-    for j in 0..cells_y {
-        for i in 0..cells_x {
-            // Cells with next to no mass have no velocity to show.
-            if mass.at(i, j) <= 1e-3 * most {
-                continue;
+    for j in 0..field.ny {
+        for i in 0..field.nx {
+            let k = j * field.nx + i;
+            if field.valid[k] {
+                arrows.push(phasma_render::plot::Arrow {
+                    x: field.x_range[0] + (i as f64 + 0.5) * dx,
+                    y: field.y_range[0] + (j as f64 + 0.5) * dy,
+                    dx: field.vx[k],
+                    dy: field.vy[k],
+                });
             }
-            arrows.push(phasma_render::plot::Arrow {
-                x: coarse.x_range[0] + (i as f64 + 0.5) * dx,
-                y: coarse.y_range[0] + (j as f64 + 0.5) * dy,
-                dx: gx.at(i, j),
-                dy: gy.at(i, j),
-            });
         }
     }
-    Ok(arrows)
+    arrows
 }
 
 fn draw_profile(

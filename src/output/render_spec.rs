@@ -261,6 +261,104 @@ pub struct RenderSpec {
     /// colour range (log-spaced on a log scale).
     pub contour_levels: Option<Vec<f64>>,
     pub contour_count: usize,
+    /// How vectors are drawn: arrows, or streamlines of the same cell-averaged field.
+    pub vector_style: VectorStyle,
+    /// Camera paths for movies: a spin about a data axis, a zoom, and a target followed.
+    pub camera: Camera,
+}
+
+/// How a vector field is drawn over a map.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum VectorStyle {
+    Arrows,
+    Streamlines,
+}
+
+/// The data axis a camera spins about.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum SpinAxis {
+    None,
+    X,
+    Y,
+    Z,
+}
+
+/// What a camera keeps at the centre of its view.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Follow {
+    None,
+    /// The densest particle.
+    DensityMax,
+    /// Sink number k (1-based, as listed in the snapshot).
+    Sink(usize),
+}
+
+/// A camera that moves with the frames' time t: it turns 360° · t / `spin_period` about
+/// `spin_axis` (through the origin), magnifies by `zoom`^t about the view's centre, and keeps
+/// `follow`'s target at that centre.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Camera {
+    pub spin_axis: SpinAxis,
+    pub spin_period: f64,
+    pub zoom: f64,
+    pub follow: Follow,
+}
+
+impl Default for Camera {
+    fn default() -> Self {
+        Camera {
+            spin_axis: SpinAxis::None,
+            spin_period: 1.0,
+            zoom: 1.0,
+            follow: Follow::None,
+        }
+    }
+}
+
+impl Camera {
+    /// Whether the camera moves at all.
+    pub fn moves(&self) -> bool {
+        *self != Camera::default()
+    }
+
+    /// The spin's rotation at time `t` (applied to the data before the view's own rotation).
+    pub fn spin(&self, t: f64) -> glam::DQuat {
+        let axis = match self.spin_axis {
+            SpinAxis::None => return glam::DQuat::IDENTITY,
+            SpinAxis::X => glam::DVec3::X,
+            SpinAxis::Y => glam::DVec3::Y,
+            SpinAxis::Z => glam::DVec3::Z,
+        };
+        glam::DQuat::from_axis_angle(axis, std::f64::consts::TAU * t / self.spin_period)
+    }
+
+    /// The factor the view's extent shrinks by at time `t`.
+    pub fn magnification(&self, t: f64) -> f64 {
+        self.zoom.powf(t)
+    }
+}
+
+impl Follow {
+    fn text(self) -> String {
+        match self {
+            Follow::None => "none".into(),
+            Follow::DensityMax => "density-max".into(),
+            Follow::Sink(k) => format!("sink:{k}"),
+        }
+    }
+
+    fn parse(text: &str) -> Option<Follow> {
+        match text {
+            "none" => Some(Follow::None),
+            "density-max" => Some(Follow::DensityMax),
+            "sink" => Some(Follow::Sink(1)),
+            _ => text
+                .strip_prefix("sink:")
+                .and_then(|k| k.parse().ok())
+                .filter(|&k| k >= 1)
+                .map(Follow::Sink),
+        }
+    }
 }
 
 /// What contour lines are drawn of.
@@ -300,6 +398,8 @@ impl Default for RenderSpec {
             contours: Contours::None,
             contour_levels: None,
             contour_count: 5,
+            vector_style: VectorStyle::Arrows,
+            camera: Camera::default(),
         }
     }
 }
@@ -490,6 +590,15 @@ impl Options for RenderSpec {
             200,
             "vector plots: arrows across the map",
         );
+        v.choice(
+            "vector_style",
+            &mut self.vector_style,
+            &[
+                ("arrows", VectorStyle::Arrows),
+                ("streamlines", VectorStyle::Streamlines),
+            ],
+            "vector plots: arrows, one per cell, or streamlines of the cell-averaged field (evenly spaced, with arrowheads)",
+        );
         let mut contours = match self.contours {
             Contours::None => "none".to_string(),
             Contours::Map => "map".to_string(),
@@ -527,6 +636,44 @@ impl Options for RenderSpec {
             64,
             "contours: how many automatic levels",
         );
+        v.choice(
+            "spin_axis",
+            &mut self.camera.spin_axis,
+            &[
+                ("none", SpinAxis::None),
+                ("x", SpinAxis::X),
+                ("y", SpinAxis::Y),
+                ("z", SpinAxis::Z),
+            ],
+            "camera: the data axis (through the origin) the view turns about as time goes on, or none",
+        );
+        v.real(
+            "spin_period",
+            &mut self.camera.spin_period,
+            Range::POSITIVE,
+            "camera: the time of one full turn about spin_axis",
+        );
+        v.real(
+            "zoom",
+            &mut self.camera.zoom,
+            Range::POSITIVE,
+            "camera: magnification per unit time (the extent at time t is extent / zoom^t, about the view's centre; 1 is none)",
+        );
+        let mut follow = self.camera.follow.text();
+        v.text(
+            "follow",
+            &mut follow,
+            "camera: what the view is centred on at each frame (none, density-max: the densest particle, sink or sink:K: the K-th sink); a cross section goes through it",
+        );
+        if v.is_reading() {
+            match Follow::parse(&follow) {
+                Some(f) => self.camera.follow = f,
+                None => v.invalid(
+                    "follow",
+                    &format!("'{follow}' is not none, density-max, sink or sink:K (K ≥ 1)"),
+                ),
+            }
+        }
         if v.is_reading() {
             if self.name.is_empty()
                 || !self

@@ -193,3 +193,174 @@ fn contour_lines_lie_where_the_map_crosses_their_level() {
         "{changed} pixels for a circle of radius {radius_px} px"
     );
 }
+
+/// The largest fraction of changed pixels along any row (`rows`) or column of the map.
+fn changed_fraction(with: &image::RgbImage, without: &image::RgbImage, rows: bool) -> f64 {
+    let (w, h) = with.dimensions();
+    let (outer, inner) = if rows { (h, w) } else { (w, h) };
+    (0..outer)
+        .map(|a| {
+            let n = (0..inner)
+                .filter(|&b| {
+                    let (x, y) = if rows { (b, a) } else { (a, b) };
+                    with.get_pixel(x, y) != without.get_pixel(x, y)
+                })
+                .count();
+            n as f64 / inner as f64
+        })
+        .fold(0.0, f64::max)
+}
+
+#[test]
+fn streamlines_run_along_the_flow_across_the_map() {
+    let dir = fresh_dir("figures-streamlines");
+    let without = {
+        let f = dir.join("still.csv");
+        moving_lattice(&f, [1.0, 0.0, 0.0]);
+        render_bare(&f, &dir.join("plain"), &[])
+    };
+    let lines = |v: [f64; 3], name: &str| {
+        let f = dir.join(format!("{name}.csv"));
+        moving_lattice(&f, v);
+        render_bare(
+            &f,
+            &dir.join(name),
+            &[
+                "vectors=velocity",
+                "vector_style=streamlines",
+                "vector_cells=8",
+            ],
+        )
+    };
+    // Along x: lines run the whole width of the map (a row almost all changed), and no column is.
+    let along_x = lines([2.0, 0.0, 0.0], "along-x");
+    assert!(changed_fraction(&along_x, &without, true) > 0.9);
+    assert!(changed_fraction(&along_x, &without, false) < 0.4);
+    // Along −y: the other way round.
+    let along_y = lines([0.0, -0.5, 0.0], "along-y");
+    assert!(changed_fraction(&along_y, &without, false) > 0.9);
+    assert!(changed_fraction(&along_y, &without, true) < 0.4);
+}
+
+/// A unit-cube lattice of 12³ light particles and one heavy, dense particle at `blob`.
+fn lattice_with_blob(path: &Path, blob: [f64; 3]) {
+    let n = 12;
+    let mut csv = String::from("x,y,z,m,h,rho\n");
+    for k in 0..n * n * n {
+        let (i, j, l) = (k % n, (k / n) % n, k / (n * n));
+        let c = |a: usize| (a as f64 + 0.5) / n as f64;
+        csv += &format!(
+            "{},{},{},{},{},1\n",
+            c(i),
+            c(j),
+            c(l),
+            1.0 / (n * n * n) as f64,
+            1.2 / n as f64
+        );
+    }
+    csv += &format!("{},{},{},0.3,0.04,100\n", blob[0], blob[1], blob[2]);
+    std::fs::write(path, csv).unwrap();
+}
+
+/// Where viridis is yellowest (the map's maximum): the centre of the pixels (x, y down) of the
+/// top colour, which a map's automatic limits saturate over a patch.
+fn brightest(img: &image::RgbImage) -> (f64, f64) {
+    let score = |p: &image::Rgb<u8>| i32::from(p[0]) + i32::from(p[1]) - 2 * i32::from(p[2]);
+    let best = img.pixels().map(score).max().unwrap();
+    let top: Vec<(u32, u32)> = img
+        .enumerate_pixels()
+        .filter(|(_, _, p)| score(p) == best)
+        .map(|(x, y, _)| (x, y))
+        .collect();
+    let n = top.len() as f64;
+    (
+        top.iter().map(|p| f64::from(p.0) + 0.5).sum::<f64>() / n,
+        top.iter().map(|p| f64::from(p.1) + 0.5).sum::<f64>() / n,
+    )
+}
+
+/// Draws `sets` of a bare 128² viridis column map from `data` at time `t`.
+fn draw_at(
+    data: &phasma::output::frames::FrameData,
+    t: f64,
+    sets: &[&str],
+    dir: &Path,
+) -> Result<image::RgbImage, String> {
+    use phasma::options::Source;
+    let mut spec = phasma::output::render_spec::RenderSpec::column("camera");
+    let overrides: Vec<String> = ["style=bare", "pixels=[128, 128]", "colour_map=viridis"]
+        .iter()
+        .chain(sets)
+        .map(|s| s.to_string())
+        .collect();
+    Source::parse("test", "")
+        .and_then(|s| s.with_overrides(&overrides))
+        .and_then(|s| s.read(&mut spec))
+        .map_err(|e| e.to_string())?;
+    let mut at = data.clone();
+    at.time = t;
+    std::fs::create_dir_all(dir).unwrap();
+    let frame = phasma::output::frames::draw(&spec, &at, None, 0, dir)?;
+    Ok(frame.image)
+}
+
+fn assert_near(got: (f64, f64), want: (f64, f64), what: &str) {
+    let d = (got.0 - want.0).hypot(got.1 - want.1);
+    assert!(d < 2.5, "{what}: the blob at {got:?}, expected {want:?}");
+}
+
+#[test]
+fn camera_paths_spin_zoom_and_follow() {
+    let dir = fresh_dir("figures-camera");
+    let file = dir.join("blob.csv");
+    lattice_with_blob(&file, [0.6, 0.4, 0.5]);
+    let data = render_files::load(&file, &[]).unwrap();
+    let px = |x: f64, y: f64, [x0, x1, y0, y1]: [f64; 4]| {
+        ((x - x0) / (x1 - x0) * 128.0, (y1 - y) / (y1 - y0) * 128.0)
+    };
+    let wide = [-1.0, 1.0, -1.0, 1.0];
+    // A quarter turn about z at t = P/4 takes (x, y) to (−y, x), right-handed.
+    let spin = ["extent=[-1, 1, -1, 1]", "spin_axis=z", "spin_period=4"];
+    let still = draw_at(&data, 0.0, &spin, &dir).unwrap();
+    assert_near(brightest(&still), px(0.6, 0.4, wide), "spin at t = 0");
+    let turned = draw_at(&data, 1.0, &spin, &dir).unwrap();
+    assert_near(brightest(&turned), px(-0.4, 0.6, wide), "spin at t = P/4");
+    // Zoom 2 per unit time: at t = 1 the extent is half as wide about its centre.
+    let zoomed = draw_at(&data, 1.0, &["extent=[0, 1, 0, 1]", "zoom=2"], &dir).unwrap();
+    assert_near(
+        brightest(&zoomed),
+        px(0.6, 0.4, [0.25, 0.75, 0.25, 0.75]),
+        "zoom",
+    );
+    // Following the densest particle puts the blob at the centre, whatever the extent's centre.
+    let followed = draw_at(
+        &data,
+        0.0,
+        &["extent=[0, 1, 0, 1]", "follow=density-max"],
+        &dir,
+    )
+    .unwrap();
+    assert_near(brightest(&followed), (64.0, 64.0), "follow density-max");
+    // Following a sink centres on the sink (marked with a black dot there).
+    let mut with_sink = data.clone();
+    with_sink.sinks = vec![[0.3, 0.6, 0.5, 0.01]];
+    let sink = draw_at(
+        &with_sink,
+        0.0,
+        &["extent=[0, 1, 0, 1]", "follow=sink"],
+        &dir,
+    )
+    .unwrap();
+    assert_near(
+        brightest(&sink),
+        px(0.6, 0.4, [-0.2, 0.8, 0.1, 1.1]),
+        "follow sink",
+    );
+    assert_eq!(
+        sink.get_pixel(64, 64).0,
+        [0, 0, 0],
+        "the sink's dot at the centre"
+    );
+    let e = draw_at(&with_sink, 0.0, &["follow=sink:2"], &dir).unwrap_err();
+    assert!(e.contains("'camera'") && e.contains("1 sink"), "{e}");
+}
