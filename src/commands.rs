@@ -128,6 +128,43 @@ pub fn render(
 }
 
 /// `phasma movie`: the movie of a render's frames.
+/// `phasma plot FILE.ev COLUMNS…`: the columns against `x` as FILE.png (or `out`).
+pub fn plot(
+    ev: &std::path::Path,
+    columns: Vec<String>,
+    x: String,
+    log: bool,
+    change: &str,
+    out: Option<std::path::PathBuf>,
+) -> Result<(), String> {
+    use crate::output::ev_plot::{CHANGES, EvPlot};
+    let change = CHANGES
+        .iter()
+        .find(|(n, _)| *n == change)
+        .map(|c| c.1)
+        .ok_or_else(|| format!("--change {change}: must be none, absolute or relative"))?;
+    let png = out.unwrap_or_else(|| ev.with_extension("png"));
+    if png == ev {
+        return Err(format!(
+            "{}: the plot would overwrite its .ev file",
+            png.display()
+        ));
+    }
+    let plot = EvPlot {
+        name: ev
+            .file_stem()
+            .map_or("plot".into(), |s| s.to_string_lossy().into()),
+        columns,
+        x,
+        log,
+        change,
+        ..EvPlot::default()
+    };
+    let rows = plot.draw(ev, &png)?;
+    println!("{} ({rows} rows)", png.display());
+    Ok(())
+}
+
 pub fn movie(frames: &std::path::Path, fps: usize, apng: bool) -> Result<(), String> {
     let dir = frames
         .parent()

@@ -110,6 +110,26 @@ enum Command {
         #[arg(long)]
         apng: bool,
     },
+    /// Plot columns of a .ev file (a run's, or a sink's) against time: FILE.ev -> FILE.png.
+    Plot {
+        /// The .ev file.
+        ev: PathBuf,
+        /// The columns drawn, one curve each (the file's header names them).
+        #[arg(required = true)]
+        columns: Vec<String>,
+        /// The column on the horizontal axis.
+        #[arg(long, default_value = "time")]
+        x: String,
+        /// Logarithmic vertical axis.
+        #[arg(long)]
+        log: bool,
+        /// Draw the values (none), X − X(0) (absolute) or (X − X(0))/|X(0)| (relative).
+        #[arg(long, default_value = "none", value_name = "none|absolute|relative")]
+        change: String,
+        /// The PNG written (default: beside the .ev file, with extension .png).
+        #[arg(short, long)]
+        out: Option<PathBuf>,
+    },
     /// Benchmarks (see BENCHMARKS.md).
     Bench {
         #[command(subcommand)]
@@ -284,6 +304,14 @@ fn main() -> ExitCode {
         Command::Movie { frames, fps, apng } => {
             commands::movie(&frames, fps, apng).map(|()| ExitCode::SUCCESS)
         }
+        Command::Plot {
+            ev,
+            columns,
+            x,
+            log,
+            change,
+            out,
+        } => commands::plot(&ev, columns, x, log, &change, out).map(|()| ExitCode::SUCCESS),
         Command::Bench { what } => match what {
             BenchCommand::Solver {
                 quick,

@@ -613,6 +613,29 @@ impl<'a> Visitor<'a> {
         self.emit(key, quoted.trim().to_string(), doc);
     }
 
+    /// A list of 1 to `max_len` strings.
+    pub fn texts(&mut self, key: &str, value: &mut Vec<String>, max_len: usize, doc: &str) {
+        if let Some(found) = self.lookup(key) {
+            let xs: Option<Vec<String>> = found
+                .value
+                .as_array()
+                .and_then(|a| a.iter().map(|v| v.as_str().map(str::to_string)).collect());
+            match xs {
+                Some(xs) if !xs.is_empty() && xs.len() <= max_len => *value = xs,
+                _ => self.error(
+                    &found,
+                    key,
+                    format!("expected a list of 1 to {max_len} strings in quotes"),
+                ),
+            }
+        }
+        let items: Vec<String> = value
+            .iter()
+            .map(|s| Value::from(s.as_str()).to_string().trim().to_string())
+            .collect();
+        self.emit(key, format!("[{}]", items.join(", ")), doc);
+    }
+
     /// One of a fixed set of named values.
     pub fn choice<T: Copy + PartialEq>(
         &mut self,

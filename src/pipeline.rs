@@ -375,6 +375,16 @@ pub fn execute(req: &RunRequest, plan: Plan, stop: &AtomicBool) -> Result<RunSum
         } else {
             None
         };
+        for plot in &config.timeseries {
+            let png = out_dir.join(format!("{}.png", plot.name));
+            let rows = plot.draw(&out_dir.join(format!("{}.ev", config.name)), &png)?;
+            tracing::info!(
+                "{} against {} in {} ({rows} rows)",
+                plot.columns.join(", "),
+                plot.x,
+                png.display()
+            );
+        }
         // The queued snapshots came first; the final one (written directly) last.
         let queued = std::mem::take(&mut outputs.snapshots);
         driven.snapshots.splice(0..0, queued);
@@ -609,6 +619,15 @@ fn drive<V: Vector>(sim: &mut Simulation<V>, ctx: &Context) -> Result<Driven, St
     sim.initialise();
     check_planned_steps(sim.time, t_end, sim.dt_next, cfg.max_steps)?;
     let now = sim.diagnostics();
+    // The plots drawn at the end name .ev columns: a misspelt one is refused before any step.
+    let columns: Vec<String> = now
+        .header()
+        .split_whitespace()
+        .map(str::to_string)
+        .collect();
+    for plot in &cfg.timeseries {
+        plot.check_columns(&columns)?;
+    }
     let mut ev = EvFile::open(&ev_path, restarted, &now)?;
     // Conservation is measured from t = 0, which a restart's snapshot keeps (one written before
     // it did is measured from the restart, and the summary says so).

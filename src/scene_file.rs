@@ -108,6 +108,8 @@ pub struct SceneFile {
     pub timestep: TimestepOptions,
     pub output: OutputOptions,
     pub renders: Vec<RenderSpec>,
+    /// Plots of .ev columns drawn at the end of the run.
+    pub timeseries: Vec<crate::output::ev_plot::EvPlot>,
     /// Threads for the solver (0: all cores); the command line's `--threads` wins.
     pub threads: usize,
     /// The most steps a run may need, estimated from its first step (a run needing more is
@@ -155,6 +157,7 @@ impl SceneFile {
             name,
             output: OutputOptions::for_scene(scene.as_ref()),
             renders: scene.default_renders(),
+            timeseries: Vec::new(),
             timestep: TimestepOptions {
                 timestepping: scene.default_timestepping(),
                 ..TimestepOptions::default()
@@ -347,6 +350,25 @@ impl Options for SceneFile {
             names.sort();
             if let Some(w) = names.windows(2).find(|w| w[0] == w[1]) {
                 v.invalid("render", &format!("two renders are called '{}'", w[0]));
+            }
+        }
+        v.list(
+            "timeseries",
+            "Plots of .ev columns against time drawn at the end of the run, one [[timeseries]]\n\
+             table each (NAME.png): e.g. columns = [\"etot\", \"ekin\"], change = \"relative\".",
+            &mut self.timeseries,
+        );
+        if v.is_reading() {
+            let mut names: Vec<&str> = self.timeseries.iter().map(|r| r.name.as_str()).collect();
+            names.sort();
+            if let Some(w) = names.windows(2).find(|w| w[0] == w[1]) {
+                v.invalid("timeseries", &format!("two plots are called '{}'", w[0]));
+            }
+            if self.output.energy_plot && names.contains(&"energy") {
+                v.invalid(
+                    "timeseries",
+                    "a plot called 'energy' would overwrite energy.png (output.energy_plot): rename it",
+                );
             }
         }
     }

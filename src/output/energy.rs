@@ -2,16 +2,13 @@
 //! run's figure covers the whole run): `energy.png`, and the largest change of the total over
 //! the run in units of the initial potential energy, which summary.json reports.
 
-use crate::output::timeseries::each_row;
+use crate::output::timeseries::{Thinned, each_row};
 use phasma_render::plot::{Annotation, Chart, Series, chart};
 use std::path::Path;
 
-/// Points kept per curve: every row enters the figures, one in every few the plot.
-const MAX_POINTS: usize = 2000;
-
 /// The energies read from a `.ev` file.
 pub struct EnergyHistory {
-    /// (time, kinetic, thermal, potential, total), thinned to at most `MAX_POINTS` rows.
+    /// (time, kinetic, thermal, potential, total), thinned to at most `Thinned::MAX_POINTS` rows.
     pub rows: Vec<[f64; 5]>,
     /// The first row's energies (the run's start).
     pub first: [f64; 5],
@@ -38,35 +35,29 @@ impl EnergyHistory {
             Ok(out)
         };
         let mut cols: Option<Result<[usize; 5], String>> = None;
-        let mut all = Vec::new();
-        let mut stride = 1;
-        let mut first: Option<[f64; 5]> = None;
+        let mut kept = Thinned::default();
         let mut largest = 0.0f64;
-        let mut count = 0;
+        let mut first_total = None;
         let names = each_row(path, |names, values| {
             let Ok(cols) = cols.get_or_insert_with(|| columns(names)) else {
                 return;
             };
-            let row = cols.map(|c| values[c]);
-            let first = *first.get_or_insert(row);
-            largest = largest.max((row[4] - first[4]).abs());
-            if count % stride == 0 {
-                all.push(row);
-                if all.len() > MAX_POINTS {
-                    // Keep every other point, and from now on every other one of those.
-                    all = all.iter().copied().step_by(2).collect();
-                    stride *= 2;
-                }
-            }
-            count += 1;
+            let total = values[cols[4]];
+            largest = largest.max((total - *first_total.get_or_insert(total)).abs());
+            kept.push(cols.iter().map(|&c| values[c]).collect());
         })?;
         cols.unwrap_or_else(|| columns(&names))?;
-        let first = first.ok_or_else(|| format!("{} has no rows", path.display()))?;
+        let as_row = |r: &Vec<f64>| [r[0], r[1], r[2], r[3], r[4]];
+        let first = kept
+            .first
+            .as_ref()
+            .map(as_row)
+            .ok_or_else(|| format!("{} has no rows", path.display()))?;
         Ok(EnergyHistory {
-            rows: all,
+            rows: kept.rows.iter().map(as_row).collect(),
             first,
             largest_total_change: largest,
-            row_count: count,
+            row_count: kept.count,
         })
     }
 

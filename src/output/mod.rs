@@ -2,6 +2,7 @@
 //! the rerun log. The pipeline (`crate::pipeline`) decides when; these modules decide how.
 
 pub mod energy;
+pub mod ev_plot;
 pub mod folder;
 pub mod frames;
 pub mod movie;

@@ -167,6 +167,38 @@ pub fn read(path: &Path) -> Result<(Vec<String>, Vec<Vec<f64>>), String> {
 
 /// Reads an .ev file one line at a time (memory stays bounded however long the run was):
 /// `each(names, row)` for every row; returns the column names.
+/// Rows kept for a plot from a file of any length: every row is counted, at most
+/// [`Thinned::MAX_POINTS`] kept (every other one dropped, and the stride doubled, when full).
+#[derive(Clone, Debug, Default)]
+pub struct Thinned {
+    pub rows: Vec<Vec<f64>>,
+    pub first: Option<Vec<f64>>,
+    pub count: usize,
+    stride: usize,
+}
+
+impl Thinned {
+    pub const MAX_POINTS: usize = 2000;
+
+    pub fn push(&mut self, row: Vec<f64>) {
+        self.stride = self.stride.max(1);
+        if self.first.is_none() {
+            self.first = Some(row.clone());
+        }
+        if self.count % self.stride == 0 {
+            self.rows.push(row);
+            if self.rows.len() > Self::MAX_POINTS {
+                self.rows = std::mem::take(&mut self.rows)
+                    .into_iter()
+                    .step_by(2)
+                    .collect();
+                self.stride *= 2;
+            }
+        }
+        self.count += 1;
+    }
+}
+
 pub fn each_row(
     path: &Path,
     mut each: impl FnMut(&[String], &[f64]),

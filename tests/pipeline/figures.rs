@@ -364,3 +364,78 @@ fn camera_paths_spin_zoom_and_follow() {
     let e = draw_at(&with_sink, 0.0, &["follow=sink:2"], &dir).unwrap_err();
     assert!(e.contains("'camera'") && e.contains("1 sink"), "{e}");
 }
+
+/// The pixels of `colour` in `img` outside the legend (the top left corner): the leftmost
+/// column's mean row and the rightmost's.
+fn curve_ends(img: &image::RgbImage, colour: [u8; 3]) -> Option<(f64, f64)> {
+    let (w, h) = img.dimensions();
+    let px: Vec<(u32, u32)> = img
+        .enumerate_pixels()
+        .filter(|(x, y, p)| p.0 == colour && !(*x < w / 4 && *y < h / 8))
+        .map(|(x, y, _)| (x, y))
+        .collect();
+    let (lo, hi) = (px.iter().map(|p| p.0).min()?, px.iter().map(|p| p.0).max()?);
+    let mean_row = |c: u32| {
+        let rows: Vec<f64> = px
+            .iter()
+            .filter(|p| p.0 == c)
+            .map(|p| f64::from(p.1))
+            .collect();
+        rows.iter().sum::<f64>() / rows.len() as f64
+    };
+    Some((mean_row(lo), mean_row(hi)))
+}
+
+#[test]
+fn timeseries_plots_draw_ev_columns_at_the_end_of_a_run() {
+    let dir = fresh_dir("figures-timeseries");
+    let scene = dir.join("tube.toml");
+    let plots = "scene = \"sod\"\n[setup]\nnx_left = 128\n[time]\nt_end = 0.05\n\
+                 [output]\nmovie = false\nrender_every = 0.05\n\
+                 [[timeseries]]\nname = \"kinetic\"\ncolumns = [\"ekin\"]\n\
+                 [[timeseries]]\nname = \"drift\"\ncolumns = [\"etot\", \"mass\"]\nchange = \"relative\"\n";
+    std::fs::write(&scene, plots).unwrap();
+    let out = dir.join("run");
+    crate::common::run(scene.to_str().unwrap(), &[], &out);
+    // The tube's kinetic energy grows from nothing: the curve (matplotlib's first colour) rises
+    // from left to right (rows count down).
+    let kinetic = image::open(out.join("kinetic.png")).unwrap().to_rgb8();
+    let (left, right) = curve_ends(&kinetic, [31, 119, 180]).expect("the ekin curve");
+    assert!(
+        right < left - 100.0,
+        "ekin drawn from row {left} to row {right}"
+    );
+    // Two curves, two colours.
+    let drift = image::open(out.join("drift.png")).unwrap().to_rgb8();
+    assert!(curve_ends(&drift, [31, 119, 180]).is_some());
+    assert!(curve_ends(&drift, [255, 127, 14]).is_some());
+    // From a finished run's file too (`phasma plot`).
+    let png = dir.join("again.png");
+    phasma::commands::plot(
+        &out.join("tube.ev"),
+        vec!["ekin".into()],
+        "time".into(),
+        false,
+        "none",
+        Some(png.clone()),
+    )
+    .unwrap();
+    let again = image::open(&png).unwrap().to_rgb8();
+    assert_eq!(again, kinetic, "the same plot from the same file");
+    // A misspelt column is refused before the run, naming the plot and the column.
+    let bad = dir.join("bad.toml");
+    std::fs::write(&bad, plots.replace("[\"ekin\"]", "[\"ekn\"]")).unwrap();
+    let e = crate::common::try_run(bad.to_str().unwrap(), &[], &dir.join("bad")).unwrap_err();
+    assert!(
+        e.contains("timeseries 'kinetic'") && e.contains("'ekn'"),
+        "{e}"
+    );
+    assert!(
+        !dir.join("bad/bad.ev").exists()
+            || std::fs::read_to_string(dir.join("bad/bad.ev"))
+                .unwrap()
+                .lines()
+                .count()
+                <= 1
+    );
+}
