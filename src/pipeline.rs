@@ -12,6 +12,7 @@ use crate::dim::Vector;
 use crate::integrate::Simulation;
 use crate::options::show;
 use crate::output::energy::EnergyHistory;
+use crate::output::figures::FigureMaker;
 use crate::output::folder;
 use crate::output::frames::{self, FrameData};
 use crate::output::movie::{self, Movie};
@@ -87,6 +88,8 @@ struct OutputThread {
     /// The L1 error of the last profile frame of each render that had an analytic curve.
     l1: Vec<(String, f64)>,
     snapshots: Vec<PathBuf>,
+    /// The multi-panel figures, made from each frame's maps.
+    figures: FigureMaker,
 }
 
 struct Output {
@@ -250,7 +253,13 @@ pub fn execute(req: &RunRequest, plan: Plan, stop: &AtomicBool) -> Result<RunSum
     // that would mix with this run's files goes first.
     let _lock = folder::FolderLock::take(&out_dir)?;
     folder::remove_temporaries(&out_dir)?;
-    let render_names: Vec<&str> = config.renders.iter().map(|r| r.name.as_str()).collect();
+    let figures = FigureMaker::new(&config.figures);
+    let render_names: Vec<&str> = config
+        .renders
+        .iter()
+        .map(|r| r.name.as_str())
+        .chain(figures.per_frame())
+        .collect();
     let (first_frame, last_kept_snapshot) = match &restart_header {
         Some((_, h)) => (h.frame_index, Some(h.dump_index)),
         None => (0, None),
@@ -311,6 +320,7 @@ pub fn execute(req: &RunRequest, plan: Plan, stop: &AtomicBool) -> Result<RunSum
             busy: Duration::ZERO,
             l1: Vec::new(),
             snapshots: Vec::new(),
+            figures,
         });
         let ctx = Context {
             config: &config,
@@ -341,16 +351,19 @@ pub fn execute(req: &RunRequest, plan: Plan, stop: &AtomicBool) -> Result<RunSum
             return Err(all.join("\n"));
         }
         let mut driven = driven?;
+        for path in outputs.figures.finish(&config.renders, &out_dir)? {
+            tracing::info!("time sequence {}", path.display());
+        }
         let mut movies = Vec::new();
         if config.output.movie && outputs.frames > 0 {
-            for spec in &config.renders {
-                let m = movie::make(
-                    &out_dir,
-                    &spec.name,
-                    config.output.fps,
-                    true,
-                    driven.frame_end,
-                )?;
+            let names: Vec<&str> = config
+                .renders
+                .iter()
+                .map(|r| r.name.as_str())
+                .chain(outputs.figures.per_frame())
+                .collect();
+            for name in names {
+                let m = movie::make(&out_dir, name, config.output.fps, true, driven.frame_end)?;
                 tracing::info!(
                     "movie {} ({} frames, {})",
                     m.path.display(),
@@ -467,7 +480,8 @@ fn check_planned_files(config: &SceneFile) -> Result<(), String> {
     let t_end = config.scene.t_end();
     let every = |dt: f64| if dt > 0.0 { t_end / dt } else { 0.0 };
     let snapshots = every(out.dump_every) + 2.0;
-    let frames = config.renders.len() as f64 * (every(out.render_every) + 2.0);
+    let per_frame = config.figures.iter().filter(|f| f.times.is_none()).count();
+    let frames = (config.renders.len() + per_frame) as f64 * (every(out.render_every) + 2.0);
     if snapshots + frames > out.max_files as f64 {
         return Err(format!(
             "output.dump_every = {} and output.render_every = {} over time.t_end = {} plan \
@@ -721,6 +735,7 @@ fn drive<V: Vector>(sim: &mut Simulation<V>, ctx: &Context) -> Result<Driven, St
                     })
                     .collect()
             });
+            let mut drawn = Vec::new();
             for (spec, r) in results {
                 match r {
                     Ok(frame) => {
@@ -731,6 +746,22 @@ fn drive<V: Vector>(sim: &mut Simulation<V>, ctx: &Context) -> Result<Driven, St
                         if let Some(rec) = &o.recording
                             && let Err(e) =
                                 rec.image(&spec.name, data.step, data.time, &frame.image)
+                        {
+                            o.errors.push(e);
+                        }
+                        if let Some(panel) = frame.panel {
+                            drawn.push((spec, panel));
+                        }
+                    }
+                    Err(e) => o.errors.push(e),
+                }
+            }
+            let drawn: Vec<_> = drawn.iter().map(|(s, p)| (*s, p)).collect();
+            for r in o.figures.frame(&drawn, data.time, index, &dir) {
+                match r {
+                    Ok((name, image)) => {
+                        if let Some(rec) = &o.recording
+                            && let Err(e) = rec.image(&name, data.step, data.time, &image)
                         {
                             o.errors.push(e);
                         }

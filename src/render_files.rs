@@ -6,10 +6,11 @@ use crate::dim::Vector;
 use crate::input::phantom::{self, Dump};
 use crate::input::{columns, gadget_binary, gadget_hdf5, phantom_hdf5, tipsy};
 use crate::options::{Options, Source, Visitor};
+use crate::output::figures::FigureMaker;
 use crate::output::folder;
 use crate::output::frames::{self, FrameData, Units};
 use crate::output::movie::{self, Movie};
-use crate::output::render_spec::{Quantity, RenderSpec};
+use crate::output::render_spec::{FigureSpec, Quantity, RenderSpec};
 use crate::output::snapshot;
 use glam::DVec3;
 use phasma_render::Kernel;
@@ -35,15 +36,32 @@ pub struct RenderRequest {
     pub format: Option<Format>,
 }
 
-/// The renders of a request: a `[[render]]` list from a file, or one render from `--set`.
-struct Renders(Vec<RenderSpec>, bool);
+/// The renders of a request: a `[[render]]` list (and `[[figure]]`s of them) from a file, or
+/// one render from `--set`.
+struct Renders {
+    renders: Vec<RenderSpec>,
+    figures: Vec<FigureSpec>,
+    from_file: bool,
+}
 
 impl Options for Renders {
     fn visit(&mut self, v: &mut Visitor) {
-        if self.1 {
-            v.list("render", "renders", &mut self.0);
+        if self.from_file {
+            v.list("render", "renders", &mut self.renders);
+            v.list(
+                "figure",
+                "multi-panel figures of the renders",
+                &mut self.figures,
+            );
+            if v.is_reading() {
+                for f in &self.figures {
+                    if let Err(e) = f.check(&self.renders) {
+                        v.invalid("figure", &e);
+                    }
+                }
+            }
         } else {
-            self.0[0].visit(v);
+            self.renders[0].visit(v);
         }
     }
 }
@@ -54,8 +72,8 @@ fn default_render() -> RenderSpec {
     spec
 }
 
-/// The render specs of a request.
-pub fn specs(req: &RenderRequest) -> Result<Vec<RenderSpec>, String> {
+/// The render specs of a request, and its figures.
+pub fn specs(req: &RenderRequest) -> Result<(Vec<RenderSpec>, Vec<FigureSpec>), String> {
     match &req.render_file {
         Some(path) => {
             let text = std::fs::read_to_string(path)
@@ -63,20 +81,28 @@ pub fn specs(req: &RenderRequest) -> Result<Vec<RenderSpec>, String> {
             let source = Source::parse(&path.display().to_string(), &text)
                 .and_then(|s| s.with_overrides(&req.sets))
                 .map_err(|e| e.to_string())?;
-            let mut renders = Renders(Vec::new(), true);
+            let mut renders = Renders {
+                renders: Vec::new(),
+                figures: Vec::new(),
+                from_file: true,
+            };
             source.read(&mut renders).map_err(|e| e.to_string())?;
-            if renders.0.is_empty() {
+            if renders.renders.is_empty() {
                 return Err(format!("{}: no [[render]] tables", path.display()));
             }
-            Ok(renders.0)
+            Ok((renders.renders, renders.figures))
         }
         None => {
             let source = Source::parse("the command line", "")
                 .and_then(|s| s.with_overrides(&req.sets))
                 .map_err(|e| e.to_string())?;
-            let mut renders = Renders(vec![default_render()], false);
+            let mut renders = Renders {
+                renders: vec![default_render()],
+                figures: Vec::new(),
+                from_file: false,
+            };
             source.read(&mut renders).map_err(|e| e.to_string())?;
-            Ok(renders.0)
+            Ok((renders.renders, renders.figures))
         }
     }
 }
@@ -941,7 +967,7 @@ pub fn run(req: &RenderRequest) -> Result<Rendered, String> {
     if req.files.is_empty() {
         return Err("no files to render".into());
     }
-    let mut specs = specs(req)?;
+    let (mut specs, figure_specs) = specs(req)?;
     if let Some(b) = req.backend {
         specs.iter_mut().for_each(|s| s.backend = b);
     }
@@ -951,7 +977,19 @@ pub fn run(req: &RenderRequest) -> Result<Rendered, String> {
     // The folder is ours while we draw (a run writing there would mix its frames with these).
     let _lock = folder::FolderLock::take(&req.out)?;
     folder::remove_temporaries(&req.out)?;
-    let names: Vec<&str> = specs.iter().map(|s| s.name.as_str()).collect();
+    let figures = std::sync::Mutex::new(FigureMaker::new(&figure_specs));
+    let per_frame: Vec<String> = figures
+        .lock()
+        .expect("not poisoned")
+        .per_frame()
+        .iter()
+        .map(|s| s.to_string())
+        .collect();
+    let names: Vec<&str> = specs
+        .iter()
+        .map(|s| s.name.as_str())
+        .chain(per_frame.iter().map(String::as_str))
+        .collect();
     folder::remove_later_frames(&req.out, &names, files.len())?;
     let results: Vec<Result<Vec<PathBuf>, String>> = files
         .par_iter()
@@ -965,11 +1003,24 @@ pub fn run(req: &RenderRequest) -> Result<Rendered, String> {
                 ));
             }
             let mut written = Vec::new();
+            let mut drawn = Vec::new();
             for spec in &specs {
                 frames::check_spec(spec, data.dim)?;
                 let f = frames::draw(spec, &data, None, k, &req.out)
                     .map_err(|e| format!("{}: {e}", path.display()))?;
                 written.push(f.path);
+                if let Some(panel) = f.panel {
+                    drawn.push((spec, panel));
+                }
+            }
+            let drawn: Vec<_> = drawn.iter().map(|(s, p)| (*s, p)).collect();
+            let composed = figures
+                .lock()
+                .expect("not poisoned")
+                .frame(&drawn, data.time, k, &req.out);
+            for c in composed {
+                let (name, _) = c.map_err(|e| format!("{}: {e}", path.display()))?;
+                written.push(req.out.join(format!("{name}_{k:05}.png")));
             }
             Ok(written)
         })
@@ -978,16 +1029,12 @@ pub fn run(req: &RenderRequest) -> Result<Rendered, String> {
     for r in results {
         written.extend(r?);
     }
+    let mut figures = figures.into_inner().expect("not poisoned");
+    written.extend(figures.finish(&specs, &req.out)?);
     let mut movies = Vec::new();
     if req.movie && files.len() > 1 {
-        for spec in &specs {
-            movies.push(movie::make(
-                &req.out,
-                &spec.name,
-                req.fps,
-                true,
-                files.len(),
-            )?);
+        for name in names {
+            movies.push(movie::make(&req.out, name, req.fps, true, files.len())?);
         }
     }
     Ok(Rendered {

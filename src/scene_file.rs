@@ -108,6 +108,8 @@ pub struct SceneFile {
     pub timestep: TimestepOptions,
     pub output: OutputOptions,
     pub renders: Vec<RenderSpec>,
+    /// Multi-panel figures of the renders' maps.
+    pub figures: Vec<crate::output::render_spec::FigureSpec>,
     /// Plots of .ev columns drawn at the end of the run.
     pub timeseries: Vec<crate::output::ev_plot::EvPlot>,
     /// Threads for the solver (0: all cores); the command line's `--threads` wins.
@@ -158,6 +160,7 @@ impl SceneFile {
             output: OutputOptions::for_scene(scene.as_ref()),
             renders: scene.default_renders(),
             timeseries: Vec::new(),
+            figures: Vec::new(),
             timestep: TimestepOptions {
                 timestepping: scene.default_timestepping(),
                 ..TimestepOptions::default()
@@ -350,6 +353,25 @@ impl Options for SceneFile {
             names.sort();
             if let Some(w) = names.windows(2).find(|w| w[0] == w[1]) {
                 v.invalid("render", &format!("two renders are called '{}'", w[0]));
+            }
+        }
+        v.list(
+            "figure",
+            "Multi-panel figures of the renders' maps with one colour bar (SPLASH's multiplot), one\n\
+             [[figure]] table each: panels = [\"gas\", \"dust\"] side by side at every frame, or\n\
+             panels = [\"density\"] with times = [0.1, 0.2, 0.3] for a time sequence drawn at the end.",
+            &mut self.figures,
+        );
+        if v.is_reading() {
+            for f in &self.figures {
+                if let Err(e) = f.check(&self.renders) {
+                    v.invalid("figure", &e);
+                }
+            }
+            let mut names: Vec<&str> = self.figures.iter().map(|r| r.name.as_str()).collect();
+            names.sort();
+            if let Some(w) = names.windows(2).find(|w| w[0] == w[1]) {
+                v.invalid("figure", &format!("two figures are called '{}'", w[0]));
             }
         }
         v.list(

@@ -8,8 +8,8 @@
 //! Modules, one concern each: `kernel` (W), `tables` (profiles in q²), `view` (geometry),
 //! `particles` (input), `project` and `slice` (the sums), `splat` (one particle's footprint,
 //! exact pixel integration), `rows` (vectorised row spans), `tiles` (parallel deposit), `levels`
-//! (fast mode's coarse grids for large particles), `colour` (scaling and maps), `text`, `plot` and
-//! `streamlines` (figures), `output` (files), `backend` (CPU or GPU) and `gpu` (the wgpu compute backend).
+//! (fast mode's coarse grids for large particles), `colour` (scaling and maps), `text`, `plot`, `panels`
+//! and `streamlines` (figures), `output` (files), `backend` (CPU or GPU) and `gpu` (the wgpu compute backend).
 
 pub mod backend;
 pub mod colour;
@@ -21,6 +21,7 @@ mod job;
 pub mod kernel;
 mod levels;
 pub mod output;
+pub mod panels;
 pub mod particles;
 pub mod plot;
 pub mod plummer;

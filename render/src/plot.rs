@@ -69,16 +69,16 @@ pub struct Layout {
 }
 
 /// Sizes derived from the figure width.
-struct Style {
-    s: f32,
-    tick_font: f32,
-    label_font: f32,
-    line: i64,
-    tick_len: i64,
+pub(crate) struct Style {
+    pub(crate) s: f32,
+    pub(crate) tick_font: f32,
+    pub(crate) label_font: f32,
+    pub(crate) line: i64,
+    pub(crate) tick_len: i64,
 }
 
 impl Style {
-    fn for_width(w: u32) -> Style {
+    pub(crate) fn for_width(w: u32) -> Style {
         let s = w as f32 / 800.0;
         Style {
             s,
@@ -135,7 +135,7 @@ pub fn tick_label(v: f64, step: f64) -> String {
     s.replace('-', "\u{2212}")
 }
 
-fn fill_rect(img: &mut RgbImage, x0: i64, y0: i64, x1: i64, y1: i64, c: [u8; 3]) {
+pub(crate) fn fill_rect(img: &mut RgbImage, x0: i64, y0: i64, x1: i64, y1: i64, c: [u8; 3]) {
     for y in y0.max(0)..y1.min(img.height() as i64) {
         for x in x0.max(0)..x1.min(img.width() as i64) {
             img.put_pixel(x as u32, y as u32, Rgb(c));
@@ -144,7 +144,7 @@ fn fill_rect(img: &mut RgbImage, x0: i64, y0: i64, x1: i64, y1: i64, c: [u8; 3])
 }
 
 /// A frame of width `lw` just outside [x0, x1) × [y0, y1).
-fn frame(img: &mut RgbImage, r: [i64; 4], lw: i64, c: [u8; 3]) {
+pub(crate) fn frame(img: &mut RgbImage, r: [i64; 4], lw: i64, c: [u8; 3]) {
     let [x0, y0, x1, y1] = r;
     fill_rect(img, x0 - lw, y0 - lw, x1 + lw, y0, c);
     fill_rect(img, x0 - lw, y1, x1 + lw, y1 + lw, c);
@@ -159,7 +159,7 @@ fn axes(img: &mut RgbImage, st: &Style, r: [i64; 4], xr: [f64; 2], yr: [f64; 2],
 }
 
 /// Ticks of a linear axis over `range`: (fraction along the axis, label).
-fn linear_ticks(range: [f64; 2]) -> Vec<(f64, String)> {
+pub(crate) fn linear_ticks(range: [f64; 2]) -> Vec<(f64, String)> {
     let (ticks, step) = nice_ticks(range[0], range[1], 6);
     ticks
         .into_iter()
@@ -200,7 +200,7 @@ fn log_ticks(range: [f64; 2]) -> Vec<(f64, String)> {
 }
 
 /// Ticks (fraction along each axis, label), axis labels and title around the plot area `r`.
-fn axes_with(
+pub(crate) fn axes_with(
     img: &mut RgbImage,
     st: &Style,
     r: [i64; 4],
@@ -298,7 +298,7 @@ fn axes_with(
 }
 
 /// Text with a one-pixel dark outline, readable on any part of a map.
-fn outlined(img: &mut RgbImage, text: &str, x: f32, y: f32, size: f32, s: f32) {
+pub(crate) fn outlined(img: &mut RgbImage, text: &str, x: f32, y: f32, size: f32, s: f32) {
     let o = (1.2 * s).max(1.0);
     for (dx, dy) in [
         (-o, 0.0),
@@ -324,38 +324,18 @@ fn outlined(img: &mut RgbImage, text: &str, x: f32, y: f32, size: f32, s: f32) {
     draw(img, text, x, y, size, WHITE, Anchor::At(0, 0), false);
 }
 
-/// The map with a frame, ticks and labels, a colour bar and the time: a publication figure
-/// `width` pixels wide (its height follows from the map's aspect ratio).
-pub fn figure(
+/// The map into pixel rectangle `rect` of `img`, nearest grid cell per pixel: each cell's
+/// colour computed once.
+pub(crate) fn paint(
+    img: &mut RgbImage,
+    rect: [i64; 4],
     grid: &Grid,
     colours: &ColourScale,
-    ann: &Annotation,
-    width: u32,
-) -> Result<(RgbImage, Layout)> {
-    if !(200..=20000).contains(&width) {
-        return Err(RenderError::BadOption(format!(
-            "figure width {width} px must be 200 to 20000"
-        )));
-    }
-    let (lo, hi) = colours.resolve(grid)?;
-    let st = Style::for_width(width);
-    let s = st.s;
-    let left = (95.0 * s) as i64;
-    let right = (150.0 * s) as i64;
-    let top = if ann.title.is_empty() {
-        (18.0 * s) as i64
-    } else {
-        (45.0 * s) as i64
-    };
-    let bottom = (70.0 * s) as i64;
-    let mw = width as i64 - left - right;
-    let aspect = (grid.y_range[1] - grid.y_range[0]) / (grid.x_range[1] - grid.x_range[0]);
-    let mh = ((mw as f64 * aspect).round() as i64).clamp(mw / 8, mw * 4);
-    let height = top + mh + bottom;
-    let mut img = RgbImage::from_pixel(width, height as u32, Rgb(WHITE));
-    let map = [left, top, left + mw, top + mh];
-
-    // The map, nearest grid cell per figure pixel: each cell's colour computed once.
+    lo: f64,
+    hi: f64,
+) {
+    let [left, top, right, bottom] = rect;
+    let (mw, mh) = (right - left, bottom - top);
     let colour = colours.colourer(lo, hi);
     let cells: Vec<[u8; 3]> = grid.data.iter().map(|&v| colour(v)).collect();
     let columns: Vec<usize> = (0..mw)
@@ -370,35 +350,30 @@ pub fn figure(
             img.put_pixel((left + px as i64) as u32, (top + py) as u32, Rgb(row[i]));
         }
     }
-    frame(&mut img, map, st.line, BLACK);
-    axes(&mut img, &st, map, grid.x_range, grid.y_range, ann);
-    if let Some(text) = ann.time_text() {
-        outlined(
-            &mut img,
-            &text,
-            (left as f32) + 10.0 * s,
-            top as f32 + 8.0 * s,
-            st.label_font,
-            s,
-        );
-    }
+}
 
+/// A colour bar right of `at` = [x, top, bottom] (the maps' right edge and height), with its
+/// ticks and label: bottom row the lower limit, top row the upper. Returns its rectangle.
+pub(crate) fn colour_bar(
+    img: &mut RgbImage,
+    st: &Style,
+    at: [i64; 3],
+    colours: &ColourScale,
+    (lo, hi): (f64, f64),
+    label: &str,
+) -> [i64; 4] {
+    let s = st.s;
+    let [x, top, bottom] = at;
+    let mh = bottom - top;
     // Colour bar: bottom row = lower limit, top row = upper limit.
-    let bx0 = left + mw + (18.0 * s) as i64;
+    let bx0 = x + (18.0 * s) as i64;
     let bx1 = bx0 + (22.0 * s) as i64;
     let bar = [bx0, top, bx1, top + mh];
     for py in 0..mh {
         let t = (mh - 1 - py) as f64 / (mh - 1).max(1) as f64;
-        fill_rect(
-            &mut img,
-            bx0,
-            top + py,
-            bx1,
-            top + py + 1,
-            colours.colour_at(t),
-        );
+        fill_rect(img, bx0, top + py, bx1, top + py + 1, colours.colour_at(t));
     }
-    frame(&mut img, bar, st.line, BLACK);
+    frame(img, bar, st.line, BLACK);
     let pos = |v: f64| colours.position(v, lo, hi);
     let mut ticks: Vec<(f64, String)> = Vec::new();
     if colours.scale == Scale::Log {
@@ -432,7 +407,7 @@ pub fn figure(
                 let py = ((top + mh - 1) as f64 - t * (mh - 1) as f64).round() as i64;
                 let x0 = bx1 + st.line;
                 fill_rect(
-                    &mut img,
+                    img,
                     x0,
                     py - st.line / 2,
                     x0 + minor,
@@ -448,7 +423,7 @@ pub fn figure(
         let py = (top + mh - 1) as f64 - t * (mh - 1) as f64;
         let py = py.round() as i64;
         fill_rect(
-            &mut img,
+            img,
             bx1 + st.line,
             py - st.line / 2,
             bx1 + st.line + st.tick_len,
@@ -458,7 +433,7 @@ pub fn figure(
         let x = (bx1 + st.line + st.tick_len) as f32 + 4.0 * s;
         widest = widest.max(measure(&label, st.tick_font).0);
         draw(
-            &mut img,
+            img,
             &label,
             x,
             py as f32,
@@ -468,11 +443,11 @@ pub fn figure(
             false,
         );
     }
-    if !ann.bar_label.is_empty() {
+    if !label.is_empty() {
         let x = (bx1 + st.line + st.tick_len) as f32 + 10.0 * s + widest;
         draw(
-            &mut img,
-            &ann.bar_label,
+            img,
+            label,
             x,
             (top + top + mh) as f32 / 2.0,
             st.label_font,
@@ -481,6 +456,61 @@ pub fn figure(
             true,
         );
     }
+    bar
+}
+
+/// The map with a frame, ticks and labels, a colour bar and the time: a publication figure
+/// `width` pixels wide (its height follows from the map's aspect ratio).
+pub fn figure(
+    grid: &Grid,
+    colours: &ColourScale,
+    ann: &Annotation,
+    width: u32,
+) -> Result<(RgbImage, Layout)> {
+    if !(200..=20000).contains(&width) {
+        return Err(RenderError::BadOption(format!(
+            "figure width {width} px must be 200 to 20000"
+        )));
+    }
+    let (lo, hi) = colours.resolve(grid)?;
+    let st = Style::for_width(width);
+    let s = st.s;
+    let left = (95.0 * s) as i64;
+    let right = (150.0 * s) as i64;
+    let top = if ann.title.is_empty() {
+        (18.0 * s) as i64
+    } else {
+        (45.0 * s) as i64
+    };
+    let bottom = (70.0 * s) as i64;
+    let mw = width as i64 - left - right;
+    let aspect = (grid.y_range[1] - grid.y_range[0]) / (grid.x_range[1] - grid.x_range[0]);
+    let mh = ((mw as f64 * aspect).round() as i64).clamp(mw / 8, mw * 4);
+    let height = top + mh + bottom;
+    let mut img = RgbImage::from_pixel(width, height as u32, Rgb(WHITE));
+    let map = [left, top, left + mw, top + mh];
+
+    paint(&mut img, map, grid, colours, lo, hi);
+    frame(&mut img, map, st.line, BLACK);
+    axes(&mut img, &st, map, grid.x_range, grid.y_range, ann);
+    if let Some(text) = ann.time_text() {
+        outlined(
+            &mut img,
+            &text,
+            (left as f32) + 10.0 * s,
+            top as f32 + 8.0 * s,
+            st.label_font,
+            s,
+        );
+    }
+    let bar = colour_bar(
+        &mut img,
+        &st,
+        [left + mw, top, top + mh],
+        colours,
+        (lo, hi),
+        &ann.bar_label,
+    );
     let layout = Layout {
         width,
         height: height as u32,

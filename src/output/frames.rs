@@ -5,8 +5,8 @@ use crate::boundary::Domain;
 use crate::dim::Vector;
 use crate::integrate::Simulation;
 use crate::output::render_spec::{
-    Contours, Follow, FrameStyle, Plane, ProfileAxis, Quantity, RenderKind, RenderSpec, SpinAxis,
-    VectorStyle, Vectors,
+    Contours, FigureSpec, Follow, FrameStyle, Plane, ProfileAxis, Quantity, RenderKind, RenderSpec,
+    SpinAxis, VectorStyle, Vectors,
 };
 use crate::particles::{ParticleKind, Particles as SphParticles};
 use glam::DVec3;
@@ -393,6 +393,8 @@ pub struct RenderedFrame {
     pub image: image::RgbImage,
     /// L1 error against the analytic profile, where one was drawn.
     pub l1: Option<f64>,
+    /// The map and what was drawn over it (maps only), for figures made of several.
+    pub panel: Option<MapPanel>,
 }
 
 /// Checks that `spec` can be drawn for data of dimension `dim` (before the run starts).
@@ -522,6 +524,47 @@ pub fn colour_scale(
     })
 }
 
+/// A map drawn for a frame, with what goes over it, before it becomes a picture: alone
+/// ([`draw`]) or as a panel of a multi-panel figure ([`compose`]).
+#[derive(Clone, Debug)]
+pub struct MapPanel {
+    pub grid: phasma_render::Grid,
+    /// The render's own colours (its limits resolved where they are automatic).
+    pub colours: ColourScale,
+    /// Axis and colour-bar labels, and the time.
+    pub annotation: Annotation,
+    markers: Vec<phasma_render::plot::Marker>,
+    vectors: Option<(VectorField, VectorStyle, usize)>,
+    contours: Option<(phasma_render::Grid, Vec<f64>)>,
+}
+
+impl MapPanel {
+    /// Sinks, contours and vectors over the map drawn in pixel rectangle `rect` of `img`.
+    pub fn decorate(&self, img: &mut image::RgbImage, rect: [u32; 4]) {
+        phasma_render::plot::mark(img, rect, &self.grid, &self.markers);
+        if let Some((field, levels)) = &self.contours {
+            phasma_render::plot::contours(img, rect, field, levels);
+        }
+        if let Some((field, style, cells)) = &self.vectors {
+            let cell = f64::from(rect[2] - rect[0]) / *cells as f64;
+            match style {
+                // The longest arrow spans 90 % of a cell.
+                VectorStyle::Arrows => phasma_render::plot::arrows(
+                    img,
+                    rect,
+                    &self.grid,
+                    &arrows_of(field),
+                    0.9 * cell,
+                ),
+                // Lines a cell apart.
+                VectorStyle::Streamlines => {
+                    phasma_render::streamlines::streamlines(img, rect, field, cell);
+                }
+            }
+        }
+    }
+}
+
 /// Draws `spec` from `data` into `dir/NAME_{index:05}.png` (and .npy if asked), atomically.
 pub fn draw(
     spec: &RenderSpec,
@@ -532,18 +575,66 @@ pub fn draw(
 ) -> Result<RenderedFrame, String> {
     let path = dir.join(format!("{}_{index:05}.png", spec.name));
     let fail = |e: phasma_render::RenderError| format!("render '{}': {e}", spec.name);
-    // Two-fluid dust: the dust density is the dust particles' own.
-    let data = match (&data.dust, spec.quantity) {
-        (Some(dust), Quantity::DustDensity) => &**dust,
-        _ => data,
+    if spec.kind == RenderKind::Profile {
+        return draw_profile(spec, dust_or(spec, data), exact, path);
+    }
+    let t0 = std::time::Instant::now();
+    let panel = map_panel(spec, data)?;
+    let t_grid = t0.elapsed();
+    let (mut image, rect) = match spec.style {
+        FrameStyle::Publication => {
+            let (image, layout) = phasma_render::figure(
+                &panel.grid,
+                &panel.colours,
+                &panel.annotation,
+                spec.figure_width as u32,
+            )
+            .map_err(fail)?;
+            (image, layout.map)
+        }
+        FrameStyle::Bare => {
+            let image = phasma_render::plot::bare(&panel.grid, &panel.colours).map_err(fail)?;
+            let rect = [0, 0, image.width(), image.height()];
+            (image, rect)
+        }
     };
+    panel.decorate(&mut image, rect);
+    let t_image = t0.elapsed();
+    phasma_render::output::write_png(&path, &image).map_err(fail)?;
+    tracing::trace!(
+        "{}: map {:.1} ms, picture {:.1} ms, PNG {:.1} ms",
+        spec.name,
+        1e3 * t_grid.as_secs_f64(),
+        1e3 * (t_image - t_grid).as_secs_f64(),
+        1e3 * (t0.elapsed() - t_image).as_secs_f64()
+    );
+    if spec.raw {
+        phasma_render::output::write_npy(path.with_extension("npy"), &panel.grid).map_err(fail)?;
+    }
+    Ok(RenderedFrame {
+        path,
+        image,
+        l1: None,
+        panel: Some(panel),
+    })
+}
+
+/// Two-fluid dust: the dust density is the dust particles' own.
+fn dust_or<'a>(spec: &RenderSpec, data: &'a FrameData) -> &'a FrameData {
+    match (&data.dust, spec.quantity) {
+        (Some(dust), Quantity::DustDensity) => dust,
+        _ => data,
+    }
+}
+
+/// The map of `spec` (a column, projection or cross section) from `data`, with its colours,
+/// labels and what goes over it.
+pub fn map_panel(spec: &RenderSpec, data: &FrameData) -> Result<MapPanel, String> {
+    let fail = |e: phasma_render::RenderError| format!("render '{}': {e}", spec.name);
+    let data = dust_or(spec, data);
     let opts = RenderOptions::default()
         .with_kernel(data.kernel)
         .with_backend(spec.backend);
-    if spec.kind == RenderKind::Profile {
-        return draw_profile(spec, data, exact, path);
-    }
-    let t0 = std::time::Instant::now();
     let view = view_for(spec, data)?;
     // Periodic images for axis-aligned views: in-plane axes for projections, all for slices.
     let axis_aligned = spec.rotation == [0.0; 3] && spec.camera.spin_axis == SpinAxis::None;
@@ -558,7 +649,6 @@ pub fn draw(
         _ => data.with_periodic_images(in_plane),
     };
     let data = images.as_ref().unwrap_or(data);
-    let t_images = t0.elapsed();
     let particles = data.particles();
     let quantity = || data.required(spec);
     let (grid, bar) = match spec.kind {
@@ -601,9 +691,13 @@ pub fn draw(
             .map_err(fail)?;
             (g, format!("{} (slice)", spec.quantity.label()))
         }
-        RenderKind::Profile => unreachable!("drawn above"),
+        RenderKind::Profile => {
+            return Err(format!(
+                "render '{}': a profile is not a map (it cannot be a figure's panel)",
+                spec.name
+            ));
+        }
     };
-    let t_grid = t0.elapsed();
     let colours = colour_scale(&spec.colour_map, spec.log, spec.limits, &grid).map_err(fail)?;
     // Sinks as dots, at their place in the view (2D data: the plane itself).
     let markers: Vec<phasma_render::plot::Marker> = data
@@ -624,59 +718,88 @@ pub fn draw(
         .collect();
     let vectors = match spec.vectors {
         Vectors::None => None,
-        Vectors::Velocity => Some(velocity_cells(spec, data, &particles, &view, &opts)?),
+        Vectors::Velocity => Some((
+            velocity_cells(spec, data, &particles, &view, &opts)?,
+            spec.vector_style,
+            spec.vector_cells,
+        )),
     };
-    let (mut image, rect) = match spec.style {
-        FrameStyle::Publication => {
-            let (xl, yl) = axis_names(spec, data.units.as_ref());
-            let mut ann = Annotation::new(&xl, &yl, &bar).with_time(data.time);
-            ann.time_name = data.time_name;
-            let (image, layout) =
-                phasma_render::figure(&grid, &colours, &ann, spec.figure_width as u32)
-                    .map_err(fail)?;
-            (image, layout.map)
-        }
-        FrameStyle::Bare => {
-            let image = phasma_render::plot::bare(&grid, &colours).map_err(fail)?;
-            let rect = [0, 0, image.width(), image.height()];
-            (image, rect)
-        }
-    };
-    phasma_render::plot::mark(&mut image, rect, &grid, &markers);
-    if let Some((field, levels)) = contour_lines(spec, data, &particles, &view, &opts, &grid)? {
-        phasma_render::plot::contours(&mut image, rect, &field, &levels);
-    }
-    if let Some(field) = &vectors {
-        let cell = f64::from(rect[2] - rect[0]) / spec.vector_cells as f64;
-        match spec.vector_style {
-            // The longest arrow spans 90 % of a cell.
-            VectorStyle::Arrows => {
-                phasma_render::plot::arrows(&mut image, rect, &grid, &arrows_of(field), 0.9 * cell)
-            }
-            // Lines a cell apart.
-            VectorStyle::Streamlines => {
-                phasma_render::streamlines::streamlines(&mut image, rect, field, cell);
-            }
-        }
-    }
-    let t_image = t0.elapsed();
-    phasma_render::output::write_png(&path, &image).map_err(fail)?;
-    tracing::trace!(
-        "{}: images {:.1} ms, grid {:.1} ms, picture {:.1} ms, PNG {:.1} ms",
-        spec.name,
-        1e3 * t_images.as_secs_f64(),
-        1e3 * (t_grid - t_images).as_secs_f64(),
-        1e3 * (t_image - t_grid).as_secs_f64(),
-        1e3 * (t0.elapsed() - t_image).as_secs_f64()
-    );
-    if spec.raw {
-        phasma_render::output::write_npy(path.with_extension("npy"), &grid).map_err(fail)?;
-    }
-    Ok(RenderedFrame {
-        path,
-        image,
-        l1: None,
+    let contours = contour_lines(spec, data, &particles, &view, &opts, &grid)?;
+    let (xl, yl) = axis_names(spec, data.units.as_ref());
+    let mut annotation = Annotation::new(&xl, &yl, &bar).with_time(data.time);
+    annotation.time_name = data.time_name;
+    Ok(MapPanel {
+        grid,
+        colours,
+        annotation,
+        markers,
+        vectors,
+        contours,
     })
+}
+
+/// Composes `panels` (each with the render it came from) into one figure at `path`: tiled
+/// `figure.columns` across, one colour bar for all — the first panel's colour map, scale and
+/// label, between its fixed limits or, where they are automatic, limits spanning every panel's.
+/// Panels are titled with their render's name where `titles`; the time is shown on every panel
+/// of a time sequence, on the first only where all show one time.
+pub fn compose(
+    figure: &FigureSpec,
+    panels: &[(&RenderSpec, &MapPanel)],
+    path: &Path,
+) -> Result<image::RgbImage, String> {
+    let fail = |e: phasma_render::RenderError| format!("figure '{}': {e}", figure.name);
+    let (first_spec, first) = *panels
+        .first()
+        .ok_or_else(|| format!("figure '{}': no panels", figure.name))?;
+    let colours = match first_spec.limits {
+        Some(_) => first.colours.clone(),
+        None => {
+            let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+            for (_, p) in panels {
+                let (a, b) = p.colours.resolve(&p.grid).map_err(fail)?;
+                (lo, hi) = (lo.min(a), hi.max(b));
+            }
+            if first.colours.scale == phasma_render::Scale::Log {
+                lo = lo.max(hi * 10f64.powi(-MAX_DECADES));
+            }
+            first.colours.clone().with_limits(Limits::Fixed(lo, hi))
+        }
+    };
+    let one_time = panels
+        .iter()
+        .all(|(_, p)| p.annotation.time == first.annotation.time);
+    let annotations: Vec<Annotation> = panels
+        .iter()
+        .enumerate()
+        .map(|(k, (spec, p))| {
+            let mut a = p.annotation.clone();
+            if figure.titles {
+                a.title = spec.name.clone();
+            }
+            if one_time && k > 0 {
+                a.time = None;
+            }
+            a
+        })
+        .collect();
+    let list: Vec<phasma_render::panels::Panel> = panels
+        .iter()
+        .zip(&annotations)
+        .map(|((_, p), a)| phasma_render::panels::Panel {
+            grid: &p.grid,
+            annotation: a,
+        })
+        .collect();
+    let columns = figure.columns_for(panels.len());
+    let (mut image, layout) =
+        phasma_render::panels::panels(&list, &colours, columns, figure.width as u32)
+            .map_err(fail)?;
+    for ((_, p), rect) in panels.iter().zip(&layout.maps) {
+        p.decorate(&mut image, *rect);
+    }
+    phasma_render::output::write_png(path, &image).map_err(fail)?;
+    Ok(image)
 }
 
 /// The field contours are drawn of (the map, or another quantity mapped as this render maps
@@ -850,7 +973,12 @@ fn draw_profile(
     let (image, l1) =
         phasma_render::line_plot(&plot, spec.pixels[0].clamp(200, 8000) as u32).map_err(fail)?;
     phasma_render::output::write_png(&path, &image).map_err(fail)?;
-    Ok(RenderedFrame { path, image, l1 })
+    Ok(RenderedFrame {
+        path,
+        image,
+        l1,
+        panel: None,
+    })
 }
 
 #[cfg(test)]

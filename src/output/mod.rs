@@ -3,6 +3,7 @@
 
 pub mod energy;
 pub mod ev_plot;
+pub mod figures;
 pub mod folder;
 pub mod frames;
 pub mod movie;

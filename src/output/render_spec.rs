@@ -718,3 +718,147 @@ impl Options for RenderSpec {
         }
     }
 }
+
+/// One `[[figure]]`: several renders' maps on one page with a shared colour bar (SPLASH's
+/// multiplot) — side by side at every frame, or one render at several times drawn once at the
+/// end (`times`).
+#[derive(Clone, Debug, PartialEq)]
+pub struct FigureSpec {
+    /// Frames NAME_00042.png (or NAME.png for a time sequence).
+    pub name: String,
+    /// The renders shown, by name, in order (across, then down).
+    pub panels: Vec<String>,
+    /// Panels across (0: all in one row up to 4, else as square as can be).
+    pub columns: usize,
+    /// A time sequence of the one render in `panels`: its frames at the first frame at or after
+    /// each of these times; `None` for a figure at every frame.
+    pub times: Option<Vec<f64>>,
+    /// Each panel titled with its render's name.
+    pub titles: bool,
+    pub width: usize,
+}
+
+impl Default for FigureSpec {
+    fn default() -> Self {
+        FigureSpec {
+            name: "panels".into(),
+            panels: Vec::new(),
+            columns: 0,
+            times: None,
+            titles: true,
+            width: 1400,
+        }
+    }
+}
+
+impl FigureSpec {
+    /// Panels across for `n` panels.
+    pub fn columns_for(&self, n: usize) -> usize {
+        match self.columns {
+            0 if n <= 4 => n,
+            0 => (n as f64).sqrt().ceil() as usize,
+            c => c.min(n),
+        }
+    }
+
+    /// How many panels the figure has.
+    pub fn panel_count(&self) -> usize {
+        self.times.as_ref().map_or(self.panels.len(), Vec::len)
+    }
+
+    /// Checks the figure against the run's renders: each panel one of them, and a map.
+    pub fn check(&self, renders: &[RenderSpec]) -> Result<(), String> {
+        let fail = |why: String| Err(format!("figure '{}': {why}", self.name));
+        if renders.iter().any(|r| r.name == self.name) {
+            return fail("a render has the same name (their frames would mix)".into());
+        }
+        for p in &self.panels {
+            match renders.iter().find(|r| &r.name == p) {
+                None => {
+                    let names: Vec<&str> = renders.iter().map(|r| r.name.as_str()).collect();
+                    return fail(format!(
+                        "no render called '{p}' (the renders: {})",
+                        names.join(", ")
+                    ));
+                }
+                Some(r) if r.kind == RenderKind::Profile => {
+                    return fail(format!("'{p}' is a profile, not a map"));
+                }
+                Some(_) => {}
+            }
+        }
+        if self.times.is_some() && self.panels.len() != 1 {
+            return fail(format!(
+                "a time sequence shows one render at several times: panels = [\"NAME\"], not {} renders",
+                self.panels.len()
+            ));
+        }
+        Ok(())
+    }
+}
+
+impl Options for FigureSpec {
+    fn visit(&mut self, v: &mut Visitor) {
+        v.text(
+            "name",
+            &mut self.name,
+            "frames are written as NAME_00042.png (a time sequence: NAME.png)",
+        );
+        v.texts(
+            "panels",
+            &mut self.panels,
+            16,
+            "the renders shown, by their names, across then down (a time sequence: one render)",
+        );
+        v.count(
+            "columns",
+            &mut self.columns,
+            0,
+            16,
+            "panels across (0: one row up to 4 panels, else as square as can be)",
+        );
+        v.optional_real_list(
+            "times",
+            &mut self.times,
+            "every",
+            16,
+            "a time sequence: the render at the first frame at or after each time, drawn once at the end; or \"every\" (all the panels at every frame)",
+        );
+        v.flag(
+            "titles",
+            &mut self.titles,
+            "each panel titled with its render's name",
+        );
+        v.count(
+            "width",
+            &mut self.width,
+            200,
+            8000,
+            "figure width in pixels",
+        );
+        if v.is_reading() {
+            if self.name.is_empty()
+                || !self
+                    .name
+                    .chars()
+                    .all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_')
+            {
+                v.invalid(
+                    "name",
+                    &format!(
+                        "'{}' must be a non-empty file name of letters, digits, - and _",
+                        self.name
+                    ),
+                );
+            }
+            if self.panels.is_empty() {
+                v.invalid("panels", "a figure needs at least one render");
+            }
+            if let Some(t) = &self.times
+                && t.windows(2).any(|w| w[1] <= w[0])
+            {
+                v.invalid("times", "must increase");
+            }
+        }
+    }
+}

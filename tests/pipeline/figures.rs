@@ -439,3 +439,135 @@ fn timeseries_plots_draw_ev_columns_at_the_end_of_a_run() {
                 <= 1
     );
 }
+
+/// The vertical black lines (frames of panels and of the colour bar) crossing the middle row of a
+/// figure: groups of adjacent columns whose pixels are pure black over most of the map's height.
+fn frame_lines(img: &image::RgbImage) -> usize {
+    frame_line_spans(img).len()
+}
+
+/// The same lines' column spans [first, last].
+fn frame_line_spans(img: &image::RgbImage) -> Vec<(u32, u32)> {
+    let (w, h) = img.dimensions();
+    let black = |x: u32, y: u32| img.get_pixel(x, y).0 == [0, 0, 0];
+    // The maps' band: the rows where the middle column of the first panel is not white.
+    let mid = h / 2;
+    let tall = |x: u32| {
+        let n = (h / 4..3 * h / 4).filter(|&y| black(x, y)).count() as u32;
+        n > (h / 2) * 7 / 10 && black(x, mid)
+    };
+    let mut groups: Vec<(u32, u32)> = Vec::new();
+    let mut inside = false;
+    for x in 0..w {
+        let t = tall(x);
+        match (t, inside) {
+            (true, false) => groups.push((x, x)),
+            (true, true) => groups.last_mut().expect("open").1 = x,
+            _ => {}
+        }
+        inside = t;
+    }
+    groups
+}
+
+#[test]
+fn figures_tile_renders_with_one_colour_bar() {
+    let dir = fresh_dir("figures-panels");
+    let file = dir.join("blob.csv");
+    lattice_with_blob(&file, [0.6, 0.4, 0.5]);
+    let renders = dir.join("renders.toml");
+    let table = |name: &str, limits: &str| {
+        format!(
+            "[[render]]\nname = \"{name}\"\nextent = [0, 1, 0, 1]\npixels = [128, 128]\n\
+             colour_map = \"viridis\"\nlimits = {limits}\nstyle = \"bare\"\n"
+        )
+    };
+    std::fs::write(
+        &renders,
+        table("own", "[0.5, 20]")
+            + &table("other", "[1, 2]")
+            + "[[figure]]\nname = \"pair\"\npanels = [\"own\", \"other\"]\nwidth = 1000\n",
+    )
+    .unwrap();
+    let out = dir.join("out");
+    render_files::run(&RenderRequest {
+        files: vec![file.clone()],
+        render_file: Some(renders.clone()),
+        out: out.clone(),
+        ..RenderRequest::default()
+    })
+    .unwrap();
+    let own = image::open(out.join("own_00000.png")).unwrap().to_rgb8();
+    let other = image::open(out.join("other_00000.png")).unwrap().to_rgb8();
+    let pair = image::open(out.join("pair_00000.png")).unwrap().to_rgb8();
+    // Their own limits colour the same map differently …
+    assert_ne!(own.get_pixel(30, 100), other.get_pixel(30, 100));
+    // … but in the figure both panels take the first's (one colour bar): two panels touching,
+    // three frame lines, and the bar's two.
+    assert_eq!(frame_lines(&pair), 5);
+    // The same place in each panel has the same colour.
+    let lines = frame_line_spans(&pair);
+    let row = pair.height() / 2 + 7;
+    let panel = |k: usize, f: f64| {
+        let (a, b) = (lines[k].1 + 1, lines[k + 1].0);
+        pair.get_pixel(a + (f * f64::from(b - a)) as u32, row)
+    };
+    for f in [0.2, 0.5, 0.8] {
+        assert_eq!(panel(0, f), panel(1, f), "at {f} of each panel's width");
+    }
+    // Through the blob (y = 0.4), a pixel of the first panel between the bar's ends (on the
+    // second's own limits, [1, 2], it would be saturated) has the same colour in the second.
+    let divider = lines[1].0;
+    let rows: Vec<u32> = (0..pair.height())
+        .filter(|&y| pair.get_pixel(divider, y).0 == [0, 0, 0])
+        .collect();
+    let (top, bottom) = (rows[0], *rows.last().unwrap());
+    let y = top + (0.6 * f64::from(bottom - top)) as u32;
+    let (a0, b0) = (lines[0].1 + 1, lines[1].0);
+    // Tiles touch: the second starts at the middle of the line between them.
+    let a1 = (lines[1].0 + lines[1].1 + 1) / 2;
+    let teal = (a0..b0)
+        .find(|&x| (100..200).contains(&pair.get_pixel(x, y).0[1]))
+        .expect("a mid-scale pixel at the blob's edge");
+    assert_eq!(pair.get_pixel(teal, y), pair.get_pixel(a1 + (teal - a0), y));
+    // A figure of a render that does not exist is refused, naming both.
+    std::fs::write(
+        &renders,
+        table("own", "[0.5, 20]") + "[[figure]]\nname = \"pair\"\npanels = [\"own\", \"gone\"]\n",
+    )
+    .unwrap();
+    let e = render_files::run(&RenderRequest {
+        files: vec![file],
+        render_file: Some(renders),
+        out: dir.join("bad"),
+        ..RenderRequest::default()
+    })
+    .map(|_| ())
+    .unwrap_err();
+    assert!(e.contains("figure 'pair'") && e.contains("'gone'"), "{e}");
+}
+
+#[test]
+fn a_time_sequence_shows_one_render_at_the_times_asked() {
+    let dir = fresh_dir("figures-sequence");
+    let scene = dir.join("fall.toml");
+    std::fs::write(
+        &scene,
+        "scene = \"freefall\"\n[setup]\nn = 10\n[time]\nt_end = 0.3\n\
+         [output]\nrender_every = 0.1\nmovie = false\n\
+         [[render]]\nname = \"column\"\nlog = true\n\
+         [[render]]\nname = \"slice\"\ntype = \"slice\"\n\
+         [[figure]]\nname = \"collapse\"\npanels = [\"column\"]\ntimes = [0, 0.1, 0.3]\n\
+         [[figure]]\nname = \"both\"\npanels = [\"column\", \"slice\"]\n",
+    )
+    .unwrap();
+    let out = dir.join("run");
+    let summary = crate::common::run(scene.to_str().unwrap(), &[], &out);
+    let sequence = image::open(out.join("collapse.png")).unwrap().to_rgb8();
+    assert_eq!(frame_lines(&sequence), 3 + 1 + 2, "three panels and a bar");
+    // The side-by-side figure at every frame.
+    let both = phasma::output::movie::frames(&out, "both").unwrap();
+    assert_eq!(both.len(), summary.frames);
+    let first = image::open(&both[0]).unwrap().to_rgb8();
+    assert_eq!(frame_lines(&first), 2 + 1 + 2);
+}
