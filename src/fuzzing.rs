@@ -406,7 +406,7 @@ fn edit(
 }
 
 /// The readers of whole files (Gadget's binary formats, tipsy, PHANTOM's dumps, text tables,
-/// `.npy` arrays): `data` is the file, detected and read as `phasma render` reads it (every
+/// `.npy` arrays and `.npz` archives): `data` is the file, detected and read as `phasma render` reads it (every
 /// type), and listed.
 pub fn binary_file(data: &[u8], scratch: &Path) -> Result<(), String> {
     let path = scratch.join("file.bin");

@@ -791,6 +791,8 @@ pub enum Format {
     Text,
     /// A NumPy `.npy` structured array (or N × 3–5 reals: x y z m h).
     Npy,
+    /// A NumPy `.npz` archive of such arrays, or of one 1D array per column.
+    Npz,
     /// PHANTOM's native dumps.
     Phantom,
     /// PHANTOM's HDF5 dumps (`/header`, `/particles/xyz`).
@@ -805,6 +807,7 @@ pub const FORMATS: &[(&str, Format)] = &[
     ("tipsy", Format::Tipsy),
     ("text", Format::Text),
     ("npy", Format::Npy),
+    ("npz", Format::Npz),
     ("phantom", Format::Phantom),
     ("phantom-hdf5", Format::PhantomHdf5),
 ];
@@ -845,6 +848,8 @@ pub fn detect(path: &Path) -> Result<Format, String> {
             Format::Tipsy
         } else if columns::is_npy(&head) {
             Format::Npy
+        } else if columns::is_npz(&head) {
+            Format::Npz
         } else if columns::is_text_table(&head) {
             Format::Text
         } else {
@@ -910,6 +915,7 @@ pub fn load_as(path: &Path, types: &[String], format: Option<Format>) -> Result<
         }
         Format::Text => from_columns(path, &columns::read_text(path)?),
         Format::Npy => from_columns(path, &columns::read_npy(path)?),
+        Format::Npz => from_columns(path, &columns::read_npz(path)?),
         Format::PhantomHdf5 => from_phantom(&phantom_hdf5::read(path)?, &parse_types(types)?),
         Format::Phantom => from_phantom(
             &Dump::read(path).map_err(|e| e.to_string())?,
@@ -1162,20 +1168,15 @@ pub fn list_as(path: &Path, format: Option<Format>) -> Result<String, String> {
                 fields(&parts[0])
             ));
         }
-        f @ (Format::Text | Format::Npy) => {
-            let cols = if f == Format::Npy {
-                columns::read_npy(path)?
-            } else {
-                columns::read_text(path)?
+        f @ (Format::Text | Format::Npy | Format::Npz) => {
+            let (cols, what) = match f {
+                Format::Npy => (columns::read_npy(path)?, "NumPy array"),
+                Format::Npz => (columns::read_npz(path)?, "NumPy archive"),
+                _ => (columns::read_text(path)?, "text table"),
             };
             return Ok(format!(
-                "{}: {} of {} rows, columns: {}\n",
+                "{}: {what} of {} rows, columns: {}\n",
                 path.display(),
-                if f == Format::Npy {
-                    "NumPy array"
-                } else {
-                    "text table"
-                },
                 cols.rows(),
                 cols.names.join(" ")
             ));

@@ -137,6 +137,7 @@ pub fn read<'py>(py: Python<'py>, path: &Path, types: &[String]) -> PyResult<Bou
             | render_files::Format::Tipsy
             | render_files::Format::Text
             | render_files::Format::Npy
+            | render_files::Format::Npz
     ) {
         let frame = py
             .detach(|| render_files::load_as(&owned, types, Some(format)))

@@ -136,6 +136,15 @@ def test_tables_and_numpy_arrays_read_as_written(tmp_path):
     npy = tmp_path / "cloud.npy"
     np.save(npy, rec)
     a, b = phasma.read(csv), phasma.read(npy)
+    # NumPy's own archives: one array per column (stored), and the structured array (deflated).
+    npz = tmp_path / "cloud.npz"
+    np.savez(npz, x=x, y=y, z=z, m=m, h=h, temperature=temperature)
+    packed = tmp_path / "packed.npz"
+    np.savez_compressed(packed, particles=rec)
+    for other in [phasma.read(npz), phasma.read(packed)]:
+        for key in ["x", "y", "z", "m", "h"]:
+            np.testing.assert_array_equal(other[key], b[key])
+    np.testing.assert_array_equal(phasma.read(npz)["temperature"], temperature)
     for key in ["x", "y", "z", "m", "h"]:
         np.testing.assert_allclose(a[key], b[key], rtol=1e-15)
     np.testing.assert_array_equal(a["temperature"], temperature)

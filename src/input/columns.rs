@@ -1,7 +1,9 @@
 //! Particles as named columns, as SPLASH and sarracen take them: CSV or whitespace-separated text
 //! with a header line naming the columns (`x y z m h …`, optionally after `#`), or a NumPy `.npy`
-//! structured array whose fields are the columns. Every value is checked as it is read; a bad one
-//! is named by its line and column (text) or its field (npy).
+//! structured array whose fields are the columns, or a `.npz` archive of them (`np.savez`: one 1D
+//! array per column, named by its key, or structured arrays whose fields are columns). Every
+//! value is checked as it is read; a bad one is named by its line and column (text) or its field
+//! (npy), and a damaged archive by its member.
 
 use super::records::read_file;
 use std::path::Path;
@@ -132,12 +134,97 @@ pub fn read_text(path: &Path) -> Result<Columns, String> {
     Ok(Columns { names, values })
 }
 
+/// True for a `.npz` file: a zip archive (its local-file magic) whose first member is a `.npy`.
+pub fn is_npz(head: &[u8]) -> bool {
+    if !head.starts_with(b"PK\x03\x04") || head.len() < 30 {
+        return false;
+    }
+    let name_len = u16::from_le_bytes([head[26], head[27]]) as usize;
+    head.get(30..30 + name_len)
+        .is_some_and(|name| name.ends_with(b".npy"))
+}
+
 /// Reads a `.npy` structured array (little- or big-endian reals and integers of 1–8 bytes per
 /// field; no nested or object fields), or a plain 2D array of reals with `names` for its columns.
 pub fn read_npy(path: &Path) -> Result<Columns, String> {
     let bytes = read_file(path)?;
-    let fail = |m: String| format!("{}: {m}", path.display());
-    if !is_npy(&bytes) || bytes.len() < 10 {
+    parse_npy(&bytes, None, &|m| format!("{}: {m}", path.display()))
+}
+
+/// Reads a `.npz` archive (stored or deflated, as `np.savez` and `np.savez_compressed` write
+/// it): its members' columns together — a 1D array is the column named by its key, a structured
+/// or 2D array gives its own — all of one length. Each member's size is checked against the
+/// memory available before it is inflated, and against what inflating it gave.
+pub fn read_npz(path: &Path) -> Result<Columns, String> {
+    use std::io::Read;
+    let file =
+        std::fs::File::open(path).map_err(|e| format!("cannot open {}: {e}", path.display()))?;
+    let mut archive = zip::ZipArchive::new(file)
+        .map_err(|e| format!("{}: not a readable .npz (zip) archive: {e}", path.display()))?;
+    let free = crate::memory::available_bytes();
+    let mut all = Columns::default();
+    for k in 0..archive.len() {
+        let mut member = archive
+            .by_index(k)
+            .map_err(|e| format!("{}: member {k}: {e}", path.display()))?;
+        let name = member
+            .name()
+            .map_err(|e| format!("{}: member {k}: {e}", path.display()))?
+            .to_string();
+        let fail = |m: String| format!("{} member {name}: {m}", path.display());
+        let Some(key) = name.strip_suffix(".npy") else {
+            return Err(fail("not a .npy array".into()));
+        };
+        let size = member.size();
+        if free.is_some_and(|f| size as f64 > 0.5 * f) || size > isize::MAX as u64 {
+            return Err(fail(format!(
+                "{:.2} GB inflated, more than half the memory available",
+                size as f64 / 1e9
+            )));
+        }
+        let mut bytes = Vec::with_capacity(size as usize);
+        member
+            .by_ref()
+            .take(size + 1)
+            .read_to_end(&mut bytes)
+            .map_err(|e| fail(format!("cannot inflate: {e}")))?;
+        if bytes.len() as u64 != size {
+            return Err(fail(format!(
+                "{} bytes inflated, the archive says {size}",
+                bytes.len()
+            )));
+        }
+        let cols = parse_npy(&bytes, Some(key), &fail)?;
+        for (n, v) in cols.names.into_iter().zip(cols.values) {
+            if all.names.iter().any(|m| m.eq_ignore_ascii_case(&n)) {
+                return Err(fail(format!("column '{n}' is given twice")));
+            }
+            if let Some(rows) = all.values.first().map(Vec::len)
+                && rows != v.len()
+            {
+                return Err(fail(format!(
+                    "{} rows of {n}, the earlier columns have {rows}",
+                    v.len()
+                )));
+            }
+            all.names.push(n);
+            all.values.push(v);
+        }
+    }
+    if all.names.is_empty() {
+        return Err(format!("{}: an empty .npz archive", path.display()));
+    }
+    Ok(all)
+}
+
+/// A `.npy` file's columns from its bytes; `key` names a 1D array's one column (in `.npz`
+/// archives, where each column can be its own array).
+fn parse_npy(
+    bytes: &[u8],
+    key: Option<&str>,
+    fail: &dyn Fn(String) -> String,
+) -> Result<Columns, String> {
+    if !is_npy(bytes) || bytes.len() < 10 {
         return Err(fail("not a .npy file".into()));
     }
     let (header_len, start): (usize, usize) = match bytes[6] {
@@ -187,8 +274,9 @@ pub fn read_npy(path: &Path) -> Result<Columns, String> {
         parse_fields(descr).ok_or_else(|| fail(format!("cannot read the fields of {descr}")))?
     } else {
         let t = descr.trim().trim_matches('\'').to_string();
-        match shape.as_slice() {
-            [_, cols] if *cols <= MAX_COLUMNS => ["x", "y", "z", "m", "h"]
+        match (shape.as_slice(), key) {
+            ([_], Some(key)) => vec![(key.to_string(), t.clone())],
+            ([_, cols], _) if *cols <= MAX_COLUMNS => ["x", "y", "z", "m", "h"]
                 .iter()
                 .take(*cols)
                 .map(|n| (n.to_string(), t.clone()))
@@ -197,7 +285,7 @@ pub fn read_npy(path: &Path) -> Result<Columns, String> {
             _ => {
                 return Err(fail(format!(
                     "a plain array of shape {shape:?}: expected N × (3 to 5) columns x y z m h, or a \
-                     structured array with named fields"
+                     structured array with named fields (or, in a .npz, one column of N)"
                 )));
             }
         }

@@ -274,6 +274,12 @@ fn the_binary_readers_survive_mutated_files() {
         &values,
     );
     let npy = std::fs::read(&npy_path).unwrap();
+    // A .npz of it, stored and deflated.
+    for deflated in [false, true] {
+        let npz_path = dir.join("seed.npz");
+        crate::other_codes::write_npz(&npz_path, &[("particles", npy.clone())], deflated);
+        seeds.push(std::fs::read(&npz_path).unwrap());
+    }
     seeds.push(npy);
     // Tokens: record markers and counts in both byte orders, special reals.
     let dict: &[&[u8]] = &[
@@ -293,6 +299,9 @@ fn the_binary_readers_survive_mutated_files() {
         b"('y', '>i8'), ",
         b",nan,",
         b"1e308",
+        b"PK\x03\x04",
+        b"PK\x01\x02",
+        &u32::MAX.to_le_bytes()[..2],
     ];
     let scratch = dir.join("scratch");
     std::fs::create_dir_all(&scratch).unwrap();

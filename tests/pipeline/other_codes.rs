@@ -902,6 +902,29 @@ fn tipsy_files_in_either_byte_order_read_their_three_types() {
 
 /// A `.npy` file of `header` (the dict's text) and `data`, version 1.0, padded as NumPy pads.
 pub(crate) fn write_npy(path: &Path, header: &str, data: &[u8]) {
+    std::fs::write(path, npy_bytes(header, data)).unwrap();
+}
+
+/// A `.npz` archive of `members` (key, .npy bytes), stored or deflated as `np.savez` and
+/// `np.savez_compressed` write them.
+pub(crate) fn write_npz(path: &Path, members: &[(&str, Vec<u8>)], deflated: bool) {
+    use std::io::Write;
+    let mut zip = zip::ZipWriter::new(std::fs::File::create(path).unwrap());
+    let method = if deflated {
+        zip::CompressionMethod::Deflated
+    } else {
+        zip::CompressionMethod::Stored
+    };
+    let options = zip::write::SimpleFileOptions::default().compression_method(method);
+    for (key, bytes) in members {
+        zip.start_file(format!("{key}.npy"), options).unwrap();
+        zip.write_all(bytes).unwrap();
+    }
+    zip.finish().unwrap();
+}
+
+/// The bytes of a `.npy` file (see [`write_npy`]).
+pub(crate) fn npy_bytes(header: &str, data: &[u8]) -> Vec<u8> {
     let mut h = header.to_string();
     while !(10 + h.len() + 1).is_multiple_of(64) {
         h.push(' ');
@@ -911,7 +934,7 @@ pub(crate) fn write_npy(path: &Path, header: &str, data: &[u8]) {
     out.extend((h.len() as u16).to_le_bytes());
     out.extend(h.as_bytes());
     out.extend(data);
-    std::fs::write(path, out).unwrap();
+    out
 }
 
 #[test]
@@ -968,11 +991,54 @@ fn columns_of_text_and_numpy_arrays_read_as_their_particles() {
         "{'descr': '<f8', 'fortran_order': False, 'shape': (200, 5), }",
         &plain,
     );
+    // np.savez(x=…, y=…, …): one stored 1D array per column; np.savez_compressed(particles=…):
+    // the structured array, deflated.
+    let column = |f: &dyn Fn(usize) -> f64| -> Vec<u8> {
+        let data: Vec<u8> = (0..200).flat_map(|k| f(k).to_le_bytes()).collect();
+        npy_bytes(
+            "{'descr': '<f8', 'fortran_order': False, 'shape': (200,), }",
+            &data,
+        )
+    };
+    let temperature: Vec<u8> = (0..200)
+        .flat_map(|k| (100 + k as i64).to_le_bytes())
+        .collect();
+    write_npz(
+        &dir.join("columns.npz"),
+        &[
+            ("x", column(&|k| gas.pos[k][0])),
+            ("y", column(&|k| gas.pos[k][1])),
+            ("z", column(&|k| gas.pos[k][2])),
+            ("m", column(&|_| m)),
+            ("h", column(&|k| h[k])),
+            (
+                "temperature",
+                npy_bytes(
+                    "{'descr': '<i8', 'fortran_order': False, 'shape': (200,), }",
+                    &temperature,
+                ),
+            ),
+        ],
+        false,
+    );
+    write_npz(
+        &dir.join("compressed.npz"),
+        &[(
+            "particles",
+            npy_bytes(
+                "{'descr': [('x', '<f8'), ('y', '<f8'), ('z', '<f8'), ('m', '<f4'), ('h', '<f8'), ('temperature', '<i4')], 'fortran_order': False, 'shape': (200,), }",
+                &data,
+            ),
+        )],
+        true,
+    );
     for (file, format, m_exact) in [
         ("particles.csv", render_files::Format::Text, m),
         ("particles.txt", render_files::Format::Text, m),
         ("structured.npy", render_files::Format::Npy, m as f32 as f64),
         ("plain.npy", render_files::Format::Npy, m),
+        ("columns.npz", render_files::Format::Npz, m),
+        ("compressed.npz", render_files::Format::Npz, m as f32 as f64),
     ] {
         let path = dir.join(file);
         assert_eq!(render_files::detect(&path).unwrap(), format, "{file}");
@@ -1017,6 +1083,28 @@ fn columns_of_text_and_numpy_arrays_read_as_their_particles() {
         .unwrap_err();
     assert!(
         e.contains("8000 bytes of data for 300 rows of 40 bytes (12000 expected)"),
+        "{e}"
+    );
+    // An archive whose columns disagree in length is named with the member at fault.
+    write_npz(
+        &dir.join("ragged.npz"),
+        &[
+            ("x", column(&|k| gas.pos[k][0])),
+            (
+                "y",
+                npy_bytes(
+                    "{'descr': '<f8', 'fortran_order': False, 'shape': (3,), }",
+                    &[0u8; 24],
+                ),
+            ),
+        ],
+        true,
+    );
+    let e = render_files::load(&dir.join("ragged.npz"), &[])
+        .map(|_| ())
+        .unwrap_err();
+    assert!(
+        e.contains("ragged.npz member y.npy: 3 rows of y, the earlier columns have 200"),
         "{e}"
     );
 }
