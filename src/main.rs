@@ -207,6 +207,25 @@ enum BenchCommand {
         #[arg(long, default_value_t = 2)]
         threads: usize,
     },
+    /// `phasma render` on a multi-file Gadget HDF5 snapshot (written once into --dir): read
+    /// time, h from the neighbours where the particles have none, and the frame.
+    Files {
+        /// Gas particles (and as many dark-matter particles).
+        #[arg(long, default_value_t = 10_000_000)]
+        n: usize,
+        /// Files the snapshot is split into.
+        #[arg(long, default_value_t = 8)]
+        files: usize,
+        /// Map pixels across and up.
+        #[arg(long, default_value_t = 2048)]
+        pixels: usize,
+        /// Times each step is timed (medians are reported).
+        #[arg(long, default_value_t = 3)]
+        runs: usize,
+        /// Where the snapshot is written (and kept for later runs).
+        #[arg(long, default_value = "bench-files")]
+        dir: PathBuf,
+    },
     /// A scene with the global step against individual timesteps: wall time and accuracy.
     Timesteps {
         #[arg(default_value = "sedov")]
@@ -351,6 +370,13 @@ fn main() -> ExitCode {
                 runs,
                 threads,
             } => phasma::bench::render::render_backends(quick, runs, threads),
+            BenchCommand::Files {
+                n,
+                files,
+                pixels,
+                runs,
+                dir,
+            } => phasma::bench::files::gadget_files(n, files, pixels, runs, &dir),
             BenchCommand::Gravity {
                 quick,
                 out,

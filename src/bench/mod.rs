@@ -6,10 +6,13 @@
 //! - [`matrix`]: speed against accuracy over scenes × resolutions × kernels × timestepping and
 //!   renderer sizes × modes × backends (`bench matrix`);
 //! - [`render`]: time per frame of the CPU and GPU renderers on the same data (`bench render`);
+//! - [`files`]: `phasma render` on a large multi-file Gadget HDF5 snapshot: reading, h from the
+//!   neighbours, drawing (`bench files`);
 //! - [`dust`]: the dusty wave's error against stopping time for both dust methods (`bench dust`);
 //! - [`gravity`]: the tree's force error against direct summation and its cost (`bench gravity`).
 
 pub mod dust;
+pub mod files;
 pub mod gravity;
 pub mod matrix;
 pub mod render;

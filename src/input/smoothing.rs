@@ -27,8 +27,8 @@ pub fn from_neighbours(
         return Err(format!("{n} particles: more than the tree can index"));
     }
     let x: Vec<DVec3> = pos.iter().map(|p| DVec3::from_array(*p)).collect();
-    // The first guess from the mean density over the bounding box; the density pass's
-    // iterations (and its bisection where they stall) take it from there.
+    // A placeholder: the first guess comes from each particle's tree leaf, and the density
+    // pass's iterations (and its bisection where they stall) take it from there.
     let (lo, hi) = x.iter().fold(
         (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY)),
         |(lo, hi), p| (lo.min(*p), hi.max(*p)),
@@ -46,7 +46,7 @@ pub fn from_neighbours(
         hydro,
         Eos::Isothermal { cs: 1.0 },
     )?;
-    sim.densities_only();
+    sim.densities_from_leaves();
     // Back into the particles' own order.
     let p = &sim.particles;
     let (mut h, mut rho) = (vec![0.0; n], vec![0.0; n]);

@@ -358,6 +358,44 @@ impl<V: Vector> Simulation<V> {
         self.density_pass(None)
     }
 
+    /// The same for particles whose h is not known at all: each first guessed from its tree
+    /// leaf, hfact (2V/n)^(1/d) with V the leaf's bounding box (which the n points underfill)
+    /// — within a small factor of the answer wherever the data's density varies over more than
+    /// a leaf, where one guess for all would be orders of magnitude off in a centrally
+    /// condensed system and make the first iterations gather thousands of neighbours.
+    pub fn densities_from_leaves(&mut self) -> DensityStats {
+        self.wrap_positions();
+        self.rebuild_tree();
+        let d = V::DIM as i32;
+        let hfact = self.hydro.hfact;
+        for &leaf in &self.tree.leaves {
+            let node = &self.tree.nodes[leaf as usize];
+            let half = node.half.to_dvec3();
+            let widest = half.x.max(half.y).max(half.z);
+            if node.is_empty() || widest <= 0.0 {
+                continue;
+            }
+            // Degenerate boxes (points on a plane or a line): the widest side in every axis.
+            let side = |w: f64| {
+                if w > 1e-6 * widest {
+                    2.0 * w
+                } else {
+                    2.0 * widest
+                }
+            };
+            let volume = (0..d as usize)
+                .map(|k| side([half.x, half.y, half.z][k]))
+                .product::<f64>();
+            let h = hfact * (2.0 * volume / node.len() as f64).powf(1.0 / f64::from(d));
+            for i in node.start..node.end {
+                self.particles.h[i as usize] = h;
+            }
+        }
+        self.tree.refit_hmax(&self.particles.h);
+        self.density_scratch.ensure();
+        self.density_pass(None)
+    }
+
     /// Computes densities and forces of the initial state (called by the first step if needed).
     pub fn initialise(&mut self) {
         if self.initialised {
