@@ -90,7 +90,7 @@ pub fn panels(
         // Labels on the outer edges only; ticks at an edge another panel touches are left out.
         let bottom_of_column = k + columns >= n;
         let keep = |f: f64, low_shared: bool, high_shared: bool| {
-            !(low_shared && f < 0.03) && !(high_shared && f > 0.97)
+            !(low_shared && f < 0.03 || high_shared && f > 0.97)
         };
         let xticks: Vec<(f64, String)> = if bottom_of_column {
             linear_ticks(p.grid.x_range)

@@ -71,10 +71,13 @@ impl VectorField {
     }
 }
 
+/// A point of a line: (x, y), the line's number and the step along it.
+type LinePoint = (f64, f64, usize, i64);
+
 /// Points of the lines drawn so far, binned by half the spacing.
 struct Occupancy {
     bin: f64,
-    bins: HashMap<(i64, i64), Vec<(f64, f64, usize, i64)>>,
+    bins: HashMap<(i64, i64), Vec<LinePoint>>,
 }
 
 impl Occupancy {

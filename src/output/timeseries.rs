@@ -185,7 +185,7 @@ impl Thinned {
         if self.first.is_none() {
             self.first = Some(row.clone());
         }
-        if self.count % self.stride == 0 {
+        if self.count.is_multiple_of(self.stride) {
             self.rows.push(row);
             if self.rows.len() > Self::MAX_POINTS {
                 self.rows = std::mem::take(&mut self.rows)

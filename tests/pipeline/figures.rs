@@ -525,7 +525,7 @@ fn figures_tile_renders_with_one_colour_bar() {
     let y = top + (0.6 * f64::from(bottom - top)) as u32;
     let (a0, b0) = (lines[0].1 + 1, lines[1].0);
     // Tiles touch: the second starts at the middle of the line between them.
-    let a1 = (lines[1].0 + lines[1].1 + 1) / 2;
+    let a1 = (lines[1].0 + lines[1].1).div_ceil(2);
     let teal = (a0..b0)
         .find(|&x| (100..200).contains(&pair.get_pixel(x, y).0[1]))
         .expect("a mid-scale pixel at the blob's edge");

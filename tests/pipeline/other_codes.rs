@@ -419,6 +419,109 @@ fn a_swift_snapshot_reads_its_names_kernel_h_convention_and_units() {
 }
 
 #[test]
+fn a_swift_virtual_file_reads_as_the_distributed_snapshot_it_maps() {
+    // SWIFT's distributed snapshots: one file per rank (snap_0004.0.hdf5, …) and a virtual file
+    // (snap_0004.hdf5) whose datasets are HDF5 virtual datasets mapping each rank's part, its
+    // header counting every particle in "this file", the sources named relative to it.
+    let dir = fresh_dir("swift-virtual");
+    let (gas, support) = blob(300, 9);
+    let gamma = 2.207940;
+    let mut stored = gas.clone();
+    stored.h = Some(support.iter().map(|s| s / gamma).collect());
+    let total = [300u64, 0, 0, 0, 0, 0, 0];
+    let parts = [0..120, 120..300];
+    for (k, r) in parts.iter().enumerate() {
+        write(
+            &dir.join(format!("snap_0004.{k}.hdf5")),
+            Layout::Swift,
+            &[(0, stored.slice(r.clone()))],
+            &total,
+            &[0.0; 7],
+            2,
+        );
+    }
+    let virtual_path = dir.join("snap_0004.hdf5");
+    write(&virtual_path, Layout::Swift, &[], &total, &[0.0; 7], 1);
+    {
+        let f = hdf5::File::open_rw(&virtual_path).unwrap();
+        let header = f.group("Header").unwrap();
+        header
+            .attr("NumPart_ThisFile")
+            .unwrap()
+            .write_raw(&total)
+            .unwrap();
+        header
+            .new_attr::<i32>()
+            .create("Virtual")
+            .unwrap()
+            .write_scalar(&1)
+            .unwrap();
+        let g = f.create_group("PartType0").unwrap();
+        let n = 300;
+        let map = |name: &str, width: Option<usize>, mut b: hdf5::DatasetBuilder| {
+            for (k, r) in parts.iter().enumerate() {
+                let src = format!("snap_0004.{k}.hdf5");
+                let dataset = format!("/PartType0/{name}");
+                b = match width {
+                    Some(w) => b.virtual_map(
+                        &src,
+                        &dataset,
+                        [r.len(), w],
+                        (.., ..),
+                        [n, w],
+                        (r.clone(), ..),
+                    ),
+                    None => b.virtual_map(&src, &dataset, r.len(), .., n, r.clone()),
+                };
+            }
+            b
+        };
+        map("Coordinates", Some(3), g.new_dataset_builder())
+            .empty::<f64>()
+            .shape([n, 3])
+            .create("Coordinates")
+            .unwrap();
+        for name in [
+            "Masses",
+            "SmoothingLengths",
+            "Densities",
+            "InternalEnergies",
+        ] {
+            map(name, None, g.new_dataset_builder())
+                .empty::<f64>()
+                .shape(n)
+                .create(name)
+                .unwrap();
+        }
+        map("ParticleIDs", None, g.new_dataset_builder())
+            .empty::<u64>()
+            .shape(n)
+            .create("ParticleIDs")
+            .unwrap();
+    }
+    let whole = render_files::load(&virtual_path, &[]).unwrap();
+    let distributed = render_files::load(&dir.join("snap_0004.0.hdf5"), &[]).unwrap();
+    assert_eq!(whole.real, 300);
+    let (x, y, z) = axes(&gas.pos, false);
+    assert_eq!((&whole.x, &whole.y, &whole.z), (&x, &y, &z));
+    assert_eq!(
+        (&whole.x, &whole.h, &whole.m, &whole.rho),
+        (
+            &distributed.x,
+            &distributed.h,
+            &distributed.m,
+            &distributed.rho
+        )
+    );
+    assert_eq!(whole.kernel, phasma::Kernel::WendlandC4);
+    // One frame from the virtual file, as from the parts.
+    let (a, b) = (dir.join("virtual"), dir.join("parts"));
+    std::fs::create_dir_all(&a).unwrap();
+    std::fs::create_dir_all(&b).unwrap();
+    assert_eq!(column_grid(&whole, &a), column_grid(&distributed, &b));
+}
+
+#[test]
 fn arepo_cells_get_h_and_rho_from_their_neighbours() {
     let dir = fresh_dir("arepo");
     // A Plummer sphere of 20 000 cells of equal mass: the density found from the neighbours
