@@ -671,23 +671,42 @@ pub fn arrows(img: &mut RgbImage, rect: [u32; 4], grid: &Grid, arrows: &[Arrow],
             segment(img, b, (b.0 + head * hx, b.1 + head * hy), w, c, clip);
         }
     };
+    // The legend (an arrow of the largest magnitude, and its value) in the lower right corner,
+    // on a darkened patch that the map's own arrows leave free.
+    let (lx, ly) = (x1 - 10.0 * s - 0.5 * longest, y1 - 14.0 * s);
+    let label = format!("{largest:.3}");
+    let font = (13.0 * s) as f32;
+    let text_x = (lx - 0.5 * longest) as f32 - 8.0 * s as f32 - 0.6 * font * label.len() as f32;
+    let patch = [
+        (f64::from(text_x) - 5.0 * s).max(x0),
+        (ly - 1.4 * f64::from(font)).max(y0),
+        x1,
+        y1,
+    ];
+    let in_patch = |x: f64, y: f64| x >= patch[0] && x < patch[2] && y >= patch[1] && y < patch[3];
+    for y in patch[1] as i64..patch[3] as i64 {
+        for x in patch[0] as i64..patch[2] as i64 {
+            blend(img, x, y, BLACK, 0.45);
+        }
+    }
     for pass in [(width + 2.0 * s, BLACK), (width, WHITE)] {
         for a in arrows {
             let (cx, cy) = (
                 x0 + (a.x - grid.x_range[0]) * sx,
                 y1 - (a.y - grid.y_range[0]) * sy,
             );
-            one(img, cx, cy, a.dx, a.dy, pass.0, pass.1);
+            let (hx, hy) = (0.5 * a.dx * per_unit, -0.5 * a.dy * per_unit);
+            if ![(cx, cy), (cx - hx, cy - hy), (cx + hx, cy + hy)]
+                .iter()
+                .any(|&(x, y)| in_patch(x, y))
+            {
+                one(img, cx, cy, a.dx, a.dy, pass.0, pass.1);
+            }
         }
     }
-    // The legend: an arrow of the largest magnitude, and its value.
-    let (lx, ly) = (x1 - 10.0 * s - 0.5 * longest, y1 - 14.0 * s);
     for pass in [(width + 2.0 * s, BLACK), (width, WHITE)] {
         one(img, lx, ly, largest, 0.0, pass.0, pass.1);
     }
-    let label = format!("{largest:.3}");
-    let font = (13.0 * s) as f32;
-    let text_x = (lx - 0.5 * longest) as f32 - 8.0 * s as f32 - 0.6 * font * label.len() as f32;
     outlined(
         img,
         &label,
