@@ -613,6 +613,23 @@ impl<'a> Visitor<'a> {
         self.emit(key, quoted.trim().to_string(), doc);
     }
 
+    /// The name outputs are written under (NAME_00042.png, NAME.png): a non-empty file name of
+    /// letters, digits, - and _.
+    pub fn file_name(&mut self, key: &str, value: &mut String, doc: &str) {
+        self.text(key, value, doc);
+        if self.is_reading()
+            && (value.is_empty()
+                || !value
+                    .chars()
+                    .all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_'))
+        {
+            self.invalid(
+                key,
+                &format!("'{value}' must be a non-empty file name of letters, digits, - and _"),
+            );
+        }
+    }
+
     /// A list of 1 to `max_len` strings.
     pub fn texts(&mut self, key: &str, value: &mut Vec<String>, max_len: usize, doc: &str) {
         if let Some(found) = self.lookup(key) {

@@ -348,12 +348,10 @@ impl Options for SceneFile {
              tables at all the scene's default renders are made.",
             &mut self.renders,
         );
-        if v.is_reading() {
-            let mut names: Vec<&str> = self.renders.iter().map(|r| r.name.as_str()).collect();
-            names.sort();
-            if let Some(w) = names.windows(2).find(|w| w[0] == w[1]) {
-                v.invalid("render", &format!("two renders are called '{}'", w[0]));
-            }
+        if v.is_reading()
+            && let Some(twice) = repeated(self.renders.iter().map(|r| r.name.as_str()))
+        {
+            v.invalid("render", &format!("two renders are called '{twice}'"));
         }
         v.list(
             "figure",
@@ -368,10 +366,8 @@ impl Options for SceneFile {
                     v.invalid("figure", &e);
                 }
             }
-            let mut names: Vec<&str> = self.figures.iter().map(|r| r.name.as_str()).collect();
-            names.sort();
-            if let Some(w) = names.windows(2).find(|w| w[0] == w[1]) {
-                v.invalid("figure", &format!("two figures are called '{}'", w[0]));
+            if let Some(twice) = repeated(self.figures.iter().map(|f| f.name.as_str())) {
+                v.invalid("figure", &format!("two figures are called '{twice}'"));
             }
         }
         v.list(
@@ -381,12 +377,11 @@ impl Options for SceneFile {
             &mut self.timeseries,
         );
         if v.is_reading() {
-            let mut names: Vec<&str> = self.timeseries.iter().map(|r| r.name.as_str()).collect();
-            names.sort();
-            if let Some(w) = names.windows(2).find(|w| w[0] == w[1]) {
-                v.invalid("timeseries", &format!("two plots are called '{}'", w[0]));
+            let names = || self.timeseries.iter().map(|p| p.name.as_str());
+            if let Some(twice) = repeated(names()) {
+                v.invalid("timeseries", &format!("two plots are called '{twice}'"));
             }
-            if self.output.energy_plot && names.contains(&"energy") {
+            if self.output.energy_plot && names().any(|n| n == "energy") {
                 v.invalid(
                     "timeseries",
                     "a plot called 'energy' would overwrite energy.png (output.energy_plot): rename it",
@@ -394,4 +389,10 @@ impl Options for SceneFile {
             }
         }
     }
+}
+
+/// The first name that comes twice among `names`.
+fn repeated<'a>(names: impl Iterator<Item = &'a str>) -> Option<&'a str> {
+    let mut seen = std::collections::HashSet::new();
+    names.into_iter().find(|n| !seen.insert(*n))
 }

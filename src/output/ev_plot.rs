@@ -53,7 +53,7 @@ impl Default for EvPlot {
 
 impl Options for EvPlot {
     fn visit(&mut self, v: &mut Visitor) {
-        v.text("name", &mut self.name, "the plot is written as NAME.png");
+        v.file_name("name", &mut self.name, "the plot is written as NAME.png");
         v.texts(
             "columns",
             &mut self.columns,
@@ -79,21 +79,6 @@ impl Options for EvPlot {
             8000,
             "figure width in pixels",
         );
-        if v.is_reading()
-            && (self.name.is_empty()
-                || !self
-                    .name
-                    .chars()
-                    .all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_'))
-        {
-            v.invalid(
-                "name",
-                &format!(
-                    "'{}' must be a non-empty file name of letters, digits, - and _",
-                    self.name
-                ),
-            );
-        }
     }
 }
 

@@ -446,7 +446,7 @@ impl RenderSpec {
 
 impl Options for RenderSpec {
     fn visit(&mut self, v: &mut Visitor) {
-        v.text(
+        v.file_name(
             "name",
             &mut self.name,
             "frames are written as NAME_00042.png",
@@ -675,20 +675,6 @@ impl Options for RenderSpec {
             }
         }
         if v.is_reading() {
-            if self.name.is_empty()
-                || !self
-                    .name
-                    .chars()
-                    .all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_')
-            {
-                v.invalid(
-                    "name",
-                    &format!(
-                        "'{}' must be a non-empty file name of letters, digits, - and _",
-                        self.name
-                    ),
-                );
-            }
             if phasma_render::ColourScale::named(&self.colour_map).is_err() {
                 v.invalid(
                     "colour_map",
@@ -799,7 +785,7 @@ impl FigureSpec {
 
 impl Options for FigureSpec {
     fn visit(&mut self, v: &mut Visitor) {
-        v.text(
+        v.file_name(
             "name",
             &mut self.name,
             "frames are written as NAME_00042.png (a time sequence: NAME.png)",
@@ -837,20 +823,6 @@ impl Options for FigureSpec {
             "figure width in pixels",
         );
         if v.is_reading() {
-            if self.name.is_empty()
-                || !self
-                    .name
-                    .chars()
-                    .all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_')
-            {
-                v.invalid(
-                    "name",
-                    &format!(
-                        "'{}' must be a non-empty file name of letters, digits, - and _",
-                        self.name
-                    ),
-                );
-            }
             if self.panels.is_empty() {
                 v.invalid("panels", "a figure needs at least one render");
             }
