@@ -86,7 +86,9 @@ type Block<'a> = (String, usize, &'a [u8]);
 
 fn blocks<'a>(r: &mut Records<'a>, format: u8) -> Result<Vec<Block<'a>>, String> {
     let mut out = Vec::new();
-    const ORDER: [&str; 8] = ["HEAD", "POS", "VEL", "ID", "MASS", "U", "RHO", "HSML"];
+    // Format 1 has no labels: Gadget-2 writes a MASS block only when some type that has
+    // particles has no mass in the table, and the gas's blocks come after it.
+    let mut order = vec!["HEAD", "POS", "VEL", "ID", "MASS", "U", "RHO", "HSML"];
     let mut k = 0;
     while !r.at_end() {
         let name = if format == 2 {
@@ -100,12 +102,19 @@ fn blocks<'a>(r: &mut Records<'a>, format: u8) -> Result<Vec<Block<'a>>, String>
             }
             String::from_utf8_lossy(&label[..4]).trim().to_string()
         } else {
-            ORDER
+            order
                 .get(k)
                 .map_or_else(|| format!("block{k}"), |s| s.to_string())
         };
         let at = r.pos;
         let payload = r.record(&format!("block {name}")).map_err(|e| r.text(e))?;
+        if format == 1 && k == 0 && payload.len() >= 72 {
+            let mass_block = (0..6)
+                .any(|t| r.u32_in(payload, 4 * t) > 0 && r.f64_in(payload, 24 + 8 * t) == 0.0);
+            if !mass_block {
+                order.retain(|n| *n != "MASS");
+            }
+        }
         out.push((name, at, payload));
         k += 1;
     }

@@ -135,21 +135,54 @@ fn reals(group: &hdf5::Group, name: &str) -> Option<Vec<f64>> {
         .or_else(|| a.read_scalar::<f64>().ok().map(|v| vec![v]))
 }
 
+/// A header attribute as text: a string, or the first of an array of strings (pNbody and
+/// older SWIFT versions write one-element arrays).
 fn text(group: &hdf5::Group, name: &str) -> Option<String> {
+    use hdf5::types::{FixedAscii, VarLenAscii, VarLenUnicode};
     let a = group.attr(name).ok()?;
-    a.read_scalar::<hdf5::types::VarLenUnicode>()
+    let first = |v: Vec<String>| v.into_iter().next();
+    a.read_scalar::<VarLenUnicode>()
         .map(|s| s.as_str().to_string())
         .or_else(|_| {
-            a.read_scalar::<hdf5::types::VarLenAscii>()
+            a.read_scalar::<VarLenAscii>()
                 .map(|s| s.as_str().to_string())
         })
+        // Fixed-length strings (SWIFT writes these).
         .or_else(|_| {
-            // Fixed-length strings (SWIFT writes these).
-            a.read_scalar::<hdf5::types::FixedAscii<1024>>()
+            a.read_scalar::<FixedAscii<1024>>()
                 .map(|s| s.as_str().to_string())
         })
         .ok()
+        .or_else(|| {
+            a.read_raw::<FixedAscii<1024>>()
+                .ok()
+                .and_then(|v| first(v.iter().map(|s| s.as_str().to_string()).collect()))
+        })
+        .or_else(|| {
+            a.read_raw::<VarLenUnicode>()
+                .ok()
+                .and_then(|v| first(v.iter().map(|s| s.as_str().to_string()).collect()))
+        })
         .map(|s| s.trim_end_matches('\0').trim().to_string())
+}
+
+/// Whether this file holds every particle of its snapshot (its NumPart_ThisFile is the
+/// NumPart_Total): then it is read alone whatever NumFilesPerSnapshot says, as files cut out of
+/// a larger snapshot (pNbody's, say) keep the original's count of files.
+fn holds_whole_snapshot(header: &hdf5::Group) -> bool {
+    match (
+        reals(header, "NumPart_ThisFile"),
+        reals(header, "NumPart_Total"),
+    ) {
+        (Some(here), Some(total)) => {
+            let high = reals(header, "NumPart_Total_HighWord").unwrap_or_default();
+            here.len() == total.len()
+                && here.iter().zip(&total).enumerate().all(|(t, (h, low))| {
+                    *h == low + high.get(t).copied().unwrap_or(0.0) * 4294967296.0
+                })
+        }
+        _ => false,
+    }
 }
 
 /// The key that groups the parts of one multi-file snapshot (`DIR/NAME` of `DIR/NAME.k.hdf5`),
@@ -161,7 +194,7 @@ pub fn snapshot_key(path: &Path) -> Option<PathBuf> {
     let file = hdf5::File::open(path).ok()?;
     let header = file.group("Header").ok()?;
     let count = reals(&header, "NumFilesPerSnapshot")?.first().copied()?;
-    if count <= 1.0 {
+    if count <= 1.0 || holds_whole_snapshot(&header) {
         return None;
     }
     let first = super::multi_file_parts(path, count as usize)
@@ -225,7 +258,16 @@ impl Snapshot {
                 path.display()
             ));
         }
-        let files = super::multi_file_parts(path, files_attr as usize)?;
+        let files = if files_attr > 1.0 && holds_whole_snapshot(&header_group) {
+            tracing::info!(
+                "{}: this file holds all of its snapshot's particles: read alone (its \
+                 NumFilesPerSnapshot = {files_attr} is not followed)",
+                path.display()
+            );
+            vec![path.to_path_buf()]
+        } else {
+            super::multi_file_parts(path, files_attr as usize)?
+        };
         let low = per_type("NumPart_Total")?;
         let types = low.len();
         let high = reals(&header_group, "NumPart_Total_HighWord")
@@ -361,11 +403,16 @@ fn detect(file: &hdf5::File, header: &hdf5::Group) -> Code {
         .and_then(|g| g.member_names())
         .unwrap_or_default();
     let has = |n: &str| gas_fields.iter().any(|f| f == n);
-    // AREPO: cells (a Voronoi mesh) with no smoothing length; its config lists VORONOI.
+    // AREPO: cells (a Voronoi mesh) with no smoothing length; its config lists VORONOI, and its
+    // galaxy-formation model (Illustris, Auriga) writes GFM_ fields.
+    let gfm = gas_fields.iter().any(|f| f.starts_with("GFM_"));
     if config_names
         .iter()
         .any(|n| n.contains("VORONOI") || n == "AMR")
-        || (!gas_fields.is_empty() && !has("SmoothingLength") && has("Density") && config.is_some())
+        || (!gas_fields.is_empty()
+            && !has("SmoothingLength")
+            && has("Density")
+            && (config.is_some() || gfm))
     {
         return Code::Arepo;
     }

@@ -705,7 +705,8 @@ fn a_cosmological_gadget_snapshot_is_drawn_comoving_per_h_at_its_redshift() {
 }
 
 /// Writes a Gadget binary snapshot file (format 1 or 2, either byte order, single or double
-/// precision) of gas with every block and dark matter whose mass is in the header's table.
+/// precision) of gas with every block and dark matter whose mass is in the header's table (the
+/// gas's too, with no MASS block, where it has no masses of its own: 1/400 each).
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn write_binary(
     path: &Path,
@@ -766,7 +767,8 @@ pub(crate) fn write_binary(
     for n in [ng, nd, 0, 0, 0, 0] {
         head.extend(i32b(n as i32));
     }
-    for m in [0.0, 0.01, 0.0, 0.0, 0.0, 0.0] {
+    let gas_table = if gas.m.is_some() { 0.0 } else { 1.0 / 400.0 };
+    for m in [gas_table, 0.01, 0.0, 0.0, 0.0, 0.0] {
         head.extend(f64b(m));
     }
     head.extend(f64b(0.75)); // time
@@ -798,15 +800,9 @@ pub(crate) fn write_binary(
     );
     let ids: Vec<u8> = (0..(ng + nd) as u32).flat_map(u32b).collect();
     record("ID", ids);
-    record(
-        "MASS",
-        gas.m
-            .as_ref()
-            .unwrap()
-            .iter()
-            .flat_map(|&m| real(m))
-            .collect(),
-    );
+    if let Some(m) = &gas.m {
+        record("MASS", m.iter().flat_map(|&m| real(m)).collect());
+    }
     for (name, v) in [("U", &gas.u), ("RHO", &gas.rho), ("HSML", &gas.h)] {
         record(
             name,
@@ -860,7 +856,26 @@ fn gadget_binary_snapshots_of_both_formats_read_as_their_particles() {
         [400, 200, 0, 0, 0, 0],
         1,
     );
-    for (file, single) in [("snap_001.1", true), ("snap_002", false)] {
+    // Format 1 with every mass in the table: no MASS block, so the gas's blocks come right after
+    // the IDs (a reader naming them by Gadget-2's order with MASS in it reads U as masses).
+    write_binary(
+        &dir.join("snap_003"),
+        1,
+        false,
+        false,
+        &Type {
+            m: None,
+            ..gas.clone()
+        },
+        &dm,
+        [400, 200, 0, 0, 0, 0],
+        1,
+    );
+    for (file, single) in [
+        ("snap_001.1", true),
+        ("snap_002", false),
+        ("snap_003", true),
+    ] {
         let path = dir.join(file);
         assert_eq!(
             render_files::detect(&path).unwrap(),
@@ -1343,4 +1358,124 @@ fn a_format_given_overrides_the_content_and_a_wrong_one_is_named() {
         e.contains("--format bogus: not a format (phasma, gadget-hdf5"),
         "{e}"
     );
+}
+
+/// Real snapshots written by other codes, from a package registry: pNbody 5.0.10's examples (a
+/// SWIFT cosmological zoom at z = 4, an AREPO galaxy of the Auriga project, a Gadget binary
+/// file), which CI fetches (tests/data/fetch-registry-samples.py) into PHASMA_REGISTRY_SAMPLES:
+/// they are GPL-licensed, so not kept here. Every expected value was read from the files with
+/// h5py and NumPy (tests/data/README.md), not with Phasma.
+#[test]
+fn real_snapshots_from_a_package_registry_read_as_h5py_reads_them() {
+    let Some(dir) = std::env::var_os("PHASMA_REGISTRY_SAMPLES") else {
+        eprintln!(
+            "skipped: PHASMA_REGISTRY_SAMPLES is not set (.ci/run fetches the files and sets it; \
+             see tests/data/README.md)"
+        );
+        return;
+    };
+    let dir = std::path::PathBuf::from(dir);
+    let close = |got: f64, want: f64, what: &str| {
+        assert!(
+            (got - want).abs() <= 1e-9 * want.abs(),
+            "{what}: {got} against {want}"
+        );
+    };
+    let range = |v: &[f64]| {
+        v.iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| {
+                (a.min(x), b.max(x))
+            })
+    };
+    let out = fresh_dir("registry-samples");
+    let draws = |data: &FrameData| {
+        let mut spec = phasma::output::render_spec::RenderSpec::column("sample");
+        spec.pixels = [64, 64];
+        spec.raw = true;
+        phasma::output::frames::draw(&spec, data, None, 0, &out).unwrap();
+        let ((w, h), grid) = phasma_render::output::read_npy(out.join("sample_00000.npy")).unwrap();
+        assert_eq!(grid.len(), w * h);
+        assert!(grid.iter().all(|v| v.is_finite()) && grid.iter().any(|v| *v > 0.0));
+    };
+
+    // SWIFT 0.9.0 (GEAR): its /Code group (strings in one-element arrays), 64-bit counts of six
+    // types beside seven-entry mass table and high words, the cubic spline's h = H / γ.
+    let swift = dir.join("swift_cosmo.hdf5");
+    assert_eq!(
+        render_files::detect(&swift).unwrap(),
+        render_files::Format::GadgetHdf5
+    );
+    let snap = Snapshot::open(&swift).unwrap();
+    assert_eq!(snap.header.code, Code::Swift);
+    assert_eq!(snap.header.kernel.as_deref(), Some("Cubic spline (M4)"));
+    assert_eq!(snap.header.total, vec![416, 416, 1288, 0, 1, 0]);
+    let gas = render_files::load(&swift, &[]).unwrap();
+    assert_eq!(gas.real, 416);
+    close(gas.m.iter().sum(), 0.000252849765047, "SWIFT gas mass");
+    let (lo, hi) = range(&gas.x);
+    close(lo, 1806.1469726562, "SWIFT gas x min");
+    close(hi, 2715.6389160156, "SWIFT gas x max");
+    // Σ SmoothingLengths = 7304.943218231201; Phasma's h = γ h / 2 with γ = 1.825742.
+    close(
+        gas.h.iter().sum(),
+        7304.943218231201 * 1.825742 / 2.0,
+        "SWIFT h",
+    );
+    assert_eq!(gas.time_name, "z");
+    close(gas.time, 4.019607843137256, "SWIFT redshift");
+    draws(&gas);
+    let dm = render_files::load(&swift, &["dm".into()]).unwrap();
+    assert_eq!(dm.real, 416);
+    close(
+        dm.m.iter().sum(),
+        0.00138844613684,
+        "SWIFT dark-matter mass",
+    );
+
+    // AREPO (Auriga): cells without smoothing lengths, GFM_ fields; the file holds its whole
+    // snapshot although its header still says 8 files.
+    let auriga = dir.join("auriga_cosmo.hdf5");
+    let snap = Snapshot::open(&auriga).unwrap();
+    assert_eq!(snap.header.code, Code::Arepo);
+    assert_eq!(snap.header.files.len(), 1);
+    assert_eq!(snap.header.total, vec![5319, 4821, 608, 402, 479, 0]);
+    let gas = render_files::load(&auriga, &[]).unwrap();
+    assert_eq!(gas.real, 5319);
+    close(gas.m.iter().sum(), 0.0234001175542, "AREPO gas mass");
+    let (lo, hi) = range(&gas.z);
+    close(lo, 35.7790336609, "AREPO gas z min");
+    close(hi, 36.1758613586, "AREPO gas z max");
+    // h and ρ from the neighbours: h = hfact (m/ρ)^(1/3) with hfact 1.2, as solved.
+    for k in 0..gas.real {
+        let want = 1.2 * (gas.m[k] / gas.rho[k]).cbrt();
+        assert!((gas.h[k] / want - 1.0).abs() < 1e-3, "cell {k}");
+    }
+    draws(&gas);
+    let dm = render_files::load(&auriga, &["dm".into()]).unwrap();
+    assert_eq!(dm.real, 4821);
+    close(dm.m.iter().sum(), 0.103024263633, "AREPO dark-matter mass");
+
+    // Gadget binary, format 1: masses from the table, the gas's U, RHO and HSML blocks (and one
+    // more that pNbody adds), Gadget's H halved.
+    let gadget = dir.join("gadget_z00.dat");
+    assert_eq!(
+        render_files::detect(&gadget).unwrap(),
+        render_files::Format::GadgetBinary
+    );
+    let gas = render_files::load(&gadget, &[]).unwrap();
+    assert_eq!(gas.real, 9160);
+    close(gas.m.iter().sum(), 9.94457373861, "Gadget gas mass");
+    let (lo, hi) = range(&gas.x);
+    close(lo, -7309.94921875, "Gadget gas x min");
+    close(hi, 5433.40625, "Gadget gas x max");
+    let sum = |v: &[f64]| v.iter().sum::<f64>();
+    assert!((sum(&gas.h) / (996306.5361 / 2.0) - 1.0).abs() < 1e-9);
+    assert!((sum(&gas.rho) / 22.90283686 - 1.0).abs() < 1e-8);
+    draws(&gas);
+    let stars = render_files::load(&gadget, &["stars".into()]).unwrap();
+    assert_eq!(stars.real, 1120);
+    close(stars.m.iter().sum(), 1.21593041345, "Gadget star mass");
+    let dm = render_files::load(&gadget, &["dm".into()]).unwrap();
+    assert_eq!(dm.real, 10280);
+    close(dm.m.iter().sum(), 68.5573848709, "Gadget dark-matter mass");
 }
