@@ -953,11 +953,34 @@ pub struct Rendered {
 }
 
 /// The snapshots among `files`, in order: the parts of a multi-file snapshot (`NAME.0.hdf5`,
-/// `NAME.1.hdf5`, …, as a shell's `NAME.*.hdf5` gives them) are one snapshot, read together.
+/// `NAME.1.hdf5`, …, as a shell's `NAME.*.hdf5` gives them) are one snapshot, read together;
+/// and where SWIFT's virtual file `NAME.hdf5` is given with its parts, the parts are left out
+/// (it holds the same particles).
 fn distinct_snapshots(files: &[PathBuf]) -> Vec<PathBuf> {
+    let virtual_stems: Vec<PathBuf> = files
+        .iter()
+        .filter(|f| gadget_hdf5::is_virtual(f))
+        .map(|f| f.with_extension(""))
+        .collect();
     let mut seen = std::collections::HashSet::new();
     files
         .iter()
+        .filter(|f| {
+            // NAME.k.hdf5 → NAME, to compare with the virtual files' NAME.
+            let stem = f.with_extension("").with_extension("");
+            let part = f.with_extension("").extension().is_some_and(|k| {
+                !k.is_empty() && k.to_string_lossy().bytes().all(|b| b.is_ascii_digit())
+            });
+            let covered = part && virtual_stems.contains(&stem);
+            if covered {
+                tracing::info!(
+                    "{}: drawn from its virtual file {}.hdf5",
+                    f.display(),
+                    stem.display()
+                );
+            }
+            !covered
+        })
         .map(|f| {
             gadget_hdf5::snapshot_key(f)
                 .or_else(|| gadget_binary::snapshot_key(f))

@@ -160,7 +160,8 @@ def read(path: Any, types: Optional[Sequence[str]] = None) -> dict:
     """Reads a PHANTOM dump (full or small, either byte order), a Phasma HDF5 snapshot, or a
     Gadget-style snapshot (HDF5 from Gadget-2/3/4, SWIFT, GIZMO or AREPO, multi-file ones whole;
     Gadget's binary formats 1 and 2), a tipsy file, or particles as named columns (CSV or text
-    with a header line, a NumPy .npy structured array) into a dict of NumPy arrays and the header, with the readers
+    with a header line, a NumPy .npy structured array or a .npz archive of them) into a dict of
+    NumPy arrays and the header, with the readers
     ``phasma render`` uses (smoothing lengths converted to Phasma's h; found from the neighbours
     where the file has none).
 
@@ -173,7 +174,7 @@ def read(path: Any, types: Optional[Sequence[str]] = None) -> dict:
     functions' ``kernel``), ``sinks`` (n x 4: x, y, z, accretion radius), ``units`` (None in
     code units; else the length unit's name and g cm^-2 per code column density), ``header``,
     ``format`` ("phantom", "phantom-hdf5", "phasma", "gadget-hdf5" with ``code``,
-    "gadget-binary", "tipsy", "text", "npy"), a table's own columns under their names,
+    "gadget-binary", "tipsy", "text", "npy", "npz"), a table's own columns under their names,
     ``periodic``; PHANTOM dumps also ``arrays`` (every
     stored array by its tag, for the particles kept) and ``code_units`` (udist, umass, utime in
     cgs); two-fluid Phasma snapshots ``dust`` (the dust particles, as a dict of the same kind).

@@ -185,6 +185,17 @@ fn holds_whole_snapshot(header: &hdf5::Group) -> bool {
     }
 }
 
+/// Whether `path` is a SWIFT virtual file (`/Header/Virtual` = 1): HDF5 virtual datasets over a
+/// distributed snapshot's per-rank files `NAME.k.hdf5`, read as one file.
+pub fn is_virtual(path: &Path) -> bool {
+    crate::output::snapshot::is_hdf5(path)
+        && hdf5::File::open(path)
+            .ok()
+            .and_then(|f| f.group("Header").ok())
+            .and_then(|h| reals(&h, "Virtual"))
+            .is_some_and(|v| v.first() == Some(&1.0))
+}
+
 /// The key that groups the parts of one multi-file snapshot (`DIR/NAME` of `DIR/NAME.k.hdf5`),
 /// so that `phasma render snap_010.*.hdf5` draws one frame, not one per part.
 pub fn snapshot_key(path: &Path) -> Option<PathBuf> {

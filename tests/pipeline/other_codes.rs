@@ -519,6 +519,19 @@ fn a_swift_virtual_file_reads_as_the_distributed_snapshot_it_maps() {
     std::fs::create_dir_all(&a).unwrap();
     std::fs::create_dir_all(&b).unwrap();
     assert_eq!(column_grid(&whole, &a), column_grid(&distributed, &b));
+    // `phasma render snap_0004*.hdf5` (the virtual file and its parts): one snapshot, one frame.
+    let done = render_files::run(&RenderRequest {
+        files: vec![
+            virtual_path.clone(),
+            dir.join("snap_0004.0.hdf5"),
+            dir.join("snap_0004.1.hdf5"),
+        ],
+        sets: vec!["name=sigma".into()],
+        out: dir.join("frames"),
+        ..RenderRequest::default()
+    })
+    .unwrap();
+    assert_eq!(done.frames.len(), 1);
 }
 
 #[test]
