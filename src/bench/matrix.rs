@@ -490,6 +490,58 @@ fn render_rows(quick: bool) -> Result<Vec<Row>, String> {
     Ok(rows)
 }
 
+/// PHANTOM's measured runs of the matrix's set-ups on this machine kind (copied unchanged from
+/// the team's `shared/reference/phantom-runs.csv`; its README says how they were taken): drawn
+/// as their own series beside ours.
+const PHANTOM_RUNS: &str = include_str!("../../bench/phantom-runs.csv");
+
+/// One PHANTOM run: scene, kernel, timestepping, particles, whole-process wall time, in-loop µs
+/// per particle step (or update), the error's name and value (NaN where not measured).
+struct PhantomRun {
+    scene: String,
+    kernel: String,
+    timestepping: String,
+    particles: f64,
+    wall_seconds: f64,
+    in_loop_us: f64,
+    error_name: String,
+    error: f64,
+}
+
+fn phantom_runs() -> Vec<PhantomRun> {
+    let mut lines = PHANTOM_RUNS.lines();
+    let header: Vec<&str> = lines.next().unwrap_or_default().split(',').collect();
+    let col = |name: &str| header.iter().position(|h| *h == name);
+    let (Some(scene), Some(kernel), Some(ts), Some(n), Some(wall), Some(us), Some(en), Some(e)) = (
+        col("scene"),
+        col("kernel"),
+        col("timestepping"),
+        col("particles"),
+        col("wall_seconds"),
+        col("in_loop_us_per_particle_step"),
+        col("error_name"),
+        col("error"),
+    ) else {
+        return Vec::new();
+    };
+    lines
+        .filter_map(|line| {
+            let f: Vec<&str> = line.split(',').collect();
+            let num = |k: usize| f.get(k).and_then(|v| v.parse::<f64>().ok()).unwrap_or(f64::NAN);
+            (f.len() >= header.len()).then(|| PhantomRun {
+                scene: f[scene].into(),
+                kernel: f[kernel].into(),
+                timestepping: f[ts].into(),
+                particles: num(n),
+                wall_seconds: num(wall),
+                in_loop_us: num(us),
+                error_name: f[en].into(),
+                error: num(e),
+            })
+        })
+        .collect()
+}
+
 /// Series from (label → points), in label order.
 fn to_series(map: BTreeMap<String, Vec<(f64, f64)>>) -> Vec<Series> {
     map.into_iter()
@@ -534,6 +586,16 @@ fn charts(rows: &[Row], dir: &Path) -> Result<Vec<PathBuf>, String> {
                 .or_default()
                 .push((r.wall_seconds, r.error));
         }
+        // PHANTOM's runs of the same set-up with the same error measure (whole process, its
+        // dumps included, as ours are whole `phasma run` processes).
+        for p in phantom_runs().iter().filter(|p| {
+            &p.scene == scene && p.error_name == error_name && p.error.is_finite()
+        }) {
+            series
+                .entry(format!("PHANTOM: {}, {}", p.kernel, p.timestepping))
+                .or_default()
+                .push((p.wall_seconds, p.error));
+        }
         save(
             &Chart {
                 series: to_series(series),
@@ -557,6 +619,19 @@ fn charts(rows: &[Row], dir: &Path) -> Result<Vec<PathBuf>, String> {
             .or_default()
             .push((r.particles as f64, r.ns_per_update));
     }
+    // PHANTOM's own step timer per particle step (per update with individual steps), where
+    // measured, for the scenes the matrix runs.
+    for p in phantom_runs()
+        .iter()
+        .filter(|p| p.in_loop_us.is_finite() && scenes.contains(&p.scene))
+    {
+        cost.entry(format!(
+            "PHANTOM: {}, {} ({}, in-loop)",
+            p.scene, p.timestepping, p.kernel
+        ))
+        .or_default()
+        .push((p.particles, p.in_loop_us * 1e3));
+    }
     save(
         &Chart {
             series: to_series(cost),
@@ -564,7 +639,7 @@ fn charts(rows: &[Row], dir: &Path) -> Result<Vec<PathBuf>, String> {
             log_y: true,
             lines_only: false,
             annotation: Annotation {
-                title: "cost per particle update against N (M6 quintic)".into(),
+                title: "cost per particle update against N (ours: M6 quintic)".into(),
                 ..Annotation::new("particles N", "ns per particle update", "")
             },
         },
