@@ -527,7 +527,11 @@ fn phantom_runs() -> Vec<PhantomRun> {
     lines
         .filter_map(|line| {
             let f: Vec<&str> = line.split(',').collect();
-            let num = |k: usize| f.get(k).and_then(|v| v.parse::<f64>().ok()).unwrap_or(f64::NAN);
+            let num = |k: usize| {
+                f.get(k)
+                    .and_then(|v| v.parse::<f64>().ok())
+                    .unwrap_or(f64::NAN)
+            };
             (f.len() >= header.len()).then(|| PhantomRun {
                 scene: f[scene].into(),
                 kernel: f[kernel].into(),
@@ -588,9 +592,10 @@ fn charts(rows: &[Row], dir: &Path) -> Result<Vec<PathBuf>, String> {
         }
         // PHANTOM's runs of the same set-up with the same error measure (whole process, its
         // dumps included, as ours are whole `phasma run` processes).
-        for p in phantom_runs().iter().filter(|p| {
-            &p.scene == scene && p.error_name == error_name && p.error.is_finite()
-        }) {
+        for p in phantom_runs()
+            .iter()
+            .filter(|p| &p.scene == scene && p.error_name == error_name && p.error.is_finite())
+        {
             series
                 .entry(format!("PHANTOM: {}, {}", p.kernel, p.timestepping))
                 .or_default()
@@ -897,4 +902,34 @@ pub fn run(
         dir.display()
     );
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::phantom_runs;
+
+    #[test]
+    fn phantom_runs_are_read_with_their_errors_and_timers() {
+        let runs = phantom_runs();
+        assert_eq!(runs.len(), 7, "one per data row of bench/phantom-runs.csv");
+        let tubes: Vec<(f64, f64, f64)> = runs
+            .iter()
+            .filter(|r| r.scene == "sod-3d" && r.error.is_finite())
+            .map(|r| (r.particles, r.wall_seconds, r.error))
+            .collect();
+        assert_eq!(
+            tubes,
+            vec![(20736.0, 16.7, 1.5613e-2), (41472.0, 68.46, 7.46e-3)]
+        );
+        let timed: Vec<f64> = runs
+            .iter()
+            .filter(|r| r.in_loop_us.is_finite())
+            .map(|r| r.in_loop_us)
+            .collect();
+        assert_eq!(timed, vec![9.57, 7.42, 10.84]);
+        assert!(
+            runs.iter()
+                .all(|r| r.error_name.is_empty() || r.error.is_finite())
+        );
+    }
 }
