@@ -417,6 +417,24 @@ impl RenderSpec {
         q
     }
 
+    /// What the map's values are, for telling whether maps can share a colour bar: column
+    /// densities (of gas or dust) with each other, a projection or cross section of a quantity
+    /// with the same kind of map of the same quantity.
+    pub fn shown(&self) -> String {
+        match self.kind {
+            RenderKind::Column => "column density".into(),
+            RenderKind::Projection => {
+                let how = WEIGHTINGS
+                    .iter()
+                    .find(|(_, w)| *w == self.weighting)
+                    .map_or("", |(n, _)| *n);
+                format!("a {how} projection of {}", self.quantity.name())
+            }
+            RenderKind::Slice => format!("a cross section of {}", self.quantity.name()),
+            RenderKind::Profile => format!("a profile of {}", self.quantity.name()),
+        }
+    }
+
     pub fn column(name: &str) -> Self {
         RenderSpec {
             name: name.into(),
@@ -772,6 +790,20 @@ impl FigureSpec {
                 }
                 Some(_) => {}
             }
+        }
+        // One colour bar for all: the panels must show one quantity.
+        let shown: Vec<(&str, String)> = self
+            .panels
+            .iter()
+            .filter_map(|p| renders.iter().find(|r| &r.name == p))
+            .map(|r| (r.name.as_str(), r.shown()))
+            .collect();
+        if let Some((name, what)) = shown.iter().find(|(_, w)| *w != shown[0].1) {
+            return fail(format!(
+                "its panels share one colour bar, but '{}' shows {} and '{name}' {what}: make one \
+                 figure of each",
+                shown[0].0, shown[0].1
+            ));
         }
         if self.times.is_some() && self.panels.len() != 1 {
             return fail(format!(

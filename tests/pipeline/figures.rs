@@ -556,9 +556,9 @@ fn a_time_sequence_shows_one_render_at_the_times_asked() {
         "scene = \"freefall\"\n[setup]\nn = 10\n[time]\nt_end = 0.3\n\
          [output]\nrender_every = 0.1\nmovie = false\n\
          [[render]]\nname = \"column\"\nlog = true\n\
-         [[render]]\nname = \"slice\"\ntype = \"slice\"\n\
+         [[render]]\nname = \"edge\"\nplane = \"xz\"\nlog = true\n\
          [[figure]]\nname = \"collapse\"\npanels = [\"column\"]\ntimes = [0, 0.1, 0.3]\n\
-         [[figure]]\nname = \"both\"\npanels = [\"column\", \"slice\"]\n",
+         [[figure]]\nname = \"both\"\npanels = [\"column\", \"edge\"]\n",
     )
     .unwrap();
     let out = dir.join("run");
@@ -570,4 +570,18 @@ fn a_time_sequence_shows_one_render_at_the_times_asked() {
     assert_eq!(both.len(), summary.frames);
     let first = image::open(&both[0]).unwrap().to_rgb8();
     assert_eq!(frame_lines(&first), 2 + 1 + 2);
+    // A column density and a cross section cannot share one bar: refused before the run.
+    let mixed = dir.join("mixed.toml");
+    std::fs::write(
+        &mixed,
+        std::fs::read_to_string(&scene)
+            .unwrap()
+            .replace("plane = \"xz\"", "type = \"slice\""),
+    )
+    .unwrap();
+    let e = crate::common::try_run(mixed.to_str().unwrap(), &[], &dir.join("mixed")).unwrap_err();
+    assert!(
+        e.contains("figure 'both'") && e.contains("a cross section of density"),
+        "{e}"
+    );
 }
