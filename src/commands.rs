@@ -127,7 +127,6 @@ pub fn render(
     Ok(())
 }
 
-/// `phasma movie`: the movie of a render's frames.
 /// `phasma plot FILE.ev COLUMNS…`: the columns against `x` as FILE.png (or `out`).
 pub fn plot(
     ev: &std::path::Path,
@@ -165,6 +164,7 @@ pub fn plot(
     Ok(())
 }
 
+/// `phasma movie`: the movie of a render's frames.
 pub fn movie(frames: &std::path::Path, fps: usize, apng: bool) -> Result<(), String> {
     let dir = frames
         .parent()

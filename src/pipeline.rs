@@ -351,8 +351,12 @@ pub fn execute(req: &RunRequest, plan: Plan, stop: &AtomicBool) -> Result<RunSum
             return Err(all.join("\n"));
         }
         let mut driven = driven?;
-        for path in outputs.figures.finish(&config.renders, &out_dir)? {
-            tracing::info!("time sequence {}", path.display());
+        // Pictures drawn at the end do not undo a finished run: their faults are warnings.
+        match outputs.figures.finish(&config.renders, &out_dir) {
+            Ok(paths) => paths
+                .iter()
+                .for_each(|p| tracing::info!("time sequence {}", p.display())),
+            Err(e) => tracing::warn!("{e}"),
         }
         let mut movies = Vec::new();
         if config.output.movie && outputs.frames > 0 {
@@ -390,13 +394,15 @@ pub fn execute(req: &RunRequest, plan: Plan, stop: &AtomicBool) -> Result<RunSum
         };
         for plot in &config.timeseries {
             let png = out_dir.join(format!("{}.png", plot.name));
-            let rows = plot.draw(&out_dir.join(format!("{}.ev", config.name)), &png)?;
-            tracing::info!(
-                "{} against {} in {} ({rows} rows)",
-                plot.columns.join(", "),
-                plot.x,
-                png.display()
-            );
+            match plot.draw(&out_dir.join(format!("{}.ev", config.name)), &png) {
+                Ok(rows) => tracing::info!(
+                    "{} against {} in {} ({rows} rows)",
+                    plot.columns.join(", "),
+                    plot.x,
+                    png.display()
+                ),
+                Err(e) => tracing::warn!("timeseries '{}': {e}", plot.name),
+            }
         }
         // The queued snapshots came first; the final one (written directly) last.
         let queued = std::mem::take(&mut outputs.snapshots);

@@ -59,6 +59,10 @@ impl Options for Renders {
                         v.invalid("figure", &e);
                     }
                 }
+                let mut seen = std::collections::HashSet::new();
+                if let Some(f) = self.figures.iter().find(|f| !seen.insert(&f.name)) {
+                    v.invalid("figure", &format!("two figures are called '{}'", f.name));
+                }
             }
         } else {
             self.renders[0].visit(v);
@@ -1059,7 +1063,11 @@ pub fn run(req: &RenderRequest) -> Result<Rendered, String> {
         written.extend(r?);
     }
     let mut figures = figures.into_inner().expect("not poisoned");
-    written.extend(figures.finish(&specs, &req.out)?);
+    // The frames are written: a time sequence that cannot be drawn is a warning, not a failure.
+    match figures.finish(&specs, &req.out) {
+        Ok(paths) => written.extend(paths),
+        Err(e) => tracing::warn!("{e}"),
+    }
     let mut movies = Vec::new();
     if req.movie && files.len() > 1 {
         for name in names {

@@ -381,6 +381,23 @@ impl Options for SceneFile {
             if let Some(twice) = repeated(names()) {
                 v.invalid("timeseries", &format!("two plots are called '{twice}'"));
             }
+            // A time sequence is FIGURE.png too.
+            let sequences = || self.figures.iter().filter(|f| f.times.is_some());
+            if let Some(f) = sequences().find(|f| names().any(|n| n == f.name)) {
+                v.invalid(
+                    "figure",
+                    &format!(
+                        "figure '{}' and a [[timeseries]] plot would both write {}.png: rename one",
+                        f.name, f.name
+                    ),
+                );
+            }
+            if self.output.energy_plot && sequences().any(|f| f.name == "energy") {
+                v.invalid(
+                    "figure",
+                    "a time sequence called 'energy' would be overwritten by energy.png (output.energy_plot): rename it",
+                );
+            }
             if self.output.energy_plot && names().any(|n| n == "energy") {
                 v.invalid(
                     "timeseries",

@@ -32,7 +32,21 @@ fn h5(path: &Path) -> impl Fn(hdf5::Error) -> String + '_ {
 /// Writes the snapshot `dir/plummer_N.k.hdf5`, k < `files`, unless its last file exists.
 fn write_snapshot(dir: &Path, n: usize, files: usize) -> Result<PathBuf, String> {
     let name = |k: usize| dir.join(format!("plummer_{n}.{k}.hdf5"));
-    if name(files - 1).exists() {
+    if name(0).exists() {
+        // Written by an earlier run: with this many files, or it is another snapshot.
+        let kept = hdf5::File::open(name(0))
+            .and_then(|f| f.group("Header"))
+            .and_then(|h| h.attr("NumFilesPerSnapshot"))
+            .and_then(|a| a.read_raw::<i64>())
+            .ok()
+            .and_then(|v| v.first().copied());
+        if kept != Some(files as i64) || !name(files - 1).exists() {
+            return Err(format!(
+                "{} holds a snapshot in {} files, not {files}: use another --dir",
+                dir.display(),
+                kept.map_or("?".into(), |k| k.to_string())
+            ));
+        }
         return Ok(name(0));
     }
     std::fs::create_dir_all(dir).map_err(|e| format!("cannot create {}: {e}", dir.display()))?;

@@ -163,6 +163,7 @@ pub fn read_npz(path: &Path) -> Result<Columns, String> {
         .map_err(|e| format!("{}: not a readable .npz (zip) archive: {e}", path.display()))?;
     let free = crate::memory::available_bytes();
     let mut all = Columns::default();
+    let mut held = 0.0;
     for k in 0..archive.len() {
         let mut member = archive
             .by_index(k)
@@ -182,7 +183,8 @@ pub fn read_npz(path: &Path) -> Result<Columns, String> {
                 size as f64 / 1e9
             )));
         }
-        let mut bytes = Vec::with_capacity(size as usize);
+        // What the archive claims is not reserved up front beyond 64 MiB: the read grows it.
+        let mut bytes = Vec::with_capacity((size as usize).min(64 << 20));
         member
             .by_ref()
             .take(size + 1)
@@ -195,6 +197,19 @@ pub fn read_npz(path: &Path) -> Result<Columns, String> {
             )));
         }
         let cols = parse_npy(&bytes, Some(key), &fail)?;
+        drop(bytes);
+        held += cols
+            .values
+            .iter()
+            .map(|v| 8.0 * v.len() as f64)
+            .sum::<f64>();
+        if free.is_some_and(|f| held > 0.5 * f) {
+            return Err(fail(format!(
+                "the archive's columns so far are {:.2} GB as reals, more than half the memory \
+                 available",
+                held / 1e9
+            )));
+        }
         for (n, v) in cols.names.into_iter().zip(cols.values) {
             if all.names.iter().any(|m| m.eq_ignore_ascii_case(&n)) {
                 return Err(fail(format!("column '{n}' is given twice")));
@@ -323,6 +338,19 @@ fn parse_npy(
         return Err(fail(format!(
             "{} bytes of data for {rows} rows of {row} bytes ({need} expected)",
             data.len()
+        )));
+    }
+    // Every value becomes an f64: 8 bytes each, up to 8 times its size in the file.
+    let decoded = (rows as f64) * fields.len() as f64 * 8.0;
+    if let Some(free) = crate::memory::available_bytes()
+        && decoded > 0.5 * free
+    {
+        return Err(fail(format!(
+            "{rows} rows of {} columns are {:.2} GB as reals, more than half the memory \
+             available ({:.2} GB)",
+            fields.len(),
+            decoded / 1e9,
+            free / 1e9
         )));
     }
     let mut values: Vec<Vec<f64>> = vec![Vec::with_capacity(rows); fields.len()];

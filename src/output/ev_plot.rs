@@ -64,7 +64,7 @@ impl Options for EvPlot {
         v.flag(
             "log",
             &mut self.log,
-            "logarithmic vertical axis (of |value| where change is absolute or relative)",
+            "logarithmic vertical axis, of |value| (so negative energies and changes show)",
         );
         v.choice(
             "change",
@@ -164,6 +164,11 @@ impl EvPlot {
             (Change::None, _) => "value".into(),
             (Change::Absolute, _) => "X − X(0)".into(),
             (Change::Relative, _) => "(X − X(0)) / |X(0)|".into(),
+        };
+        let y_label = if self.log {
+            format!("|{y_label}|")
+        } else {
+            y_label
         };
         let c = Chart {
             series,

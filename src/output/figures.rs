@@ -95,7 +95,8 @@ impl FigureMaker {
                 .collect();
             if !missing.is_empty() {
                 tracing::warn!(
-                    "figure '{}': no frame at or after t = {} (left out)",
+                    "figure '{}': no frame of this run at or after t = {} (left out; a restarted \
+                     run's sequence has only the frames it drew itself)",
                     figure.name,
                     missing.join(", ")
                 );

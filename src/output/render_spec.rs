@@ -318,7 +318,7 @@ impl Default for Camera {
 impl Camera {
     /// Whether the camera moves at all.
     pub fn moves(&self) -> bool {
-        *self != Camera::default()
+        self.spin_axis != SpinAxis::None || self.zoom != 1.0 || self.follow != Follow::None
     }
 
     /// The spin's rotation at time `t` (applied to the data before the view's own rotation).

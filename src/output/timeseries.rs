@@ -165,8 +165,6 @@ pub fn read(path: &Path) -> Result<(Vec<String>, Vec<Vec<f64>>), String> {
     Ok((names, rows))
 }
 
-/// Reads an .ev file one line at a time (memory stays bounded however long the run was):
-/// `each(names, row)` for every row; returns the column names.
 /// Rows kept for a plot from a file of any length: every row is counted, at most
 /// [`Thinned::MAX_POINTS`] kept (every other one dropped, and the stride doubled, when full).
 #[derive(Clone, Debug, Default)]
@@ -199,6 +197,8 @@ impl Thinned {
     }
 }
 
+/// Reads an .ev file one line at a time (memory stays bounded however long the run was):
+/// `each(names, row)` for every row; returns the column names.
 pub fn each_row(
     path: &Path,
     mut each: impl FnMut(&[String], &[f64]),

@@ -363,6 +363,15 @@ fn camera_paths_spin_zoom_and_follow() {
     );
     let e = draw_at(&with_sink, 0.0, &["follow=sink:2"], &dir).unwrap_err();
     assert!(e.contains("'camera'") && e.contains("1 sink"), "{e}");
+    // A spin period alone moves nothing: a profile with one is not refused as a camera path.
+    let mut profile = phasma::output::render_spec::RenderSpec::profile(
+        "p",
+        phasma::output::render_spec::Quantity::Density,
+    );
+    profile.camera.spin_period = 2.0;
+    assert!(phasma::output::frames::check_spec(&profile, 3).is_ok());
+    profile.camera.zoom = 2.0;
+    assert!(phasma::output::frames::check_spec(&profile, 3).is_err());
 }
 
 /// The pixels of `colour` in `img` outside the legend (the top left corner): the leftmost
@@ -584,4 +593,11 @@ fn a_time_sequence_shows_one_render_at_the_times_asked() {
         e.contains("figure 'both'") && e.contains("a cross section of density"),
         "{e}"
     );
+    // A time sequence and a time-series plot of one name would both write NAME.png.
+    let clash = dir.join("clash.toml");
+    let text = std::fs::read_to_string(&scene).unwrap()
+        + "[[timeseries]]\nname = \"collapse\"\ncolumns = [\"etot\"]\n";
+    std::fs::write(&clash, text).unwrap();
+    let e = crate::common::try_run(clash.to_str().unwrap(), &[], &dir.join("clash")).unwrap_err();
+    assert!(e.contains("would both write collapse.png"), "{e}");
 }
