@@ -776,11 +776,7 @@ impl<'a> Visitor<'a> {
                 ),
             }
         }
-        let text = match value {
-            Some(xs) => list_text(xs),
-            None => format!("\"{none_word}\""),
-        };
-        self.emit(key, text, doc);
+        self.emit(key, optional_list_text(value.as_deref(), none_word), doc);
     }
 
     /// A fixed-length list of reals, or the string `none_word` for `None`.
@@ -803,11 +799,11 @@ impl<'a> Visitor<'a> {
                 ),
             }
         }
-        let text = match value {
-            Some(xs) => list_text(xs),
-            None => format!("\"{none_word}\""),
-        };
-        self.emit(key, text, doc);
+        self.emit(
+            key,
+            optional_list_text(value.as_ref().map(|v| &v[..]), none_word),
+            doc,
+        );
     }
 
     /// A fixed-length list of whole numbers in [min, max].
@@ -1011,6 +1007,11 @@ fn real_array<const N: usize>(v: &Value) -> Option<[f64; N]> {
 
 /// The shortest text that reads back as the same f64, in TOML syntax.
 /// A list of reals as TOML: `[1, 2.5]`.
+/// A list's text, or the word that stands for none.
+fn optional_list_text(xs: Option<&[f64]>, none_word: &str) -> String {
+    xs.map_or_else(|| format!("\"{none_word}\""), list_text)
+}
+
 fn list_text(xs: &[f64]) -> String {
     let items: Vec<String> = xs.iter().map(|&x| real_text(x)).collect();
     format!("[{}]", items.join(", "))

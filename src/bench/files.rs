@@ -12,6 +12,7 @@
 //! - the column-density map at pixels² (fast mode) and the whole frame (publication figure,
 //!   PNG written).
 
+use super::median;
 use crate::input::gadget_hdf5::Snapshot;
 use crate::input::smoothing::from_neighbours;
 use crate::output::frames;
@@ -20,13 +21,13 @@ use hdf5_metno as hdf5;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-fn median(mut v: Vec<f64>) -> f64 {
-    v.sort_by(f64::total_cmp);
-    v[v.len() / 2]
-}
-
 fn h5(path: &Path) -> impl Fn(hdf5::Error) -> String + '_ {
     move |e| format!("{}: {e}", path.display())
+}
+
+/// A header attribute of one value per type.
+fn attr<T: hdf5::H5Type>(g: &hdf5::Group, name: &str, v: &[T]) -> hdf5::Result<()> {
+    g.new_attr::<T>().shape(v.len()).create(name)?.write_raw(v)
 }
 
 /// Writes the snapshot `dir/plummer_N.k.hdf5`, k < `files`, unless its last file exists.
@@ -61,26 +62,11 @@ fn write_snapshot(dir: &Path, n: usize, files: usize) -> Result<PathBuf, String>
         let tmp = path.with_extension("tmp");
         let f = hdf5::File::create(&tmp).map_err(h5(&tmp))?;
         let header = f.create_group("Header").map_err(h5(&tmp))?;
-        let attr_u64 = |name: &str, v: &[u64]| {
-            header
-                .new_attr::<u64>()
-                .shape(v.len())
-                .create(name)
-                .and_then(|a| a.write_raw(v))
-                .map_err(h5(&tmp))
-        };
-        attr_u64("NumPart_ThisFile", &[here, here, 0, 0, 0, 0])?;
-        attr_u64("NumPart_Total", &[n as u64, n as u64, 0, 0, 0, 0])?;
-        attr_u64("NumPart_Total_HighWord", &[0; 6])?;
-        let attr_f64 = |name: &str, v: &[f64]| {
-            header
-                .new_attr::<f64>()
-                .shape(v.len())
-                .create(name)
-                .and_then(|a| a.write_raw(v))
-                .map_err(h5(&tmp))
-        };
-        attr_f64("MassTable", &[m, m, 0.0, 0.0, 0.0, 0.0])?;
+        let per_type = |name: &str, v: &[u64]| attr(&header, name, v).map_err(h5(&tmp));
+        per_type("NumPart_ThisFile", &[here, here, 0, 0, 0, 0])?;
+        per_type("NumPart_Total", &[n as u64, n as u64, 0, 0, 0, 0])?;
+        per_type("NumPart_Total_HighWord", &[0; 6])?;
+        attr(&header, "MassTable", &[m, m, 0.0, 0.0, 0.0, 0.0]).map_err(h5(&tmp))?;
         header
             .new_attr::<i32>()
             .create("NumFilesPerSnapshot")

@@ -8,6 +8,7 @@
 //! to 10⁶ particles at θ = 0.5, beside the direct sum's (to 3 × 10⁴, where it is already far
 //! behind) and the whole step's. Writes `gravity_error.png`, `gravity_cost.png` and their CSV.
 
+use super::median;
 use crate::boundary::Domain;
 use crate::eos::Eos;
 use crate::gravity::softening::Softening;
@@ -94,11 +95,6 @@ fn errors(sim: &Simulation<DVec3>, want: &[DVec3]) -> (f64, f64) {
     let rms = (e.iter().map(|x| x * x).sum::<f64>() / e.len() as f64).sqrt();
     e.sort_by(f64::total_cmp);
     (rms, e[(0.99 * e.len() as f64) as usize])
-}
-
-fn median(mut v: Vec<f64>) -> f64 {
-    v.sort_by(f64::total_cmp);
-    v[v.len() / 2]
 }
 
 /// Seconds per gravity pass over the current state (median of `runs`).

@@ -558,6 +558,7 @@ fn to_series(map: BTreeMap<String, Vec<(f64, f64)>>) -> Vec<Series> {
 /// and mode across image sizes); and the cost per particle update against N.
 fn charts(rows: &[Row], dir: &Path) -> Result<Vec<PathBuf>, String> {
     let mut written = Vec::new();
+    let phantom = phantom_runs();
     let mut save = |c: &Chart, name: &str| -> Result<(), String> {
         let img = chart(c, 1000).map_err(|e| format!("{name}: {e}"))?;
         let path = dir.join(name);
@@ -592,7 +593,7 @@ fn charts(rows: &[Row], dir: &Path) -> Result<Vec<PathBuf>, String> {
         }
         // PHANTOM's runs of the same set-up with the same error measure (whole process, its
         // dumps included, as ours are whole `phasma run` processes).
-        for p in phantom_runs()
+        for p in phantom
             .iter()
             .filter(|p| &p.scene == scene && p.error_name == error_name && p.error.is_finite())
         {
@@ -626,7 +627,7 @@ fn charts(rows: &[Row], dir: &Path) -> Result<Vec<PathBuf>, String> {
     }
     // PHANTOM's own step timer per particle step (per update with individual steps), where
     // measured, for the scenes the matrix runs.
-    for p in phantom_runs()
+    for p in phantom
         .iter()
         .filter(|p| p.in_loop_us.is_finite() && scenes.contains(&p.scene))
     {

@@ -18,3 +18,9 @@ pub mod matrix;
 pub mod render;
 pub mod runs;
 pub mod solver;
+
+/// The median of timings (the upper middle one of an even count).
+pub(crate) fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(f64::total_cmp);
+    v[v.len() / 2]
+}

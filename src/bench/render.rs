@@ -9,15 +9,11 @@
 //! GPU's image is checked against the single-level CPU image (largest relative difference over
 //! pixels above 1e-3 of the peak).
 
+use super::median;
 #[cfg(feature = "gpu")]
 use phasma_render::gpu::GpuRenderer;
 use phasma_render::{Grid, Particles, RenderOptions, View};
 use std::time::Instant;
-
-fn median(mut v: Vec<f64>) -> f64 {
-    v.sort_by(f64::total_cmp);
-    v[v.len() / 2]
-}
 
 fn timed<T>(f: impl FnOnce() -> Result<T, String>) -> Result<(T, f64), String> {
     let t0 = Instant::now();

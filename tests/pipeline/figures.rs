@@ -5,25 +5,33 @@ use crate::common::fresh_dir;
 use phasma::render_files::{self, RenderRequest};
 use std::path::Path;
 
-/// A 16³ lattice filling the unit cube, moving uniformly with velocity `v`, as a CSV table.
-fn moving_lattice(path: &Path, v: [f64; 3]) {
-    let n = 16;
-    let mut csv = String::from("x,y,z,m,h,vx,vy,vz\n");
+/// An n³ lattice filling the unit cube (mass 1 in all, h = 1.2 spacings) as a CSV table, with
+/// `extra` columns of the same value for every particle.
+fn lattice_csv(n: usize, extra: &[(&str, f64)]) -> String {
+    let names: Vec<&str> = extra.iter().map(|e| e.0).collect();
+    let mut csv = format!(
+        "x,y,z,m,h{}\n",
+        names.iter().map(|n| format!(",{n}")).collect::<String>()
+    );
+    let values: String = extra.iter().map(|e| format!(",{}", e.1)).collect();
     for k in 0..n * n * n {
         let (i, j, l) = (k % n, (k / n) % n, k / (n * n));
         let c = |a: usize| (a as f64 + 0.5) / n as f64;
         csv += &format!(
-            "{},{},{},{},{},{},{},{}\n",
+            "{},{},{},{},{}{values}\n",
             c(i),
             c(j),
             c(l),
             1.0 / (n * n * n) as f64,
-            1.2 / n as f64,
-            v[0],
-            v[1],
-            v[2]
+            1.2 / n as f64
         );
     }
+    csv
+}
+
+/// A 16³ lattice filling the unit cube, moving uniformly with velocity `v`, as a CSV table.
+fn moving_lattice(path: &Path, v: [f64; 3]) {
+    let csv = lattice_csv(16, &[("vx", v[0]), ("vy", v[1]), ("vz", v[2])]);
     std::fs::write(path, csv).unwrap();
 }
 
@@ -244,20 +252,7 @@ fn streamlines_run_along_the_flow_across_the_map() {
 
 /// A unit-cube lattice of 12³ light particles and one heavy, dense particle at `blob`.
 fn lattice_with_blob(path: &Path, blob: [f64; 3]) {
-    let n = 12;
-    let mut csv = String::from("x,y,z,m,h,rho\n");
-    for k in 0..n * n * n {
-        let (i, j, l) = (k % n, (k / n) % n, k / (n * n));
-        let c = |a: usize| (a as f64 + 0.5) / n as f64;
-        csv += &format!(
-            "{},{},{},{},{},1\n",
-            c(i),
-            c(j),
-            c(l),
-            1.0 / (n * n * n) as f64,
-            1.2 / n as f64
-        );
-    }
+    let mut csv = lattice_csv(12, &[("rho", 1.0)]);
     csv += &format!("{},{},{},0.3,0.04,100\n", blob[0], blob[1], blob[2]);
     std::fs::write(path, csv).unwrap();
 }
