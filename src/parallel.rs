@@ -34,6 +34,18 @@ impl<'a, T: Copy> DisjointSlice<'a, T> {
         unsafe { *self.cells[i].get() }
     }
 
+    /// Elements `range` as one mutable slice.
+    ///
+    /// # Safety
+    /// No other thread may read or write any of them while the slice lives.
+    #[inline(always)]
+    #[allow(clippy::mut_from_ref)]
+    pub unsafe fn range_mut(&self, range: std::ops::Range<usize>) -> &mut [T] {
+        let cells = &self.cells[range];
+        // SAFETY: UnsafeCell<T> has T's layout; exclusivity is the caller's promise.
+        unsafe { std::slice::from_raw_parts_mut(UnsafeCell::raw_get(cells.as_ptr()), cells.len()) }
+    }
+
     pub fn len(&self) -> usize {
         self.cells.len()
     }

@@ -82,14 +82,16 @@ fn direct(p: &Particles<DVec3>, softening: &Softening, zeta: &[f64]) -> Vec<DVec
         .collect()
 }
 
-/// RMS and 99th-percentile relative error of the tree's gravitational acceleration.
+/// RMS and 99th-percentile relative error of the tree's gravitational acceleration, against
+/// `want` per particle id (the walks' leaf sizes differ, and so do their trees' orders).
 fn errors(sim: &Simulation<DVec3>, want: &[DVec3]) -> (f64, f64) {
     let p = &sim.particles;
     let id = p.arrays.find("GravitationalAcceleration").expect("gravity");
     let mut e: Vec<f64> = (0..p.len())
         .map(|i| {
             let g = p.arrays.row(id, i);
-            (DVec3::new(g[0], g[1], g[2]) - want[i]).length() / want[i].length()
+            let want = want[p.id[i] as usize];
+            (DVec3::new(g[0], g[1], g[2]) - want).length() / want.length()
         })
         .collect();
     let rms = (e.iter().map(|x| x * x).sum::<f64>() / e.len() as f64).sqrt();
@@ -146,8 +148,15 @@ fn accuracy_and_cost(quick: bool, threads: usize, max_n: usize, out: &Path) -> R
         let zeta = p
             .arrays
             .get(p.arrays.find("GravityGradHTerm").expect("gravity"));
-        let want = direct(p, &softening, zeta);
-        for far_field in [FarField::Expansion, FarField::PerParticle] {
+        let mut want = vec![DVec3::ZERO; p.len()];
+        for (i, a) in direct(p, &softening, zeta).into_iter().enumerate() {
+            want[p.id[i] as usize] = a;
+        }
+        for far_field in [
+            FarField::NodeNode,
+            FarField::Expansion,
+            FarField::PerParticle,
+        ] {
             let mut points = Vec::new();
             for &theta in thetas {
                 let options = GravityOptions {
@@ -159,6 +168,7 @@ fn accuracy_and_cost(quick: bool, threads: usize, max_n: usize, out: &Path) -> R
                 let (rms, p99) = errors(&sim, &want);
                 let ns = 1e9 * pass_seconds(&mut sim, 3) / n as f64;
                 let name = match far_field {
+                    FarField::NodeNode => "node-node",
                     FarField::Expansion => "expansion",
                     FarField::PerParticle => "per-particle",
                 };
@@ -170,6 +180,7 @@ fn accuracy_and_cost(quick: bool, threads: usize, max_n: usize, out: &Path) -> R
                 label: format!(
                     "{shape}, {}",
                     match far_field {
+                        FarField::NodeNode => "node-node (dual walk)",
                         FarField::Expansion => "expansion per leaf",
                         FarField::PerParticle => "per particle",
                     }
@@ -198,14 +209,28 @@ fn accuracy_and_cost(quick: bool, threads: usize, max_n: usize, out: &Path) -> R
         "\nCost on Plummer spheres, θ = 0.5 (medians of 3 passes; the step is one global step):\n"
     );
     println!(
-        "| N | tree gravity (ns per particle) | direct sum (ns per particle) | whole step (ns per particle) | near pairs per particle | of them softened | far nodes per particle |"
+        "| N | tree gravity, node-node (ns per particle) | leaf walk with expansion | direct sum | whole step | near pairs per particle | of them softened | far nodes per particle |"
     );
-    println!("|---|---|---|---|---|---|---|");
-    let mut csv = String::from("n,tree_ns,direct_ns,step_ns\n");
-    let (mut tree, mut brute, mut whole) = (Vec::new(), Vec::new(), Vec::new());
+    println!("|---|---|---|---|---|---|---|---|");
+    let mut csv = String::from("n,tree_ns,leaf_walk_ns,direct_ns,step_ns\n");
+    let (mut tree, mut leaves, mut brute, mut whole) =
+        (Vec::new(), Vec::new(), Vec::new(), Vec::new());
     for &size in sizes.iter().filter(|&&s| s <= max_n) {
-        let mut sim = gravitating(plummer(size, 3), GravityOptions::default())?;
-        let ns_tree = 1e9 * pass_seconds(&mut sim, 3) / size as f64;
+        let node_node = GravityOptions {
+            far_field: FarField::NodeNode,
+            ..GravityOptions::default()
+        };
+        let mut sim = gravitating(plummer(size, 3), node_node)?;
+        let mut leafwise = gravitating(plummer(size, 3), GravityOptions::default())?;
+        // The two walks' passes alternated (this machine's speed drifts).
+        let (mut dual, mut leaf) = (Vec::new(), Vec::new());
+        for _ in 0..3 {
+            dual.push(pass_seconds(&mut sim, 1));
+            leaf.push(pass_seconds(&mut leafwise, 1));
+        }
+        drop(leafwise);
+        let ns_tree = 1e9 * median(dual) / size as f64;
+        let ns_leaf = 1e9 * median(leaf) / size as f64;
         let work = sim.module::<GravityRun>().expect("gravity").last;
         let per = |k: u64| k as f64 / work.particles.max(1) as f64;
         let ns_direct = (size <= direct_max).then(|| {
@@ -229,17 +254,18 @@ fn accuracy_and_cost(quick: bool, threads: usize, max_n: usize, out: &Path) -> R
         let ns_step = 1e9 * t0.elapsed().as_secs_f64() / size as f64;
         let shown = ns_direct.map_or("—".to_string(), |d| format!("{d:.0}"));
         println!(
-            "| {size} | {ns_tree:.0} | {shown} | {ns_step:.0} | {:.0} | {:.0} | {:.0} |",
+            "| {size} | {ns_tree:.0} | {ns_leaf:.0} | {shown} | {ns_step:.0} | {:.0} | {:.0} | {:.0} |",
             per(work.near_pairs),
             per(work.softened_pairs),
             per(work.far_nodes)
         );
         let _ = writeln!(
             csv,
-            "{size},{ns_tree:.1},{},{ns_step:.1}",
+            "{size},{ns_tree:.1},{ns_leaf:.1},{},{ns_step:.1}",
             ns_direct.map_or(String::new(), |d| format!("{d:.1}"))
         );
         tree.push((size as f64, ns_tree));
+        leaves.push((size as f64, ns_leaf));
         whole.push((size as f64, ns_step));
         if let Some(d) = ns_direct {
             brute.push((size as f64, d));
@@ -250,8 +276,12 @@ fn accuracy_and_cost(quick: bool, threads: usize, max_n: usize, out: &Path) -> R
     let c = Chart {
         series: vec![
             Series {
-                label: "tree gravity, θ = 0.5".into(),
+                label: "tree gravity, θ = 0.5, node-node".into(),
                 points: tree,
+            },
+            Series {
+                label: "tree gravity, θ = 0.5, one walk per leaf (the default)".into(),
+                points: leaves,
             },
             Series {
                 label: "direct summation".into(),

@@ -119,6 +119,22 @@ fn cases(quick: bool) -> Vec<Case> {
             },
         },
         Case {
+            name: "evrard-1e5-node-node",
+            what: "the same with the dual-tree walk (far_field = node-node)",
+            steps: 4,
+            build: || {
+                Evrard {
+                    n: 52,
+                    gravity: crate::gravity::GravityOptions {
+                        far_field: crate::gravity::FarField::NodeNode,
+                        ..Default::default()
+                    },
+                    ..Evrard::default()
+                }
+                .build()
+            },
+        },
+        Case {
             name: "polytrope-1e5",
             what: "n = 1 polytrope (unrelaxed), self-gravity θ = 0.5, M4 hfact 1.2, 52 across",
             steps: 4,

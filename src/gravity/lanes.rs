@@ -427,6 +427,217 @@ unsafe fn newtonian_avx2(
     )
 }
 
+/// The most particles [`mutual_newtonian`] takes at once (its mask of the pairs within reach
+/// has a bit each).
+pub(super) const MUTUAL_MAX: usize = 64;
+
+/// The Newtonian pairs between one particle (at `xi`, mass `mi`, `reach` = R h_i) and up to
+/// [`MUTUAL_MAX`] particles `x`, `m`, `h` (x, y, z apart) that lie beyond both kernels, each pair
+/// computed once for both: the pulls on the others (per unit G: acceleration x, y, z and
+/// potential) are added to `them`; returned are the pull on the one and a mask of the pairs
+/// within reach (bit k for particle k, left to the softened pair). The dual walk's near field
+/// ([`super::dual`]). Four pairs at a time, the last four padded with massless lanes.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+pub(super) fn mutual_newtonian(
+    xi: DVec3,
+    mi: f64,
+    reach: f64,
+    radius: f64,
+    x: [&[f64]; 3],
+    m: &[f64],
+    h: &[f64],
+    them: [&mut [f64]; 4],
+) -> (DVec3, f64, u64) {
+    let n = m.len();
+    assert!(n <= MUTUAL_MAX && x.iter().all(|c| c.len() >= n) && h.len() >= n);
+    assert!(them.iter().all(|c| c.len() >= n));
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::is_x86_feature_detected!("avx2") {
+            // SAFETY: the feature was detected on this processor; lengths asserted above.
+            return unsafe { mutual_newtonian_avx2(xi, mi, reach, radius, x, m, h, them) };
+        }
+    }
+    mutual_newtonian_lanes(xi, mi, reach, radius, x, m, h, them)
+}
+
+/// [`mutual_newtonian`] in scalar lanes (LLVM leaves this loop's square roots scalar anyway):
+/// the AVX2 form's operations in its order, a padded lane as a massless particle at the origin.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn mutual_newtonian_lanes(
+    xi: DVec3,
+    mi: f64,
+    reach: f64,
+    radius: f64,
+    x: [&[f64]; 3],
+    m: &[f64],
+    h: &[f64],
+    them: [&mut [f64]; 4],
+) -> (DVec3, f64, u64) {
+    let n = m.len();
+    let [tx, ty, tz, tp] = them;
+    let mut ax = [0.0; LANES];
+    let mut ay = [0.0; LANES];
+    let mut az = [0.0; LANES];
+    let mut phi = [0.0; LANES];
+    let mut inside = 0u64;
+    for k in 0..n.div_ceil(LANES) * LANES {
+        let l = k % LANES;
+        let real = k < n;
+        let (px, py, pz, mk, hk) = if real {
+            (x[0][k], x[1][k], x[2][k], m[k], h[k])
+        } else {
+            (0.0, 0.0, 0.0, 0.0, 0.0)
+        };
+        let (dx, dy, dz) = (xi.x - px, xi.y - py, xi.z - pz);
+        let r2 = (dx * dx + dy * dy) + dz * dz;
+        let reach = (radius * hk).max(reach);
+        let beyond = r2 >= reach * reach;
+        let (mk, mine) = if beyond { (mk, mi) } else { (0.0, 0.0) };
+        if real && !beyond {
+            inside |= 1 << k;
+        }
+        let rinv = 1.0 / r2.max(f64::MIN_POSITIVE).sqrt();
+        let rinv2 = rinv * rinv;
+        let (mr, nr) = (mk * rinv, mine * rinv);
+        let (mr3, nr3) = (mr * rinv2, nr * rinv2);
+        ax[l] -= dx * mr3;
+        ay[l] -= dy * mr3;
+        az[l] -= dz * mr3;
+        phi[l] -= mr;
+        if real {
+            tx[k] += dx * nr3;
+            ty[k] += dy * nr3;
+            tz[k] += dz * nr3;
+            tp[k] -= nr;
+        }
+    }
+    let add = |s: [f64; LANES]| (s[0] + s[1]) + (s[2] + s[3]);
+    (DVec3::new(add(ax), add(ay), add(az)), add(phi), inside)
+}
+
+/// [`mutual_newtonian`] four pairs at a time in AVX2 registers, operation for operation the
+/// scalar lanes' arithmetic; the last four loaded and stored under a mask.
+///
+/// # Safety
+/// The processor must have AVX2; `x`, `h` and `them` hold at least `m.len()` ≤ 64 values.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+#[allow(clippy::too_many_arguments)]
+unsafe fn mutual_newtonian_avx2(
+    xi: DVec3,
+    mi: f64,
+    reach: f64,
+    radius: f64,
+    x: [&[f64]; 3],
+    m: &[f64],
+    h: &[f64],
+    them: [&mut [f64]; 4],
+) -> (DVec3, f64, u64) {
+    use std::arch::x86_64::*;
+    let n = m.len();
+    let [tx, ty, tz, tp] = them;
+    let (cx, cy, cz) = (
+        _mm256_set1_pd(xi.x),
+        _mm256_set1_pd(xi.y),
+        _mm256_set1_pd(xi.z),
+    );
+    let (vreach, vradius, vmi) = (
+        _mm256_set1_pd(reach),
+        _mm256_set1_pd(radius),
+        _mm256_set1_pd(mi),
+    );
+    let (one, tiny) = (_mm256_set1_pd(1.0), _mm256_set1_pd(f64::MIN_POSITIVE));
+    let zero = _mm256_setzero_pd();
+    let (mut ax, mut ay, mut az, mut phi) = (zero, zero, zero, zero);
+    let mut inside = 0u64;
+    let mut k = 0;
+    while k < n {
+        // The lanes of this chunk that hold a particle.
+        let left = (n - k).min(LANES) as i64;
+        let valid = _mm256_set_epi64x(
+            if left > 3 { -1 } else { 0 },
+            if left > 2 { -1 } else { 0 },
+            if left > 1 { -1 } else { 0 },
+            -1,
+        );
+        let valid_pd = _mm256_castsi256_pd(valid);
+        // SAFETY: masked lanes are neither read nor written; the others lie below n.
+        unsafe {
+            let load = |p: *const f64| _mm256_maskload_pd(p.add(k), valid);
+            let (dx, dy, dz) = (
+                _mm256_sub_pd(cx, load(x[0].as_ptr())),
+                _mm256_sub_pd(cy, load(x[1].as_ptr())),
+                _mm256_sub_pd(cz, load(x[2].as_ptr())),
+            );
+            let r2 = _mm256_add_pd(
+                _mm256_add_pd(_mm256_mul_pd(dx, dx), _mm256_mul_pd(dy, dy)),
+                _mm256_mul_pd(dz, dz),
+            );
+            let reach = _mm256_max_pd(_mm256_mul_pd(vradius, load(h.as_ptr())), vreach);
+            let beyond = _mm256_cmp_pd::<_CMP_GE_OQ>(r2, _mm256_mul_pd(reach, reach));
+            let mk = _mm256_and_pd(beyond, load(m.as_ptr()));
+            let mine = _mm256_and_pd(beyond, vmi);
+            let near = _mm256_movemask_pd(_mm256_andnot_pd(beyond, valid_pd)) as u64;
+            inside |= near << k;
+            let rinv = _mm256_div_pd(one, _mm256_sqrt_pd(_mm256_max_pd(r2, tiny)));
+            let rinv2 = _mm256_mul_pd(rinv, rinv);
+            let (mr, nr) = (_mm256_mul_pd(mk, rinv), _mm256_mul_pd(mine, rinv));
+            let (mr3, nr3) = (_mm256_mul_pd(mr, rinv2), _mm256_mul_pd(nr, rinv2));
+            ax = _mm256_sub_pd(ax, _mm256_mul_pd(dx, mr3));
+            ay = _mm256_sub_pd(ay, _mm256_mul_pd(dy, mr3));
+            az = _mm256_sub_pd(az, _mm256_mul_pd(dz, mr3));
+            phi = _mm256_sub_pd(phi, mr);
+            let (ox, oy, oz, op) = (
+                tx.as_mut_ptr().add(k),
+                ty.as_mut_ptr().add(k),
+                tz.as_mut_ptr().add(k),
+                tp.as_mut_ptr().add(k),
+            );
+            let (px, py, pz) = (
+                _mm256_mul_pd(dx, nr3),
+                _mm256_mul_pd(dy, nr3),
+                _mm256_mul_pd(dz, nr3),
+            );
+            if left == LANES as i64 {
+                _mm256_storeu_pd(ox, _mm256_add_pd(_mm256_loadu_pd(ox), px));
+                _mm256_storeu_pd(oy, _mm256_add_pd(_mm256_loadu_pd(oy), py));
+                _mm256_storeu_pd(oz, _mm256_add_pd(_mm256_loadu_pd(oz), pz));
+                _mm256_storeu_pd(op, _mm256_sub_pd(_mm256_loadu_pd(op), nr));
+            } else {
+                // (Masked stores are slow on some processors: the last lanes one by one.)
+                let mut parts = [[0.0; LANES]; 4];
+                for (part, v) in parts.iter_mut().zip([px, py, pz, nr]) {
+                    _mm256_storeu_pd(part.as_mut_ptr(), v);
+                }
+                let [qx, qy, qz, qp] = parts;
+                for (l, (((x, y), z), p)) in qx.iter().zip(qy).zip(qz).zip(qp).enumerate() {
+                    if l < left as usize {
+                        *ox.add(l) += x;
+                        *oy.add(l) += y;
+                        *oz.add(l) += z;
+                        *op.add(l) -= p;
+                    }
+                }
+            }
+        }
+        k += LANES;
+    }
+    let lanes = |v: __m256d| {
+        let mut a = [0.0; LANES];
+        // SAFETY: a holds four f64.
+        unsafe { _mm256_storeu_pd(a.as_mut_ptr(), v) };
+        (a[0] + a[1]) + (a[2] + a[3])
+    };
+    (
+        DVec3::new(lanes(ax), lanes(ay), lanes(az)),
+        lanes(phi),
+        inside,
+    )
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -454,6 +665,7 @@ mod tests {
                     com: DVec3::new(w[1], w[2], w[3]) * 3.0 + DVec3::splat(8.0),
                     quad: [w[4], w[5], w[6], w[7], w[8], w[9]].map(|q| 0.1 * q),
                     size: 0.5 + 0.2 * w[10],
+                    ..Moments::default()
                 }
             })
             .collect()
@@ -490,6 +702,7 @@ mod tests {
             com,
             quad,
             size: 2.0,
+            ..Moments::default()
         };
         for distance in [20.0, 40.0] {
             let at = com + DVec3::new(0.6, -0.3, 0.74).normalize() * distance;
@@ -550,6 +763,30 @@ mod tests {
             assert!(
                 v.2 > 0 && v.2 < m.len(),
                 "some pairs within reach, some beyond"
+            );
+
+            // The mutual pairs, at every length up to a few chunks (whole and padded).
+            for len in 0..=m.len() {
+                let x = [&at[0][..len], &at[1][..len], &at[2][..len]];
+                let (mut vector, mut scalar) = (fresh(), fresh());
+                let [a, b, c, d] = &mut vector;
+                // SAFETY: avx2 was detected above; every slice holds `len` values.
+                let v = unsafe {
+                    mutual_newtonian_avx2(xi, 0.7, 0.9, 2.0, x, &m[..len], &h, [a, b, c, d])
+                };
+                let [a, b, c, d] = &mut scalar;
+                let s = mutual_newtonian_lanes(xi, 0.7, 0.9, 2.0, x, &m[..len], &h, [a, b, c, d]);
+                assert_eq!(v, s, "{len}");
+                assert_eq!(vector, scalar, "{len}");
+                assert!(v.2.count_ones() as usize <= len);
+            }
+            let full = [at[0], at[1], at[2]];
+            let [a, b, c, d] = &mut fresh();
+            let (_, _, inside) =
+                mutual_newtonian_lanes(xi, 0.7, 0.9, 2.0, full, &m, &h, [a, b, c, d]);
+            assert!(
+                inside != 0 && inside.count_ones() < 14,
+                "some within reach, some beyond"
             );
         }
     }

@@ -10,10 +10,12 @@
 //! ζ_a = (∂h_a/∂ρ_a) Σ_b m_b ∂φ(r_ab, h_a)/∂h_a formed in the density pass ([`GradHTerm`]); the
 //! potential per unit mass is Φ_a = G Σ_b m_b ½[φ(r, h_a) + φ(r, h_b)] (the particle itself
 //! included), and the energy ½ Σ_a m_a Φ_a is what these forces conserve. Pairs beyond both
-//! supports are Newtonian; far nodes act through their monopole and quadrupole ([`walk`]).
+//! supports are Newtonian; far nodes act through their multipoles: by default node on node, each
+//! node's Taylor series passed down the tree ([`dual`]), or by one walk per leaf ([`walk`]).
 //!
 //! [`plugin`] is its part in a run ([`GravityRun`]).
 
+pub mod dual;
 mod lanes;
 pub mod moments;
 pub mod plugin;
@@ -26,7 +28,12 @@ pub use plugin::{GradHTerm, GravityRun, SelfGravitySignal};
 /// How the far nodes' multipoles reach a leaf's particles.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum FarField {
-    /// Summed once per leaf into a Taylor series about its centre of mass (PHANTOM's method),
+    /// Symmetric node–node interactions, each node's Taylor series passed down the tree to its
+    /// leaves (a dual-tree walk, [`dual`]): O(N), momentum conserved to rounding; at equal θ
+    /// more accurate than the leaf walk on even distributions and less on centrally
+    /// concentrated ones (BENCHMARKS.md), so not yet the default.
+    NodeNode,
+    /// One walk per leaf ([`walk`]): the far nodes summed once per leaf into a Taylor series about its centre of mass (PHANTOM's method),
     /// evaluated at each particle.
     Expansion,
     /// Evaluated at each particle from each far node: no expansion error, one node sum per
@@ -39,7 +46,8 @@ pub enum FarField {
 pub struct GravityOptions {
     /// The gravitational constant in code units.
     pub g: f64,
-    /// θ: a node acts through its multipoles when (s_leaf + s_node) < θ r.
+    /// θ: two nodes (or a leaf and a node) act through their multipoles when
+    /// (s_A + s_B) < θ r.
     pub opening_angle: f64,
     pub far_field: FarField,
 }
@@ -74,18 +82,22 @@ impl crate::options::Section for GravityOptions {
             "opening_angle",
             &mut self.opening_angle,
             Range::open_closed(0.0, 1.0),
-            "θ: a node acts through its monopole and quadrupole when (s_leaf + s_node) < θ r \
-             (PHANTOM's tree_accuracy; smaller is more accurate and dearer)",
+            "θ: two nodes act on each other through their multipoles when (s_A + s_B) < θ r, \
+             s each node's radius about its centre of mass (PHANTOM's tree_accuracy; smaller is \
+             more accurate and dearer)",
         );
         v.choice(
             "far_field",
             &mut self.far_field,
             &[
+                ("node-node", FarField::NodeNode),
                 ("expansion", FarField::Expansion),
                 ("per-particle", FarField::PerParticle),
             ],
-            "the far nodes' field: a Taylor series about each leaf's centre (one sum per leaf), \
-             or each node evaluated at each particle",
+            "the walk: one walk per leaf with the far nodes in a Taylor series about the leaf's \
+             centre (PHANTOM's method), or evaluated at each particle, or symmetric node-node \
+             interactions with each node's Taylor series passed down the tree (a dual-tree \
+             walk: O(N), momentum exact)",
         );
     }
 }

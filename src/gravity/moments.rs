@@ -16,6 +16,11 @@ pub struct Moments {
     pub com: DVec3,
     /// Q_ij = Σ m (3 x_i x_j − |x|² δ_ij) about the centre of mass: xx, xy, xz, yy, yz, zz.
     pub quad: [f64; 6],
+    /// Σ m |x|² about the centre of mass (with Q, the whole second moment).
+    pub trace: f64,
+    /// O_ijk = Σ m x_i x_j x_k about the centre of mass: xxx, xxy, xxz, xyy, xyz, xzz, yyy, yyz,
+    /// yzz, zzz (the dual walk's octupoles).
+    pub oct: [f64; 10],
     /// No particle of the node is farther than this from its centre of mass.
     pub size: f64,
 }
@@ -33,7 +38,7 @@ impl Moments {
     }
 
     /// The moments of particles `x`, `m` (the range of one leaf).
-    fn of_particles<V: Vector>(x: &[V], m: &[f64]) -> Moments {
+    pub(super) fn of_particles<V: Vector>(x: &[V], m: &[f64]) -> Moments {
         let mass: f64 = m.iter().sum();
         if mass <= 0.0 {
             return Moments::default();
@@ -44,16 +49,21 @@ impl Moments {
             .fold(DVec3::ZERO, |s, (x, &m)| s + x.to_dvec3() * m)
             / mass;
         let mut quad = [0.0; 6];
+        let (mut trace, mut oct) = (0.0, [0.0; 10]);
         let mut size2: f64 = 0.0;
         for (x, &m) in x.iter().zip(m) {
             let d = x.to_dvec3() - com;
             add_quad(&mut quad, d, m);
+            trace += m * d.length_squared();
+            add_oct(&mut oct, d, m, None);
             size2 = size2.max(d.length_squared());
         }
         Moments {
             mass,
             com,
             quad,
+            trace,
+            oct,
             size: size2.sqrt(),
         }
     }
@@ -66,6 +76,7 @@ impl Moments {
         }
         let com = (a.com * a.mass + b.com * b.mass) / mass;
         let mut quad = [0.0; 6];
+        let (mut trace, mut oct) = (0.0, [0.0; 10]);
         let mut size: f64 = 0.0;
         for c in [a, b] {
             if c.mass <= 0.0 {
@@ -76,12 +87,19 @@ impl Moments {
                 *q += qc;
             }
             add_quad(&mut quad, d, c.mass);
+            trace += c.trace + c.mass * d.length_squared();
+            for (o, oc) in oct.iter_mut().zip(c.oct) {
+                *o += oc;
+            }
+            add_oct(&mut oct, d, c.mass, Some(c));
             size = size.max(d.length() + c.size);
         }
         Moments {
             mass,
             com,
             quad,
+            trace,
+            oct,
             size,
         }
     }
@@ -97,6 +115,41 @@ fn add_quad(quad: &mut [f64; 6], d: DVec3, m: f64) {
     quad[3] += m * (3.0 * d.y * d.y - r2);
     quad[4] += m * 3.0 * d.y * d.z;
     quad[5] += m * (3.0 * d.z * d.z - r2);
+}
+
+/// Adds m d_i d_j d_k to `oct`, and with a child's moments `c` (shifted by d to its parent's
+/// centre) also its second moment's cross terms S_ij d_k + S_ik d_j + S_jk d_i, where
+/// S = (Q + Σ m |x|² I)/3.
+#[inline(always)]
+fn add_oct(oct: &mut [f64; 10], d: DVec3, m: f64, c: Option<&Moments>) {
+    const TRIPLES: [[usize; 3]; 10] = [
+        [0, 0, 0],
+        [0, 0, 1],
+        [0, 0, 2],
+        [0, 1, 1],
+        [0, 1, 2],
+        [0, 2, 2],
+        [1, 1, 1],
+        [1, 1, 2],
+        [1, 2, 2],
+        [2, 2, 2],
+    ];
+    const S2: [[usize; 3]; 3] = [[0, 1, 2], [1, 3, 4], [2, 4, 5]];
+    let v = [d.x, d.y, d.z];
+    let second = c.map(|c| {
+        let mut s = [0.0; 6];
+        for (k, sk) in s.iter_mut().enumerate() {
+            let diagonal = matches!(k, 0 | 3 | 5);
+            *sk = (c.quad[k] + if diagonal { c.trace } else { 0.0 }) / 3.0;
+        }
+        s
+    });
+    for (slot, [i, j, k]) in TRIPLES.into_iter().enumerate() {
+        oct[slot] += m * v[i] * v[j] * v[k];
+        if let Some(s) = &second {
+            oct[slot] += s[S2[i][j]] * v[k] + s[S2[i][k]] * v[j] + s[S2[j][k]] * v[i];
+        }
+    }
 }
 
 /// Fills `out` with the moments of every node of `tree` over the particles `x`, `m` (in tree

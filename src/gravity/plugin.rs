@@ -2,10 +2,11 @@
 //! ζ/Ω), the grad-h term it adds to the density pass, the tree pass right after the hydro's
 //! forces (so the force criterion sees the whole acceleration), and the potential energy.
 
-use super::GravityOptions;
+use super::dual::{self, DualScratch};
 use super::moments::{self, Moments};
 use super::softening::Softening;
 use super::walk::{self, GravityScratch, GravityStats, Outputs, Sources};
+use super::{FarField, GravityOptions};
 use crate::diagnostics::Diagnostics;
 use crate::dim::Vector;
 use crate::hydro::Active;
@@ -36,7 +37,10 @@ pub struct GravityRun {
     moments: Vec<Moments>,
     /// The positions as x, y and z apart (refilled each pass, kept to reuse the memory).
     apart: [Vec<f64>; 3],
+    /// 1/h per particle (refilled each pass).
+    hinv: Vec<f64>,
     scratch: PerThread<GravityScratch>,
+    dual: DualScratch,
     /// The work of the last pass.
     pub last: GravityStats,
 }
@@ -49,7 +53,9 @@ impl GravityRun {
             arrays: None,
             moments: Vec::new(),
             apart: Default::default(),
+            hinv: Vec::new(),
             scratch: PerThread::new(),
+            dual: DualScratch::default(),
             last: GravityStats::default(),
         }
     }
@@ -128,6 +134,13 @@ impl<V: Vector> Physics<V> for GravityRun {
         "gravity"
     }
 
+    /// 16 for the dual walk: against 32, its near pairs fall from about 3000 to 1200 per
+    /// particle and the pass takes ~0.7 of the time (Evrard, 10⁵ particles), while the hydro's
+    /// passes cost the same; 8 is slower again (more node pairs, dearer hydro).
+    fn leaf_size(&self) -> Option<usize> {
+        (self.options.far_field == FarField::NodeNode).then_some(16)
+    }
+
     fn attach(&mut self, run: &mut Stage<V>) -> Result<(), String> {
         self.options.validate()?;
         if V::DIM != 3 {
@@ -166,6 +179,8 @@ impl<V: Vector> Physics<V> for GravityRun {
             c.clear();
             c.extend(p.x.iter().map(|x| x.to_dvec3()[axis]));
         }
+        self.hinv.clear();
+        self.hinv.extend(p.h.iter().map(|h| 1.0 / h));
         let mut potential = p.arrays.take(ids.potential);
         let mut acceleration = p.arrays.take(ids.acceleration);
         let Particles {
@@ -175,6 +190,7 @@ impl<V: Vector> Physics<V> for GravityRun {
             x,
             m,
             h,
+            hinv: &self.hinv,
             zeta: arrays.get(ids.zeta),
             apart: &self.apart,
         };
@@ -183,11 +199,18 @@ impl<V: Vector> Physics<V> for GravityRun {
             gravity: DisjointSlice::new(&mut acceleration),
             potential: DisjointSlice::new(&mut potential),
         };
-        let (tree, moments, options, scratch) =
-            (run.tree, &self.moments, &self.options, &self.scratch);
-        self.last = with_kernel!(run.hydro.kernel, K => walk::evaluate::<V, K>(
-            tree, moments, softening, options, &src, &out, active, scratch,
-        ));
+        let (tree, moments, options) = (run.tree, &self.moments, &self.options);
+        self.last = if options.far_field == FarField::NodeNode {
+            let (g, theta, scratch) = (options.g, options.opening_angle, &mut self.dual);
+            with_kernel!(run.hydro.kernel, K => dual::evaluate::<V, K>(
+                tree, moments, softening, g, theta, &src, &out, active, scratch,
+            ))
+        } else {
+            let scratch = &self.scratch;
+            with_kernel!(run.hydro.kernel, K => walk::evaluate::<V, K>(
+                tree, moments, softening, options, &src, &out, active, scratch,
+            ))
+        };
         p.arrays.put_back(ids.potential, potential);
         p.arrays.put_back(ids.acceleration, acceleration);
     }

@@ -72,35 +72,48 @@ pub struct GravityScratch {
 }
 
 /// One particle of a softened pair: position, h and ζ/Ω.
-struct Body {
-    x: DVec3,
-    h: f64,
-    zeta: f64,
+pub(super) struct Body {
+    pub x: DVec3,
+    pub h: f64,
+    pub hinv: f64,
+    pub zeta: f64,
 }
 
-/// The pull and potential (per unit G) on `me` of a particle of mass `m`: softened with both
-/// kernels, with the grad-h terms, Newtonian beyond both supports; at the same place only the
-/// potential of the kernels' centres.
+impl Body {
+    #[inline(always)]
+    pub fn of<V: Vector>(src: &Sources<V>, j: usize) -> Body {
+        Body {
+            x: src.x[j].to_dvec3(),
+            h: src.h[j],
+            hinv: src.hinv[j],
+            zeta: src.zeta[j],
+        }
+    }
+}
+
+/// The pair's terms per unit G and per unit mass of the other particle: the pull on `me` is
+/// −m k (x_me − x_other) and its potential m p, with (k, p) symmetric in the two particles (so
+/// one evaluation serves both). Softened with both kernels, with the grad-h terms, Newtonian
+/// beyond both supports; at the same place only the potential of the kernels' centres.
 #[inline(always)]
-fn softened_pair<K: KernelShape>(
+pub(super) fn softened_terms<K: KernelShape>(
     softening: &Softening,
     me: &Body,
     other: &Body,
-    m: f64,
-) -> (DVec3, f64) {
+) -> (f64, f64) {
     let radius = K::RADIUS;
     let dx = me.x - other.x;
     let r2 = dx.length_squared();
-    let (hinv_a, hinv_b) = (1.0 / me.h, 1.0 / other.h);
+    let (hinv_a, hinv_b) = (me.hinv, other.hinv);
     if r2 == 0.0 {
         let (_, p0) = softening.mass_and_potential(0.0);
-        return (DVec3::ZERO, -0.5 * m * p0 * (hinv_a + hinv_b));
+        return (0.0, -0.5 * p0 * (hinv_a + hinv_b));
     }
     let r = r2.sqrt();
     let rinv = 1.0 / r;
     let (qa, qb) = (r * hinv_a, r * hinv_b);
     if qa >= radius && qb >= radius {
-        return (dx * (-m * rinv * rinv * rinv), -m * rinv);
+        return (rinv * rinv * rinv, -rinv);
     }
     let (ma, pa) = softening.mass_and_potential(qa);
     let (mb, pb) = softening.mass_and_potential(qb);
@@ -109,10 +122,19 @@ fn softened_pair<K: KernelShape>(
     let fa = norm * K::df(qa) * (hinv_a * hinv_a) * (hinv_a * hinv_a);
     let fb = norm * K::df(qb) * (hinv_b * hinv_b) * (hinv_b * hinv_b);
     let radial = 0.5 * (ma + mb) * rinv * rinv + 0.5 * (me.zeta * fa + other.zeta * fb);
-    (
-        dx * (-m * radial * rinv),
-        -0.5 * m * (pa * hinv_a + pb * hinv_b),
-    )
+    (radial * rinv, -0.5 * (pa * hinv_a + pb * hinv_b))
+}
+
+/// The pull and potential (per unit G) on `me` of a particle of mass `m` ([`softened_terms`]).
+#[inline(always)]
+fn softened_pair<K: KernelShape>(
+    softening: &Softening,
+    me: &Body,
+    other: &Body,
+    m: f64,
+) -> (DVec3, f64) {
+    let (k, p) = softened_terms::<K>(softening, me, other);
+    ((me.x - other.x) * (-m * k), m * p)
 }
 
 /// What softening changes, per unit G, in the pull and potential on `me` of the particles of
@@ -153,11 +175,7 @@ fn soften_inside<V: Vector, K: KernelShape>(
             if r2 >= reach * reach {
                 continue;
             }
-            let other = Body {
-                x: xj,
-                h: src.h[j],
-                zeta: src.zeta[j],
-            };
+            let other = Body::of(src, j);
             let m = src.m[j];
             let (a, p) = softened_pair::<K>(softening, me, &other, m);
             let rinv = 1.0 / r2.sqrt();
@@ -183,7 +201,7 @@ pub struct GravityStats {
 }
 
 impl GravityStats {
-    fn merge(self, o: GravityStats) -> GravityStats {
+    pub(super) fn merge(self, o: GravityStats) -> GravityStats {
         GravityStats {
             particles: self.particles + o.particles,
             far_nodes: self.far_nodes + o.far_nodes,
@@ -198,6 +216,8 @@ pub struct Sources<'a, V: Vector> {
     pub x: &'a [V],
     pub m: &'a [f64],
     pub h: &'a [f64],
+    /// 1/h.
+    pub hinv: &'a [f64],
     /// ζ/Ω of the grad-h term, from the density pass.
     pub zeta: &'a [f64],
     /// The positions again as x, y and z apart, for the Newtonian pair loop's vector lanes.
@@ -412,7 +432,7 @@ pub fn evaluate<V: Vector, K: KernelShape>(
                         }
                         for (t, &i) in s.members.iter().enumerate() {
                             let xi = src.x[i].to_dvec3();
-                            let (hi, zi) = (src.h[i], src.zeta[i]);
+                            let hi = src.h[i];
                             let (mut acc, mut phi) = if expand {
                                 expansion.at(xi - centre)
                             } else {
@@ -420,11 +440,7 @@ pub fn evaluate<V: Vector, K: KernelShape>(
                             };
                             acc += DVec3::new(s.field[0][t], s.field[1][t], s.field[2][t]);
                             phi += s.field[3][t];
-                            let me = Body {
-                                x: xi,
-                                h: hi,
-                                zeta: zi,
-                            };
+                            let me = Body::of(src, i);
                             let mut softened = 0;
                             // The near nodes, each particle on its own: a node whose size is
                             // below θ times its distance and which lies beyond both softening
@@ -478,11 +494,7 @@ pub fn evaluate<V: Vector, K: KernelShape>(
                                         if (xi - xj).length_squared() >= reach * reach {
                                             continue;
                                         }
-                                        let other = Body {
-                                            x: xj,
-                                            h: src.h[j],
-                                            zeta: src.zeta[j],
-                                        };
+                                        let other = Body::of(src, j);
                                         let (a, p) =
                                             softened_pair::<K>(softening, &me, &other, src.m[j]);
                                         acc += a;

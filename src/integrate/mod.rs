@@ -250,6 +250,11 @@ impl<V: Vector> Simulation<V> {
             return Err(Self::individual_refused(what));
         }
         self.physics.admits(module.as_ref())?;
+        if let Some(leaf_size) = module.leaf_size()
+            && self.tree.leaf_size == DEFAULT_LEAF_SIZE
+        {
+            self.set_leaf_size(leaf_size);
+        }
         let modules = std::mem::take(&mut self.physics);
         let attached = module.attach(&mut self.stage(modules.all()));
         self.physics = modules;

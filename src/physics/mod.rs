@@ -66,6 +66,12 @@ pub trait Physics<V: Vector>: Any + Send + Sync {
         Ok(())
     }
 
+    /// The tree's leaf size this module's passes are fastest with, if not the hydro's default
+    /// (self-gravity's dual walk: its near field shrinks with the leaves).
+    fn leaf_size(&self) -> Option<usize> {
+        None
+    }
+
     /// `Err(what)` if individual timesteps do not evolve this module (the message names it).
     fn individual_timesteps(&self) -> Result<(), &'static str> {
         Ok(())

@@ -170,6 +170,7 @@ fn the_tree_matches_direct_summation_on_a_plummer_sphere_and_a_uniform_cube() {
             "{shape}: near field {worst:e}, {rms_phi:e}"
         );
         for (theta, far_field, want) in [
+            (0.3, FarField::NodeNode, 3e-4),
             (0.5, FarField::Expansion, 1e-3),
             (0.5, FarField::PerParticle, 1e-3),
             (0.3, FarField::Expansion, 3e-4),
@@ -191,6 +192,57 @@ fn the_tree_matches_direct_summation_on_a_plummer_sphere_and_a_uniform_cube() {
             );
         }
         let _ = rms;
+    }
+}
+
+/// The node–node walk's forces are antisymmetric pair by pair and node by node: Σ m a vanishes
+/// to rounding (the leaf walk's multipoles are one-sided and leave ~1e-5). And its sums are the
+/// same bits on one thread and on several.
+#[test]
+fn the_node_node_walk_conserves_momentum_to_rounding_on_any_number_of_threads() {
+    for (shape, x) in [("plummer", plummer(6000, 5)), ("cube", cube(6000, 9))] {
+        let total = |sim: &Simulation<DVec3>| {
+            let p = &sim.particles;
+            let id = p.arrays.find("GravitationalAcceleration").unwrap();
+            let (mut sum, mut scale) = (DVec3::ZERO, 0.0);
+            for i in 0..p.len() {
+                let g = p.arrays.row(id, i);
+                let a = DVec3::new(g[0], g[1], g[2]) * p.m[i];
+                sum += a;
+                scale += a.length();
+            }
+            sum.length() / scale
+        };
+        let run = |far_field, threads| {
+            let options = GravityOptions {
+                far_field,
+                ..GravityOptions::default()
+            };
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap();
+            pool.install(|| gravitating(x.clone(), options))
+        };
+        let (one, two) = (run(FarField::NodeNode, 1), run(FarField::NodeNode, 3));
+        let leafwise = total(&run(FarField::Expansion, 2));
+        let dual = total(&one);
+        eprintln!("{shape}: |Σ m a| / Σ m |a| = {dual:.2e} node-node, {leafwise:.2e} leaf walk");
+        assert!(dual < 1e-13, "{shape}: {dual:e}");
+        assert!(
+            leafwise > 100.0 * dual,
+            "{shape}: the leaf walk's {leafwise:e}"
+        );
+        let id = one
+            .particles
+            .arrays
+            .find("GravitationalAcceleration")
+            .unwrap();
+        assert_eq!(
+            one.particles.arrays.get(id),
+            two.particles.arrays.get(id),
+            "{shape}: 1 and 3 threads"
+        );
     }
 }
 
