@@ -142,21 +142,28 @@ fn accuracy_and_cost(quick: bool, threads: usize, max_n: usize, out: &Path) -> R
     let mut csv = String::from("shape,theta,far_field,rms,p99,ns_per_particle\n");
     let mut series = Vec::new();
     for (shape, x) in [("Plummer", plummer(n, 7)), ("uniform cube", cube(n, 11))] {
-        // The reference at the state the tree sees (h, ρ, ζ/Ω of its density pass).
-        let base = gravitating(x.clone(), GravityOptions::default())?;
-        let p = &base.particles;
-        let zeta = p
-            .arrays
-            .get(p.arrays.find("GravityGradHTerm").expect("gravity"));
-        let mut want = vec![DVec3::ZERO; p.len()];
-        for (i, a) in direct(p, &softening, zeta).into_iter().enumerate() {
-            want[p.id[i] as usize] = a;
-        }
         for far_field in [
             FarField::NodeNode,
             FarField::Expansion,
             FarField::PerParticle,
         ] {
+            // The reference at the state this walk's tree sees (h, ρ, ζ/Ω of its density pass:
+            // the walks' leaf sizes differ, and h converges to within its tolerance of each).
+            let base = gravitating(
+                x.clone(),
+                GravityOptions {
+                    far_field,
+                    ..GravityOptions::default()
+                },
+            )?;
+            let p = &base.particles;
+            let zeta = p
+                .arrays
+                .get(p.arrays.find("GravityGradHTerm").expect("gravity"));
+            let mut want = vec![DVec3::ZERO; p.len()];
+            for (i, a) in direct(p, &softening, zeta).into_iter().enumerate() {
+                want[p.id[i] as usize] = a;
+            }
             let mut points = Vec::new();
             for &theta in thetas {
                 let options = GravityOptions {
@@ -216,12 +223,12 @@ fn accuracy_and_cost(quick: bool, threads: usize, max_n: usize, out: &Path) -> R
     let (mut tree, mut leaves, mut brute, mut whole) =
         (Vec::new(), Vec::new(), Vec::new(), Vec::new());
     for &size in sizes.iter().filter(|&&s| s <= max_n) {
-        let node_node = GravityOptions {
-            far_field: FarField::NodeNode,
+        let mut sim = gravitating(plummer(size, 3), GravityOptions::default())?;
+        let leaf_walk = GravityOptions {
+            far_field: FarField::Expansion,
             ..GravityOptions::default()
         };
-        let mut sim = gravitating(plummer(size, 3), node_node)?;
-        let mut leafwise = gravitating(plummer(size, 3), GravityOptions::default())?;
+        let mut leafwise = gravitating(plummer(size, 3), leaf_walk)?;
         // The two walks' passes alternated (this machine's speed drifts).
         let (mut dual, mut leaf) = (Vec::new(), Vec::new());
         for _ in 0..3 {
@@ -276,11 +283,11 @@ fn accuracy_and_cost(quick: bool, threads: usize, max_n: usize, out: &Path) -> R
     let c = Chart {
         series: vec![
             Series {
-                label: "tree gravity, θ = 0.5, node-node".into(),
+                label: "tree gravity, θ = 0.5, node-node (the default)".into(),
                 points: tree,
             },
             Series {
-                label: "tree gravity, θ = 0.5, one walk per leaf (the default)".into(),
+                label: "tree gravity, θ = 0.5, one walk per leaf".into(),
                 points: leaves,
             },
             Series {

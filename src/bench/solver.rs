@@ -119,14 +119,14 @@ fn cases(quick: bool) -> Vec<Case> {
             },
         },
         Case {
-            name: "evrard-1e5-node-node",
-            what: "the same with the dual-tree walk (far_field = node-node)",
+            name: "evrard-1e5-leaf-walk",
+            what: "the same with one walk per leaf (far_field = expansion)",
             steps: 4,
             build: || {
                 Evrard {
                     n: 52,
                     gravity: crate::gravity::GravityOptions {
-                        far_field: crate::gravity::FarField::NodeNode,
+                        far_field: crate::gravity::FarField::Expansion,
                         ..Default::default()
                     },
                     ..Evrard::default()

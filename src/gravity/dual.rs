@@ -1,8 +1,10 @@
 //! The gravity pass by symmetric node–node interactions: a dual-tree walk (Dehnen 2000, 2002;
-//! his falcON), `far_field = "node-node"`.
+//! his falcON), the default (`far_field = "node-node"`).
 //!
 //! The walk visits pairs of nodes. Two nodes A and B whose sizes (every particle within s of the
-//! centre of mass) satisfy s_A + s_B < θ r interact once for both: each gets the other's
+//! centre of mass) satisfy s_A + s_B + ½|s_A − s_B| < θ r interact once for both (the larger
+//! size counts 1.5 times: a large node's own series sets the error where it meets a small one,
+//! a halo's node and a compact core): each gets the other's
 //! monopole and quadrupole as a Taylor series of ψ = Σ m/|x − x_b| about its own centre of mass,
 //! to fourth order (the same derivative tensors serve both sides, with the odd orders' signs
 //! flipped). Otherwise the larger node is opened (both, high in the tree, so that the halves
@@ -31,7 +33,7 @@ use super::lanes::{MUTUAL_MAX, mutual_newtonian};
 use super::moments::Moments;
 use super::softening::Softening;
 use super::walk::{Body, GravityStats, Outputs, Sources, softened_terms};
-use crate::dim::{Vector, from_dvec3};
+use crate::dim::Vector;
 use crate::hydro::Active;
 use crate::parallel::DisjointSlice;
 use crate::tree::Tree;
@@ -408,7 +410,10 @@ impl<V: Vector, K: KernelShape> Walk<'_, V, K> {
         if ma.mass > 0.0 && mb.mass > 0.0 {
             let r2 = (ma.com - mb.com).length_squared();
             let sizes = ma.size + mb.size;
-            if sizes * sizes < self.theta2 * r2 {
+            // The larger node's size counts 1.5 times and the smaller's half: a large node's own
+            // series is its error where it meets a small one (a halo's node and a compact core).
+            let weighed = sizes + 0.5 * (ma.size - mb.size).abs();
+            if weighed * weighed < self.theta2 * r2 {
                 let (fa, fb) = mutual_fields(ma, mb);
                 // SAFETY: this call owns nodes a and b (the walk's two halves are disjoint).
                 unsafe {
@@ -681,13 +686,7 @@ pub fn evaluate<V: Vector, K: KernelShape>(
                 ) * g;
                 let phi = (sums[3][i] - psi) * g;
                 // SAFETY: this leaf owns particles start..end.
-                unsafe {
-                    out.a.write(i, out.a.get(i) + from_dvec3::<V>(acc));
-                    out.gravity.write(3 * i, acc.x);
-                    out.gravity.write(3 * i + 1, acc.y);
-                    out.gravity.write(3 * i + 2, acc.z);
-                    out.potential.write(i, phi);
-                }
+                unsafe { out.write(i, acc, phi) };
                 count += 1;
             }
             count

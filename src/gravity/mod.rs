@@ -29,9 +29,7 @@ pub use plugin::{GradHTerm, GravityRun, SelfGravitySignal};
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum FarField {
     /// Symmetric node–node interactions, each node's Taylor series passed down the tree to its
-    /// leaves (a dual-tree walk, [`dual`]): O(N), momentum conserved to rounding; at equal θ
-    /// more accurate than the leaf walk on even distributions and less on centrally
-    /// concentrated ones (BENCHMARKS.md), so not yet the default.
+    /// leaves (a dual-tree walk, [`dual`]; the default): O(N), momentum conserved to rounding.
     NodeNode,
     /// One walk per leaf ([`walk`]): the far nodes summed once per leaf into a Taylor series about its centre of mass (PHANTOM's method),
     /// evaluated at each particle.
@@ -46,8 +44,9 @@ pub enum FarField {
 pub struct GravityOptions {
     /// The gravitational constant in code units.
     pub g: f64,
-    /// θ: two nodes (or a leaf and a node) act through their multipoles when
-    /// (s_A + s_B) < θ r.
+    /// θ: two nodes act on each other through their multipoles when
+    /// s_A + s_B + ½|s_A − s_B| < θ r (the node-node walk), a node on a leaf when
+    /// s_leaf + s_node < θ r (the leaf walk).
     pub opening_angle: f64,
     pub far_field: FarField,
 }
@@ -57,7 +56,7 @@ impl Default for GravityOptions {
         GravityOptions {
             g: 1.0,
             opening_angle: 0.5,
-            far_field: FarField::Expansion,
+            far_field: FarField::NodeNode,
         }
     }
 }
@@ -82,9 +81,9 @@ impl crate::options::Section for GravityOptions {
             "opening_angle",
             &mut self.opening_angle,
             Range::open_closed(0.0, 1.0),
-            "θ: two nodes act on each other through their multipoles when (s_A + s_B) < θ r, \
-             s each node's radius about its centre of mass (PHANTOM's tree_accuracy; smaller is \
-             more accurate and dearer)",
+            "θ: two nodes act on each other through their multipoles when s_A + s_B + \
+             |s_A - s_B|/2 < θ r, s each node's radius about its centre of mass (PHANTOM's \
+             tree_accuracy; smaller is more accurate and dearer)",
         );
         v.choice(
             "far_field",
@@ -94,10 +93,10 @@ impl crate::options::Section for GravityOptions {
                 ("expansion", FarField::Expansion),
                 ("per-particle", FarField::PerParticle),
             ],
-            "the walk: one walk per leaf with the far nodes in a Taylor series about the leaf's \
-             centre (PHANTOM's method), or evaluated at each particle, or symmetric node-node \
-             interactions with each node's Taylor series passed down the tree (a dual-tree \
-             walk: O(N), momentum exact)",
+            "the walk: symmetric node-node interactions with each node's Taylor series passed \
+             down the tree (a dual-tree walk: O(N), momentum exact), or one walk per leaf with \
+             the far nodes in a Taylor series about the leaf's centre (PHANTOM's method), or \
+             evaluated at each particle",
         );
     }
 }

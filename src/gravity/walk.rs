@@ -232,6 +232,24 @@ pub struct Outputs<'a, V: Vector> {
     pub potential: DisjointSlice<'a, f64>,
 }
 
+impl<V: Vector> Outputs<'_, V> {
+    /// Particle `i`'s gravitational acceleration and potential: added to its acceleration and
+    /// kept in gravity's arrays.
+    ///
+    /// # Safety
+    /// No other thread may touch particle `i` during the call.
+    #[inline(always)]
+    pub(super) unsafe fn write(&self, i: usize, acc: DVec3, phi: f64) {
+        unsafe {
+            self.a.write(i, self.a.get(i) + from_dvec3::<V>(acc));
+            self.gravity.write(3 * i, acc.x);
+            self.gravity.write(3 * i + 1, acc.y);
+            self.gravity.write(3 * i + 2, acc.z);
+            self.potential.write(i, phi);
+        }
+    }
+}
+
 /// The far field about a leaf's centre (per unit G): acceleration, potential, the
 /// acceleration's gradient J_ij = ∂a_i/∂x_j and its second derivatives T_ijk.
 #[derive(Clone, Copy)]
@@ -533,13 +551,7 @@ pub fn evaluate<V: Vector, K: KernelShape>(
                             stats.particles += 1;
                             let (acc, phi) = (acc * g, phi * g);
                             // SAFETY: this leaf owns particles start..end.
-                            unsafe {
-                                out.a.write(i, out.a.get(i) + from_dvec3::<V>(acc));
-                                out.gravity.write(3 * i, acc.x);
-                                out.gravity.write(3 * i + 1, acc.y);
-                                out.gravity.write(3 * i + 2, acc.z);
-                                out.potential.write(i, phi);
-                            }
+                            unsafe { out.write(i, acc, phi) };
                         }
                         if expand {
                             stats.far_nodes += s.far.len() as u64;

@@ -170,6 +170,7 @@ fn the_tree_matches_direct_summation_on_a_plummer_sphere_and_a_uniform_cube() {
             "{shape}: near field {worst:e}, {rms_phi:e}"
         );
         for (theta, far_field, want) in [
+            (0.5, FarField::NodeNode, 1e-3),
             (0.3, FarField::NodeNode, 3e-4),
             (0.5, FarField::Expansion, 1e-3),
             (0.5, FarField::PerParticle, 1e-3),
