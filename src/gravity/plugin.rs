@@ -223,3 +223,85 @@ impl<V: Vector> Physics<V> for GravityRun {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::boundary::Domain;
+    use crate::eos::Eos;
+    use crate::hydro::HydroOptions;
+    use crate::integrate::Simulation;
+    use crate::scenes::plummer::{Uniform, plummer_positions};
+    use glam::DVec3;
+    use phasma_render::{CubicM4, Kernel};
+
+    /// With individual timesteps the dual walk computes only the active particles: their pulls
+    /// and potentials must be the full pass's to the bit (the walk only skips pairs of nodes
+    /// that hold none of them, and sums the rest in the same order).
+    #[test]
+    fn an_active_subset_gets_the_full_passs_bits() {
+        let x = plummer_positions(3000, &mut Uniform(17));
+        let n = x.len();
+        let p = Particles::new(x, vec![1.0 / n as f64; n], vec![0.1; n]);
+        let hydro = HydroOptions::new(Kernel::CubicM4);
+        let mut sim =
+            Simulation::new(p, Domain::open(), hydro, Eos::Isothermal { cs: 1e-3 }).unwrap();
+        sim.add_physics(Box::new(GravityRun::new(GravityOptions::default())))
+            .unwrap();
+        sim.initialise();
+        let run = sim.module::<GravityRun>().unwrap();
+        let ids = run.arrays.unwrap();
+        let p = &sim.particles;
+        let (full_g, full_phi) = (
+            p.arrays.get(ids.acceleration).to_vec(),
+            p.arrays.get(ids.potential).to_vec(),
+        );
+        let tree = sim.tree();
+        let leaves: Vec<u32> = tree.leaves.iter().copied().step_by(3).collect();
+        let mut flag = vec![false; n];
+        for &leaf in &leaves {
+            let node = &tree.nodes[leaf as usize];
+            for f in &mut flag[node.start as usize..node.end as usize] {
+                *f = true;
+            }
+        }
+        let active = Active {
+            leaves: &leaves,
+            flag: &flag,
+        };
+        let (mut a, mut g, mut phi) = (vec![DVec3::ZERO; n], vec![0.0; 3 * n], vec![0.0; n]);
+        let src = Sources {
+            x: &p.x,
+            m: &p.m,
+            h: &p.h,
+            hinv: &run.hinv,
+            zeta: p.arrays.get(ids.zeta),
+            apart: &run.apart,
+        };
+        let out = Outputs {
+            a: DisjointSlice::new(&mut a),
+            gravity: DisjointSlice::new(&mut g),
+            potential: DisjointSlice::new(&mut phi),
+        };
+        let stats = dual::evaluate::<DVec3, CubicM4>(
+            tree,
+            &run.moments,
+            run.softening.as_ref().unwrap(),
+            1.0,
+            0.5,
+            &src,
+            &out,
+            Some(&active),
+            &mut DualScratch::default(),
+        );
+        let computed = flag.iter().filter(|&&f| f).count();
+        assert!(computed > n / 5 && computed < n / 2, "{computed} of {n}");
+        assert_eq!(stats.particles as usize, computed);
+        for i in (0..n).filter(|&i| flag[i]) {
+            assert_eq!(phi[i].to_bits(), full_phi[i].to_bits(), "potential of {i}");
+            for c in 0..3 {
+                assert_eq!(g[3 * i + c].to_bits(), full_g[3 * i + c].to_bits(), "{i}");
+            }
+        }
+    }
+}
