@@ -172,25 +172,7 @@ impl Field {
     /// ∇ψ and ψ at offset `e` from the centre.
     #[inline(always)]
     fn at(&self, e: [f64; 3]) -> ([f64; 3], f64) {
-        let u = dot4(&self.c4, e);
-        let mut t3 = self.c3;
-        let mut t4 = self.c3;
-        for k in 0..10 {
-            t3[k] += u[k] / 3.0;
-            t4[k] += 0.25 * u[k];
-        }
-        let (v3, v4) = (dot3(&t3, e), dot3(&t4, e));
-        let (mut m2, mut m3) = (self.c2, self.c2);
-        for k in 0..6 {
-            m2[k] += 0.5 * v3[k];
-            m3[k] += v4[k] / 3.0;
-        }
-        let (w2, w3) = (dot2(&m2, e), dot2(&m3, e));
-        let grad = [self.c1[0] + w2[0], self.c1[1] + w2[1], self.c1[2] + w2[2]];
-        let value = self.c0
-            + (self.c1[0] + 0.5 * w3[0]) * e[0]
-            + (self.c1[1] + 0.5 * w3[1]) * e[1]
-            + (self.c1[2] + 0.5 * w3[2]) * e[2];
+        let (value, grad, _, _) = self.expand(e);
         (grad, value)
     }
 }
@@ -364,6 +346,12 @@ impl<V: Vector, K: KernelShape> Walk<'_, V, K> {
         Body::of(self.src, i)
     }
 
+    /// Node `k`'s two children.
+    #[inline(always)]
+    fn halves(&self, k: u32) -> (u32, u32) {
+        (k + 1, k + self.tree.nodes[k as usize].right)
+    }
+
     /// Adds a pull and potential to particle `i`'s sums.
     ///
     /// # Safety
@@ -439,29 +427,28 @@ impl<V: Vector, K: KernelShape> Walk<'_, V, K> {
                 };
             }
         }
-        let halves = |n: &crate::tree::Node<V>, k: u32| (k + 1, k + n.right);
         match (na.is_leaf(), nb.is_leaf()) {
             (true, true) => self.leaf_pairs(a, Some(b)),
             (true, false) => {
-                let (b1, b2) = halves(nb, b);
+                let (b1, b2) = self.halves(b);
                 self.mutual(a, b1).merge(self.mutual(a, b2))
             }
             (false, true) => {
-                let (a1, a2) = halves(na, a);
+                let (a1, a2) = self.halves(a);
                 self.mutual(a1, b).merge(self.mutual(a2, b))
             }
             (false, false) if na.len() + nb.len() >= PARALLEL_FROM => {
-                let ((a1, a2), (b1, b2)) = (halves(na, a), halves(nb, b));
+                let ((a1, a2), (b1, b2)) = (self.halves(a), self.halves(b));
                 let (s1, s2) = rayon::join(|| self.mutual(a1, b1), || self.mutual(a2, b2));
                 let (s3, s4) = rayon::join(|| self.mutual(a1, b2), || self.mutual(a2, b1));
                 s1.merge(s2).merge(s3).merge(s4)
             }
             (false, false) => {
                 if ma.size >= mb.size {
-                    let (a1, a2) = halves(na, a);
+                    let (a1, a2) = self.halves(a);
                     self.mutual(a1, b).merge(self.mutual(a2, b))
                 } else {
-                    let (b1, b2) = halves(nb, b);
+                    let (b1, b2) = self.halves(b);
                     self.mutual(a, b1).merge(self.mutual(a, b2))
                 }
             }
@@ -478,14 +465,13 @@ impl<V: Vector, K: KernelShape> Walk<'_, V, K> {
         if gap.max(DVec3::ZERO).length_squared() >= reach * reach {
             return GravityStats::default();
         }
-        let halves = |n: &crate::tree::Node<V>, k: u32| (k + 1, k + n.right);
         let split_a = !na.is_leaf() && (nb.is_leaf() || na.len() >= nb.len());
         if split_a {
-            let (a1, a2) = halves(na, a);
+            let (a1, a2) = self.halves(a);
             return self.soften_between(a1, b).merge(self.soften_between(a2, b));
         }
         if !nb.is_leaf() {
-            let (b1, b2) = halves(nb, b);
+            let (b1, b2) = self.halves(b);
             return self.soften_between(a, b1).merge(self.soften_between(a, b2));
         }
         let src = self.src;
@@ -723,11 +709,16 @@ mod tests {
             let b = cloud(DVec3::new(0.3, -0.8, 0.5).normalize() * distance, &mut u);
             let (ma, mb) = (moments(&a), moments(&b));
             let (fa, fb) = mutual_fields(&ma, &mb);
-            // Shift A's series to a particle of A: the same as evaluating there.
+            // A's series moved part of the way to a particle of A and evaluated for the rest:
+            // the same polynomial (every order of the shift is exercised).
             let (xa, _) = a[3];
             let e = xa - ma.com;
             let (g1, p1) = fa.at([e.x, e.y, e.z]);
-            let (g2, p2) = fa.shifted([e.x, e.y, e.z]).at([0.0; 3]);
+            let part = DVec3::new(0.3, -0.2, 0.45);
+            let rest = e - part;
+            let (g2, p2) = fa
+                .shifted([part.x, part.y, part.z])
+                .at([rest.x, rest.y, rest.z]);
             for k in 0..3 {
                 assert!((g1[k] - g2[k]).abs() < 1e-12 * g1[k].abs().max(1e-3));
             }

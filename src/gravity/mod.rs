@@ -25,14 +25,14 @@ pub mod walk;
 use crate::options::{Range, Visitor};
 pub use plugin::{GradHTerm, GravityRun, SelfGravitySignal};
 
-/// How the far nodes' multipoles reach a leaf's particles.
+/// How the tree's walk takes the far nodes' multipoles to the particles.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum FarField {
     /// Symmetric node–node interactions, each node's Taylor series passed down the tree to its
     /// leaves (a dual-tree walk, [`dual`]; the default): O(N), momentum conserved to rounding.
     NodeNode,
-    /// One walk per leaf ([`walk`]): the far nodes summed once per leaf into a Taylor series about its centre of mass (PHANTOM's method),
-    /// evaluated at each particle.
+    /// One walk per leaf ([`walk`]): the far nodes summed once per leaf into a Taylor series
+    /// about its centre of mass (PHANTOM's method), evaluated at each particle.
     Expansion,
     /// Evaluated at each particle from each far node: no expansion error, one node sum per
     /// particle.
