@@ -119,6 +119,18 @@ fn cases(quick: bool) -> Vec<Case> {
             },
         },
         Case {
+            name: "evrard-1e6",
+            what: "the same, 112 across (the speed goal's size)",
+            steps: 2,
+            build: || {
+                Evrard {
+                    n: 112,
+                    ..Evrard::default()
+                }
+                .build()
+            },
+        },
+        Case {
             name: "evrard-1e5-leaf-walk",
             what: "the same with one walk per leaf (far_field = expansion)",
             steps: 4,

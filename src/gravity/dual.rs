@@ -32,6 +32,7 @@
 use super::lanes::{MUTUAL_MAX, mutual_newtonian};
 use super::moments::Moments;
 use super::softening::Softening;
+use super::tiles;
 use super::walk::{Body, GravityStats, Outputs, Sources, softened_terms};
 use crate::dim::Vector;
 use crate::hydro::Active;
@@ -331,6 +332,8 @@ struct Walk<'a, V: Vector, K> {
     theta2: f64,
     radius: f64,
     busy: Option<&'a [bool]>,
+    /// Leaf pairs a tile at a time ([`tiles`]: this processor has AVX-512).
+    tiles: bool,
     fields: DisjointSlice<'a, Field>,
     sums: [DisjointSlice<'a, f64>; 4],
     kernel: PhantomData<fn() -> K>,
@@ -503,6 +506,11 @@ impl<V: Vector, K: KernelShape> Walk<'_, V, K> {
     /// The pairs between leaf `a`'s particles and leaf `b`'s (or among `a`'s own, with each
     /// particle's own potential, when `b` is None), each pair once for both.
     fn leaf_pairs(&self, a: u32, b: Option<u32>) -> GravityStats {
+        if let Some(b) = b
+            && self.tiles
+        {
+            return self.leaf_tiles(a, b);
+        }
         let src = self.src;
         let na = &self.tree.nodes[a as usize];
         let theirs = b.map(|b| {
@@ -573,6 +581,67 @@ impl<V: Vector, K: KernelShape> Walk<'_, V, K> {
     }
 }
 
+impl<V: Vector, K: KernelShape> Walk<'_, V, K> {
+    /// [`Self::leaf_pairs`] between two leaves by [`tiles::mutual_tile`]: the kernel test only
+    /// where the leaves' boxes lie within a kernel of each other, then the pairs it marked
+    /// softened.
+    fn leaf_tiles(&self, a: u32, b: u32) -> GravityStats {
+        let src = self.src;
+        let (na, nb) = (&self.tree.nodes[a as usize], &self.tree.nodes[b as usize]);
+        let reach = self.radius * na.hmax.max(nb.hmax);
+        let gap = (na.centre - nb.centre).to_dvec3().abs() - (na.half + nb.half).to_dvec3();
+        let check = gap.max(DVec3::ZERO).length_squared() < reach * reach;
+        let mut stats = GravityStats::default();
+        let mut inside = [0u16; MUTUAL_MAX];
+        let (ends_a, ends_b) = (na.end as usize, nb.end as usize);
+        for from_a in (na.start as usize..ends_a).step_by(MUTUAL_MAX) {
+            let ra = from_a..(from_a + MUTUAL_MAX).min(ends_a);
+            for from_b in (nb.start as usize..ends_b).step_by(tiles::TILE) {
+                let rb = from_b..(from_b + tiles::TILE).min(ends_b);
+                stats.near_pairs += 2 * (ra.len() * rb.len()) as u64;
+                let side = |r: &std::ops::Range<usize>| tiles::Side {
+                    x: [
+                        &src.apart[0][r.clone()],
+                        &src.apart[1][r.clone()],
+                        &src.apart[2][r.clone()],
+                    ],
+                    m: &src.m[r.clone()],
+                    h: &src.h[r.clone()],
+                    // SAFETY: this call owns leaves a and b, whose ranges are disjoint.
+                    sums: unsafe { self.sums.each_ref().map(|s| s.range_mut(r.clone())) },
+                };
+                let marks = check.then_some(&mut inside[..ra.len()]);
+                tiles::mutual_tile(side(&ra), side(&rb), self.radius, marks);
+                if !check {
+                    continue;
+                }
+                // The pairs within a kernel, softened.
+                for (i, &mask) in ra.clone().zip(&inside[..ra.len()]) {
+                    let mut mask = mask;
+                    if mask == 0 {
+                        continue;
+                    }
+                    let me = self.body(i);
+                    stats.softened_pairs += 2 * mask.count_ones() as u64;
+                    while mask != 0 {
+                        let j = from_b + mask.trailing_zeros() as usize;
+                        mask &= mask - 1;
+                        let other = self.body(j);
+                        let dx = me.x - other.x;
+                        let (k, p) = softened_terms::<K>(self.softening, &me, &other);
+                        // SAFETY: as above.
+                        unsafe {
+                            self.add_to(i, dx * (-src.m[j] * k), src.m[j] * p);
+                            self.add_to(j, dx * (src.m[i] * k), src.m[i] * p);
+                        }
+                    }
+                }
+            }
+        }
+        stats
+    }
+}
+
 /// The gravity of every particle on every particle (or on the `active` ones) by the dual walk:
 /// writes the gravitational acceleration and the potential, and adds the acceleration to `a`.
 #[allow(clippy::too_many_arguments)]
@@ -626,6 +695,7 @@ pub fn evaluate<V: Vector, K: KernelShape>(
             theta2: opening_angle * opening_angle,
             radius: K::RADIUS,
             busy,
+            tiles: tiles::available(),
             fields: DisjointSlice::new(fields),
             sums: [
                 DisjointSlice::new(sx),

@@ -20,6 +20,7 @@ mod lanes;
 pub mod moments;
 pub mod plugin;
 pub mod softening;
+mod tiles;
 pub mod walk;
 
 use crate::options::{Range, Visitor};
