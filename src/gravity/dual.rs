@@ -214,9 +214,10 @@ fn quadrupole_terms(
     (g2 * xqx, qd3, qd4)
 }
 
-/// The series that nodes `a` and `b` give each other (on a from b, on b from a): the derivative
-/// tensors D_n of 1/r at r = com_a − com_b serve both, D_n(−r) = (−1)ⁿ D_n(r).
-fn mutual_fields(a: &Moments, b: &Moments) -> (Field, Field) {
+/// Adds the series that nodes `a` and `b` give each other to theirs (`on_a`: a's from b, `on_b`:
+/// b's from a; either may be left out): the derivative tensors D_n of 1/r at r = com_a − com_b
+/// serve both, D_n(−r) = (−1)ⁿ D_n(r).
+fn add_mutual_fields(a: &Moments, b: &Moments, on_a: Option<&mut Field>, on_b: Option<&mut Field>) {
     let d = a.com - b.com;
     let x = [d.x, d.y, d.z];
     let r2 = d.length_squared();
@@ -285,32 +286,34 @@ fn mutual_fields(a: &Moments, b: &Moments) -> (Field, Field) {
         }
         (g3 * oxxx + 3.0 * g2 * xt, od4)
     };
-    // One side's series from a source of mass m; `odd` = −1 flips the odd orders (the view
-    // from the other end). The octupole enters as −⅙ O:D₃ and −⅙ O:D₄ (the third term of
-    // ψ(r − e) = Σ (−1)ⁿ/n! eⁿ:Dₙ(r)).
-    let series = |mo: &Moments, odd: f64| {
+    // One side's series from a source of mass m, added to `f`; `odd` = −1 flips the odd orders
+    // (the view from the other end). The octupole enters as −⅙ O:D₃ and −⅙ O:D₄ (the third
+    // term of ψ(r − e) = Σ (−1)ⁿ/n! eⁿ:Dₙ(r)).
+    let add_series = |f: &mut Field, mo: &Moments, odd: f64| {
         let m = mo.mass;
         let (qd2, qd3, qd4) = quadrupole_terms(&mo.quad, x, g2, g3, g4);
         let (od3, od4) = octupole(&mo.oct);
-        let mut f = Field {
-            c0: m * g0 + qd2 / 6.0 - odd * od3 / 6.0,
-            ..Field::default()
-        };
+        f.c0 += m * g0 + qd2 / 6.0 - odd * od3 / 6.0;
         for i in 0..3 {
-            f.c1[i] = odd * (m * d1[i] + qd3[i] / 6.0) - od4[i] / 6.0;
+            f.c1[i] += odd * (m * d1[i] + qd3[i] / 6.0) - od4[i] / 6.0;
         }
         for s in 0..6 {
-            f.c2[s] = m * d2[s] + qd4[s] / 6.0;
+            f.c2[s] += m * d2[s] + qd4[s] / 6.0;
         }
+        let om = odd * m;
         for (c, d) in f.c3.iter_mut().zip(d3) {
-            *c = odd * m * d;
+            *c += om * d;
         }
         for (c, d) in f.c4.iter_mut().zip(d4) {
-            *c = m * d;
+            *c += m * d;
         }
-        f
     };
-    (series(b, 1.0), series(a, -1.0))
+    if let Some(f) = on_a {
+        add_series(f, b, 1.0);
+    }
+    if let Some(f) = on_b {
+        add_series(f, a, -1.0);
+    }
 }
 
 /// The dual walk's own arrays, kept from pass to pass.
@@ -405,17 +408,15 @@ impl<V: Vector, K: KernelShape> Walk<'_, V, K> {
             // series is its error where it meets a small one (a halo's node and a compact core).
             let weighed = sizes + 0.5 * (ma.size - mb.size).abs();
             if weighed * weighed < self.theta2 * r2 {
-                let (fa, fb) = mutual_fields(ma, mb);
                 // SAFETY: this call owns nodes a and b (the walk's two halves are disjoint).
-                unsafe {
-                    for (k, f) in [(a, fa), (b, fb)] {
-                        if self.busy(k) {
-                            let mut g = self.fields.get(k as usize);
-                            g.add(&f);
-                            self.fields.write(k as usize, g);
-                        }
-                    }
-                }
+                let field =
+                    |k: u32| unsafe { &mut self.fields.range_mut(k as usize..k as usize + 1)[0] };
+                add_mutual_fields(
+                    ma,
+                    mb,
+                    self.busy(a).then(|| field(a)),
+                    self.busy(b).then(|| field(b)),
+                );
                 let far = GravityStats {
                     far_nodes: 2,
                     ..GravityStats::default()
@@ -754,6 +755,12 @@ pub fn evaluate<V: Vector, K: KernelShape>(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    fn mutual_fields(a: &Moments, b: &Moments) -> (Field, Field) {
+        let (mut fa, mut fb) = (Field::default(), Field::default());
+        add_mutual_fields(a, b, Some(&mut fa), Some(&mut fb));
+        (fa, fb)
+    }
 
     /// A node's series, shifted and evaluated, against the direct field of its particles.
     #[test]
