@@ -178,40 +178,82 @@ impl Field {
     }
 }
 
+/// Both sides of a node pair at once: lane 0 the series on `a` (from b's moments), lane 1 the
+/// series on `b` (from a's). The same arithmetic on two sources, in one SSE2 register (LLVM
+/// turns these element-wise loops into packed instructions).
+#[derive(Clone, Copy, Debug, Default)]
+struct Two([f64; 2]);
+
+impl Two {
+    #[inline(always)]
+    fn of(a: f64, b: f64) -> Two {
+        Two([a, b])
+    }
+}
+
+impl std::ops::Add for Two {
+    type Output = Two;
+    #[inline(always)]
+    fn add(self, o: Two) -> Two {
+        Two([self.0[0] + o.0[0], self.0[1] + o.0[1]])
+    }
+}
+
+impl std::ops::Sub for Two {
+    type Output = Two;
+    #[inline(always)]
+    fn sub(self, o: Two) -> Two {
+        Two([self.0[0] - o.0[0], self.0[1] - o.0[1]])
+    }
+}
+
+impl std::ops::Mul for Two {
+    type Output = Two;
+    #[inline(always)]
+    fn mul(self, o: Two) -> Two {
+        Two([self.0[0] * o.0[0], self.0[1] * o.0[1]])
+    }
+}
+
+impl std::ops::Mul<f64> for Two {
+    type Output = Two;
+    #[inline(always)]
+    fn mul(self, s: f64) -> Two {
+        Two([self.0[0] * s, self.0[1] * s])
+    }
+}
+
 /// A traceless quadrupole `q` (xx, xy, xz, yy, yz, zz) contracted with the derivative tensors
 /// of 1/r at `x`, given g_n = ∂ⁿ(1/r)/∂(r²/2)ⁿ: Q:D₂, Q:D₃ and Q:D₄.
 #[inline(always)]
 fn quadrupole_terms(
-    q: &[f64; 6],
+    q: &[Two; 6],
     x: [f64; 3],
     g2: f64,
     g3: f64,
     g4: f64,
-) -> (f64, [f64; 3], [f64; 6]) {
+) -> (Two, [Two; 3], [Two; 6]) {
     let qx = [
         q[0] * x[0] + q[1] * x[1] + q[2] * x[2],
         q[1] * x[0] + q[3] * x[1] + q[4] * x[2],
         q[2] * x[0] + q[4] * x[1] + q[5] * x[2],
     ];
-    let xqx = x[0] * qx[0] + x[1] * qx[1] + x[2] * qx[2];
-    let mut qd3 = [0.0; 3];
-    for i in 0..3 {
-        qd3[i] = g3 * xqx * x[i] + 2.0 * g2 * qx[i];
-    }
+    let xqx = qx[0] * x[0] + qx[1] * x[1] + qx[2] * x[2];
+    let qd3: [Two; 3] = std::array::from_fn(|i| xqx * (g3 * x[i]) + qx[i] * (2.0 * g2));
     let [x0, x1, x2] = x;
     let [q0, q1, q2] = qx;
-    let (a, b) = (g4 * xqx, g3 * xqx);
+    let (a, b) = (xqx * g4, xqx * g3);
     let c = 2.0 * g3;
     let e = 2.0 * g2;
     let qd4 = [
-        a * x0 * x0 + c * (2.0 * x0 * q0) + b + e * q[0],
-        a * x0 * x1 + c * (x0 * q1 + x1 * q0) + e * q[1],
-        a * x0 * x2 + c * (x0 * q2 + x2 * q0) + e * q[2],
-        a * x1 * x1 + c * (2.0 * x1 * q1) + b + e * q[3],
-        a * x1 * x2 + c * (x1 * q2 + x2 * q1) + e * q[4],
-        a * x2 * x2 + c * (2.0 * x2 * q2) + b + e * q[5],
+        a * (x0 * x0) + q0 * (c * 2.0 * x0) + b + q[0] * e,
+        a * (x0 * x1) + (q1 * x0 + q0 * x1) * c + q[1] * e,
+        a * (x0 * x2) + (q2 * x0 + q0 * x2) * c + q[2] * e,
+        a * (x1 * x1) + q1 * (c * 2.0 * x1) + b + q[3] * e,
+        a * (x1 * x2) + (q2 * x1 + q1 * x2) * c + q[4] * e,
+        a * (x2 * x2) + q2 * (c * 2.0 * x2) + b + q[5] * e,
     ];
-    (g2 * xqx, qd3, qd4)
+    (xqx * g2, qd3, qd4)
 }
 
 /// Adds the series that nodes `a` and `b` give each other to theirs (`on_a`: a's from b, `on_b`:
@@ -275,44 +317,55 @@ fn add_mutual_fields(a: &Moments, b: &Moments, on_a: Option<&mut Field>, on_b: O
     // A source's octupole O (the third moment) contracted with D₃ and D₄, given its trace
     // t_i = O_ikk: O:D₃ = g₃ O:xxx + 3 g₂ x·t, (O:D₄)_i = g₄ x_i O:xxx + 3 g₃ (x_i x·t +
     // (O:xx)_i) + 3 g₂ t_i.
-    let octupole = |o: &[f64; 10]| {
-        let oxx = dot2(&dot3(o, x), x);
-        let oxxx = oxx[0] * x0 + oxx[1] * x1 + oxx[2] * x2;
-        let t = [o[0] + o[3] + o[5], o[1] + o[6] + o[8], o[2] + o[7] + o[9]];
-        let xt = x0 * t[0] + x1 * t[1] + x2 * t[2];
-        let mut od4 = [0.0; 3];
-        for i in 0..3 {
-            od4[i] = g4 * x[i] * oxxx + 3.0 * g3 * (x[i] * xt + oxx[i]) + 3.0 * g2 * t[i];
+    let o: [Two; 10] = std::array::from_fn(|k| Two::of(b.oct[k], a.oct[k]));
+    let ox: [Two; 6] = [
+        o[0] * x0 + o[1] * x1 + o[2] * x2,
+        o[1] * x0 + o[3] * x1 + o[4] * x2,
+        o[2] * x0 + o[4] * x1 + o[5] * x2,
+        o[3] * x0 + o[6] * x1 + o[7] * x2,
+        o[4] * x0 + o[7] * x1 + o[8] * x2,
+        o[5] * x0 + o[8] * x1 + o[9] * x2,
+    ];
+    let oxx = [
+        ox[0] * x0 + ox[1] * x1 + ox[2] * x2,
+        ox[1] * x0 + ox[3] * x1 + ox[4] * x2,
+        ox[2] * x0 + ox[4] * x1 + ox[5] * x2,
+    ];
+    let oxxx = oxx[0] * x0 + oxx[1] * x1 + oxx[2] * x2;
+    let t = [o[0] + o[3] + o[5], o[1] + o[6] + o[8], o[2] + o[7] + o[9]];
+    let xt = t[0] * x0 + t[1] * x1 + t[2] * x2;
+    let od3 = oxxx * g3 + xt * (3.0 * g2);
+    let od4: [Two; 3] = std::array::from_fn(|i| {
+        oxxx * (g4 * x[i]) + (xt * x[i] + oxx[i]) * (3.0 * g3) + t[i] * (3.0 * g2)
+    });
+    // Each side's series from the other's mass m: `odd` = −1 flips the odd orders on b (the
+    // view from the other end). The octupole enters as −⅙ O:D₃ and −⅙ O:D₄ (the third term of
+    // ψ(r − e) = Σ (−1)ⁿ/n! eⁿ:Dₙ(r)).
+    let m = Two::of(b.mass, a.mass);
+    let odd = Two::of(1.0, -1.0);
+    let quad: [Two; 6] = std::array::from_fn(|k| Two::of(b.quad[k], a.quad[k]));
+    let (qd2, qd3, qd4) = quadrupole_terms(&quad, x, g2, g3, g4);
+    let sixth = 1.0 / 6.0;
+    let c0 = m * g0 + qd2 * sixth - odd * od3 * sixth;
+    let c1: [Two; 3] = std::array::from_fn(|i| odd * (m * d1[i] + qd3[i] * sixth) - od4[i] * sixth);
+    let c2: [Two; 6] = std::array::from_fn(|s| m * d2[s] + qd4[s] * sixth);
+    let om = odd * m;
+    for (lane, f) in [on_a, on_b].into_iter().enumerate() {
+        let Some(f) = f else { continue };
+        f.c0 += c0.0[lane];
+        for (f, c) in f.c1.iter_mut().zip(c1) {
+            *f += c.0[lane];
         }
-        (g3 * oxxx + 3.0 * g2 * xt, od4)
-    };
-    // One side's series from a source of mass m, added to `f`; `odd` = −1 flips the odd orders
-    // (the view from the other end). The octupole enters as −⅙ O:D₃ and −⅙ O:D₄ (the third
-    // term of ψ(r − e) = Σ (−1)ⁿ/n! eⁿ:Dₙ(r)).
-    let add_series = |f: &mut Field, mo: &Moments, odd: f64| {
-        let m = mo.mass;
-        let (qd2, qd3, qd4) = quadrupole_terms(&mo.quad, x, g2, g3, g4);
-        let (od3, od4) = octupole(&mo.oct);
-        f.c0 += m * g0 + qd2 / 6.0 - odd * od3 / 6.0;
-        for i in 0..3 {
-            f.c1[i] += odd * (m * d1[i] + qd3[i] / 6.0) - od4[i] / 6.0;
+        for (f, c) in f.c2.iter_mut().zip(c2) {
+            *f += c.0[lane];
         }
-        for s in 0..6 {
-            f.c2[s] += m * d2[s] + qd4[s] / 6.0;
-        }
-        let om = odd * m;
+        let (om, m) = (om.0[lane], m.0[lane]);
         for (c, d) in f.c3.iter_mut().zip(d3) {
             *c += om * d;
         }
         for (c, d) in f.c4.iter_mut().zip(d4) {
             *c += m * d;
         }
-    };
-    if let Some(f) = on_a {
-        add_series(f, b, 1.0);
-    }
-    if let Some(f) = on_b {
-        add_series(f, a, -1.0);
     }
 }
 
