@@ -677,18 +677,20 @@ impl<V: Vector, K: KernelShape> Walk<'_, V, K> {
                     }
                     let me = self.body(i);
                     stats.softened_pairs += 2 * mask.count_ones() as u64;
+                    let (mut acc, mut phi) = (DVec3::ZERO, 0.0);
                     while mask != 0 {
                         let j = from_b + mask.trailing_zeros() as usize;
                         mask &= mask - 1;
                         let other = self.body(j);
                         let dx = me.x - other.x;
                         let (k, p) = softened_terms::<K>(self.softening, &me, &other);
+                        acc -= dx * (src.m[j] * k);
+                        phi += src.m[j] * p;
                         // SAFETY: as above.
-                        unsafe {
-                            self.add_to(i, dx * (-src.m[j] * k), src.m[j] * p);
-                            self.add_to(j, dx * (src.m[i] * k), src.m[i] * p);
-                        }
+                        unsafe { self.add_to(j, dx * (src.m[i] * k), src.m[i] * p) };
                     }
+                    // SAFETY: as above.
+                    unsafe { self.add_to(i, acc, phi) };
                 }
             }
         }
