@@ -14,6 +14,9 @@ pub struct Moments {
     pub mass: f64,
     /// Centre of mass.
     pub com: DVec3,
+    /// No particle of the node is farther than this from its centre of mass (next to the mass
+    /// and the centre: the walk's test reads these three, one cache line).
+    pub size: f64,
     /// Q_ij = Σ m (3 x_i x_j − |x|² δ_ij) about the centre of mass: xx, xy, xz, yy, yz, zz.
     pub quad: [f64; 6],
     /// Σ m |x|² about the centre of mass (with Q, the whole second moment).
@@ -21,8 +24,6 @@ pub struct Moments {
     /// O_ijk = Σ m x_i x_j x_k about the centre of mass: xxx, xxy, xxz, xyy, xyz, xzz, yyy, yyz,
     /// yzz, zzz (the dual walk's octupoles).
     pub oct: [f64; 10],
-    /// No particle of the node is farther than this from its centre of mass.
-    pub size: f64,
 }
 
 impl Moments {
