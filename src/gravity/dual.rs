@@ -33,7 +33,7 @@ use super::lanes::{MUTUAL_MAX, mutual_newtonian};
 use super::moments::Moments;
 use super::softening::Softening;
 use super::tiles;
-use super::walk::{Body, GravityStats, Outputs, Sources, softened_terms};
+use super::walk::{Body, GravityStats, Outputs, Sources, softened_beyond_centre, softened_terms};
 use crate::dim::Vector;
 use crate::hydro::Active;
 use crate::parallel::DisjointSlice;
@@ -369,6 +369,20 @@ fn add_mutual_fields(a: &Moments, b: &Moments, on_a: Option<&mut Field>, on_b: O
     }
 }
 
+/// Asks for the cache lines of `f` (a hint: no effect on results).
+#[inline(always)]
+fn prefetch(f: &Field) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        use std::arch::x86_64::{_MM_HINT_T0, _mm_prefetch};
+        let p = (f as *const Field).cast::<i8>();
+        for line in (0..size_of::<Field>()).step_by(64) {
+            // SAFETY: a prefetch reads nothing; the addresses lie within `f`.
+            unsafe { _mm_prefetch::<_MM_HINT_T0>(p.add(line)) };
+        }
+    }
+}
+
 /// The dual walk's own arrays, kept from pass to pass.
 #[derive(Default)]
 pub struct DualScratch {
@@ -464,6 +478,11 @@ impl<V: Vector, K: KernelShape> Walk<'_, V, K> {
                 // SAFETY: this call owns nodes a and b (the walk's two halves are disjoint).
                 let field =
                     |k: u32| unsafe { &mut self.fields.range_mut(k as usize..k as usize + 1)[0] };
+                // The two series' lines are asked for now, to arrive while the tensors are
+                // computed (the fields of a large tree are out of cache).
+                for k in [a, b] {
+                    prefetch(field(k));
+                }
                 add_mutual_fields(
                     ma,
                     mb,
@@ -640,37 +659,52 @@ impl<V: Vector, K: KernelShape> Walk<'_, V, K> {
     /// where the leaves' boxes lie within a kernel of each other, then the pairs it marked
     /// softened.
     fn leaf_tiles(&self, a: u32, b: u32) -> GravityStats {
+        use tiles::TILE;
         let src = self.src;
         let (na, nb) = (&self.tree.nodes[a as usize], &self.tree.nodes[b as usize]);
         let reach = self.radius * na.hmax.max(nb.hmax);
         let gap = (na.centre - nb.centre).to_dvec3().abs() - (na.half + nb.half).to_dvec3();
         let check = gap.max(DVec3::ZERO).length_squared() < reach * reach;
-        let mut stats = GravityStats::default();
-        let mut inside = [0u16; MUTUAL_MAX];
-        let (ends_a, ends_b) = (na.end as usize, nb.end as usize);
-        for from_a in (na.start as usize..ends_a).step_by(MUTUAL_MAX) {
-            let ra = from_a..(from_a + MUTUAL_MAX).min(ends_a);
-            for from_b in (nb.start as usize..ends_b).step_by(tiles::TILE) {
-                let rb = from_b..(from_b + tiles::TILE).min(ends_b);
-                stats.near_pairs += 2 * (ra.len() * rb.len()) as u64;
-                let side = |r: &std::ops::Range<usize>| tiles::Side {
-                    x: [
-                        &src.apart[0][r.clone()],
-                        &src.apart[1][r.clone()],
-                        &src.apart[2][r.clone()],
-                    ],
-                    m: &src.m[r.clone()],
-                    h: &src.h[r.clone()],
-                    // SAFETY: this call owns leaves a and b, whose ranges are disjoint.
-                    sums: unsafe { self.sums.each_ref().map(|s| s.range_mut(r.clone())) },
-                };
-                let marks = check.then_some(&mut inside[..ra.len()]);
-                tiles::mutual_tile(side(&ra), side(&rb), self.radius, marks);
-                if !check {
-                    continue;
+        let side = |r: &std::ops::Range<usize>| tiles::Side {
+            x: [
+                &src.apart[0][r.clone()],
+                &src.apart[1][r.clone()],
+                &src.apart[2][r.clone()],
+            ],
+            m: &src.m[r.clone()],
+            h: &src.h[r.clone()],
+            // SAFETY: this call owns leaves a and b, whose ranges are disjoint.
+            sums: unsafe { self.sums.each_ref().map(|s| s.range_mut(r.clone())) },
+        };
+        let blocks = |n: &crate::tree::Node<V>| {
+            let end = n.end as usize;
+            (n.start as usize..end)
+                .step_by(TILE)
+                .map(move |from| from..(from + TILE).min(end))
+        };
+        let mut stats = GravityStats {
+            near_pairs: 2 * (na.len() * nb.len()) as u64,
+            ..GravityStats::default()
+        };
+        if !check {
+            for ra in blocks(na) {
+                for rb in blocks(nb) {
+                    tiles::mutual_tile(side(&ra), side(&rb), self.radius, None);
                 }
+            }
+            return stats;
+        }
+        let mut inside = [0u16; TILE];
+        let mut rinv = [[0.0; TILE]; TILE];
+        for ra in blocks(na) {
+            for rb in blocks(nb) {
+                let marks = tiles::Marks {
+                    inside: &mut inside[..ra.len()],
+                    rinv: &mut rinv[..ra.len()],
+                };
+                tiles::mutual_tile(side(&ra), side(&rb), self.radius, Some(marks));
                 // The pairs within a kernel, softened.
-                for (i, &mask) in ra.clone().zip(&inside[..ra.len()]) {
+                for (i, (&mask, rinv)) in ra.clone().zip(inside.iter().zip(&rinv)) {
                     let mut mask = mask;
                     if mask == 0 {
                         continue;
@@ -679,11 +713,18 @@ impl<V: Vector, K: KernelShape> Walk<'_, V, K> {
                     stats.softened_pairs += 2 * mask.count_ones() as u64;
                     let (mut acc, mut phi) = (DVec3::ZERO, 0.0);
                     while mask != 0 {
-                        let j = from_b + mask.trailing_zeros() as usize;
+                        let l = mask.trailing_zeros() as usize;
                         mask &= mask - 1;
+                        let j = rb.start + l;
                         let other = self.body(j);
                         let dx = me.x - other.x;
-                        let (k, p) = softened_terms::<K>(self.softening, &me, &other);
+                        let r2 = dx.length_squared();
+                        let (k, p) = if r2 > 0.0 {
+                            let r = r2 * rinv[l];
+                            softened_beyond_centre::<K>(self.softening, &me, &other, r, rinv[l])
+                        } else {
+                            softened_terms::<K>(self.softening, &me, &other)
+                        };
                         acc -= dx * (src.m[j] * k);
                         phi += src.m[j] * p;
                         // SAFETY: as above.

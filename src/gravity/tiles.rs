@@ -19,6 +19,14 @@ pub(super) struct Side<'a> {
     pub sums: [&'a mut [f64]; 4],
 }
 
+/// What a tile marks of the pairs within a kernel, for the softened pair: bit j of `inside[i]`,
+/// and 1/r of those pairs at `rinv[i][j]` (other entries are left as they were; r = 0 gives
+/// no useful 1/r).
+pub(super) struct Marks<'a> {
+    pub inside: &'a mut [u16],
+    pub rinv: &'a mut [[f64; TILE]],
+}
+
 impl Side<'_> {
     fn check(&self) {
         let n = self.m.len();
@@ -43,24 +51,34 @@ pub(super) fn available() -> bool {
 }
 
 /// The Newtonian pairs between every particle of `a` and those of `b` (at most [`TILE`]), each
-/// pair once for both. With `inside` (one mask per particle of `a`), the pairs within a kernel
-/// (r < `radius` · max(h_i, h_j)) are left out and marked, bit j of `inside[i]`, for the
-/// softened pair; without it the caller knows that no pair is within a kernel.
+/// pair once for both. With `marks` (one entry per particle of `a`), the pairs within a kernel
+/// (r < `radius` · max(h_i, h_j)) are left out and marked ([`Marks`]) for the softened pair;
+/// without it the caller knows that no pair is within a kernel.
 ///
 /// Panics where [`available`] is false, or where the sides' arrays differ in length.
-pub(super) fn mutual_tile(a: Side, b: Side, radius: f64, inside: Option<&mut [u16]>) {
+pub(super) fn mutual_tile(a: Side, b: Side, radius: f64, marks: Option<Marks>) {
     a.check();
     b.check();
-    assert!(b.m.len() <= TILE && inside.as_ref().is_none_or(|s| s.len() >= a.m.len()));
+    let n = a.m.len();
+    assert!(
+        b.m.len() <= TILE
+            && marks
+                .as_ref()
+                .is_none_or(|s| s.inside.len() >= n && s.rinv.len() >= n)
+    );
     assert!(available(), "the tile loop needs AVX-512");
     #[cfg(target_arch = "x86_64")]
     // SAFETY: the features were detected above and the lengths asserted.
     unsafe {
-        match (b.m.len() > 8, inside) {
+        let none = || Marks {
+            inside: &mut [],
+            rinv: &mut [],
+        };
+        match (b.m.len() > 8, marks) {
             (true, Some(s)) => tile_avx512::<2, true>(a, b, radius, s),
-            (true, None) => tile_avx512::<2, false>(a, b, radius, &mut []),
+            (true, None) => tile_avx512::<2, false>(a, b, radius, none()),
             (false, Some(s)) => tile_avx512::<1, true>(a, b, radius, s),
-            (false, None) => tile_avx512::<1, false>(a, b, radius, &mut []),
+            (false, None) => tile_avx512::<1, false>(a, b, radius, none()),
         }
     }
 }
@@ -75,7 +93,7 @@ unsafe fn tile_avx512<const C: usize, const CHECK: bool>(
     a: Side,
     b: Side,
     radius: f64,
-    inside: &mut [u16],
+    marks: Marks,
 ) {
     use std::arch::x86_64::*;
     let nb = b.m.len();
@@ -116,20 +134,28 @@ unsafe fn tile_avx512<const C: usize, const CHECK: bool>(
             let dy = _mm512_sub_pd(yi, bx[c][1]);
             let dz = _mm512_sub_pd(zi, bx[c][2]);
             let r2 = _mm512_fmadd_pd(dz, dz, _mm512_fmadd_pd(dy, dy, _mm512_mul_pd(dx, dx)));
-            let mut k = masks[c];
+            // k: the lanes of Newtonian pairs; keep: those whose 1/r is computed (the pairs
+            // within a kernel too, for the softened pair, unless at r = 0).
+            let (mut k, mut keep, mut within) = (masks[c], masks[c], 0);
             if CHECK {
                 let reach2 = _mm512_max_pd(hi2, bh2[c]);
                 let beyond = _mm512_mask_cmp_pd_mask::<_CMP_GE_OQ>(k, r2, reach2);
-                near |= ((k & !beyond) as u16) << (8 * c);
+                within = k & !beyond;
+                near |= (within as u16) << (8 * c);
+                keep = _mm512_mask_cmp_pd_mask::<_CMP_NEQ_UQ>(k, r2, zero);
                 k = beyond;
             }
             // Lanes left out get r² = 1 and no mass (no infinities from coincident points).
-            let r2 = _mm512_mask_blend_pd(k, one, r2);
+            let r2 = _mm512_mask_blend_pd(keep, one, r2);
             let hr2 = _mm512_mul_pd(half, r2);
             let mut rinv = _mm512_rsqrt14_pd(r2);
             for _ in 0..2 {
                 let yy = _mm512_mul_pd(rinv, rinv);
                 rinv = _mm512_mul_pd(rinv, _mm512_fnmadd_pd(hr2, yy, three_halves));
+            }
+            if CHECK && within != 0 {
+                // SAFETY: rinv[i] holds TILE = 8 C values.
+                unsafe { _mm512_storeu_pd(marks.rinv[i].as_mut_ptr().add(8 * c), rinv) };
             }
             let rinv2 = _mm512_mul_pd(rinv, rinv);
             let mr = _mm512_maskz_mul_pd(k, bm[c], rinv);
@@ -167,7 +193,7 @@ unsafe fn tile_avx512<const C: usize, const CHECK: bool>(
         sz[i] += s[2];
         sp[i] += s[3];
         if CHECK {
-            inside[i] = near;
+            marks.inside[i] = near;
         }
     }
     for (c, t) in acc.iter().enumerate() {
@@ -219,6 +245,7 @@ mod tests {
                 let b = na..na + len;
                 let mut tile = vec![vec![0.0; n]; 4];
                 let mut inside = vec![0u16; na];
+                let mut rinv = vec![[0.0; TILE]; na];
                 {
                     let [tx, ty, tz, tp] = &mut tile[..] else {
                         unreachable!()
@@ -246,7 +273,10 @@ mod tests {
                             ],
                         },
                         radius,
-                        check.then_some(&mut inside[..]),
+                        check.then_some(Marks {
+                            inside: &mut inside[..],
+                            rinv: &mut rinv[..],
+                        }),
                     );
                 }
                 let mut want = vec![vec![0.0; n]; 4];
@@ -284,6 +314,11 @@ mod tests {
                     if check {
                         assert_eq!(inside[i] as u64, mask, "{len}, particle {i}");
                         marked += mask.count_ones();
+                        for j in (0..len).filter(|j| mask >> j & 1 == 1) {
+                            let d = [x[i] - x[na + j], y[i] - y[na + j], z[i] - z[na + j]];
+                            let want = 1.0 / (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
+                            assert!((rinv[i][j] / want - 1.0).abs() < 1e-14, "{i} {j}");
+                        }
                     }
                 }
                 // Rounding apart (fused multiply-adds, the order of the sums): 10⁻¹³ of the
