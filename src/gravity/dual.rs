@@ -9,8 +9,8 @@
 //! to fourth order (the same derivative tensors serve both sides, with the odd orders' signs
 //! flipped). Otherwise the larger node is opened (both, high in the tree, so that the halves
 //! run in parallel), down to pairs of leaves, whose particles interact pair by pair, each pair
-//! once for both (Newtonian four at a time where beyond both kernels, else softened with the
-//! grad-h term, as [`super::walk`]). Where a node–node interaction holds particles within a
+//! once for both (Newtonian a tile at a time, [`super::tiles`], where beyond both kernels, else
+//! softened with the grad-h term, as [`super::walk`]). Where a node–node interaction holds particles within a
 //! kernel of each other (possible when a node holds one wide particle, as in the sparse halo of a
 //! Plummer sphere), those pairs get what softening changes in them, found by a descent that
 //! goes only where the nodes' boxes are within a kernel; opening such nodes instead would open
@@ -61,9 +61,14 @@ pub struct Field {
     c4: [f64; 15],
 }
 
+/// What the tensor contractions below take: f64, or [`Two`] of them side by side.
+trait Lane: Copy + std::ops::Add<Output = Self> + std::ops::Mul<f64, Output = Self> {}
+impl Lane for f64 {}
+impl Lane for Two {}
+
 /// A symmetric matrix times `d`.
 #[inline(always)]
-fn dot2(m: &[f64; 6], [x, y, z]: [f64; 3]) -> [f64; 3] {
+fn dot2<T: Lane>(m: &[T; 6], [x, y, z]: [f64; 3]) -> [T; 3] {
     [
         m[0] * x + m[1] * y + m[2] * z,
         m[1] * x + m[3] * y + m[4] * z,
@@ -73,7 +78,7 @@ fn dot2(m: &[f64; 6], [x, y, z]: [f64; 3]) -> [f64; 3] {
 
 /// A symmetric rank-3 tensor contracted once with `d`.
 #[inline(always)]
-fn dot3(c: &[f64; 10], [x, y, z]: [f64; 3]) -> [f64; 6] {
+fn dot3<T: Lane>(c: &[T; 10], [x, y, z]: [f64; 3]) -> [T; 6] {
     [
         c[0] * x + c[1] * y + c[2] * z,
         c[1] * x + c[3] * y + c[4] * z,
@@ -318,19 +323,7 @@ fn add_mutual_fields(a: &Moments, b: &Moments, on_a: Option<&mut Field>, on_b: O
     // t_i = O_ikk: O:D₃ = g₃ O:xxx + 3 g₂ x·t, (O:D₄)_i = g₄ x_i O:xxx + 3 g₃ (x_i x·t +
     // (O:xx)_i) + 3 g₂ t_i.
     let o: [Two; 10] = std::array::from_fn(|k| Two::of(b.oct[k], a.oct[k]));
-    let ox: [Two; 6] = [
-        o[0] * x0 + o[1] * x1 + o[2] * x2,
-        o[1] * x0 + o[3] * x1 + o[4] * x2,
-        o[2] * x0 + o[4] * x1 + o[5] * x2,
-        o[3] * x0 + o[6] * x1 + o[7] * x2,
-        o[4] * x0 + o[7] * x1 + o[8] * x2,
-        o[5] * x0 + o[8] * x1 + o[9] * x2,
-    ];
-    let oxx = [
-        ox[0] * x0 + ox[1] * x1 + ox[2] * x2,
-        ox[1] * x0 + ox[3] * x1 + ox[4] * x2,
-        ox[2] * x0 + ox[4] * x1 + ox[5] * x2,
-    ];
+    let oxx = dot2(&dot3(&o, x), x);
     let oxxx = oxx[0] * x0 + oxx[1] * x1 + oxx[2] * x2;
     let t = [o[0] + o[3] + o[5], o[1] + o[6] + o[8], o[2] + o[7] + o[9]];
     let xt = t[0] * x0 + t[1] * x1 + t[2] * x2;

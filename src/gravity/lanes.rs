@@ -639,11 +639,11 @@ unsafe fn mutual_newtonian_avx2(
 }
 
 #[cfg(test)]
-mod tests {
+pub(super) mod tests {
     use super::*;
 
     /// A deterministic scatter of values in [−1, 1).
-    fn scatter(n: usize, seed: u64) -> Vec<f64> {
+    pub(in crate::gravity) fn scatter(n: usize, seed: u64) -> Vec<f64> {
         let mut s = seed;
         (0..n)
             .map(|_| {

@@ -91,7 +91,7 @@ pub(super) fn mutual_tile(a: Side, b: Side, radius: f64, marks: Option<Marks>) {
 #[target_feature(enable = "avx512f,avx2,fma")]
 unsafe fn tile_avx512<const C: usize, const CHECK: bool>(
     a: Side,
-    b: Side,
+    mut b: Side,
     radius: f64,
     marks: Marks,
 ) {
@@ -112,10 +112,10 @@ unsafe fn tile_avx512<const C: usize, const CHECK: bool>(
     );
     let bx: [[__m512d; 3]; C] = std::array::from_fn(|c| std::array::from_fn(|d| load(b.x[d], c)));
     let bm: [__m512d; C] = std::array::from_fn(|c| load(b.m, c));
-    let r2 = _mm512_set1_pd(radius * radius);
+    let radius2 = _mm512_set1_pd(radius * radius);
     let bh2: [__m512d; C] = std::array::from_fn(|c| {
         let h = load(b.h, c);
-        _mm512_mul_pd(r2, _mm512_mul_pd(h, h))
+        _mm512_mul_pd(radius2, _mm512_mul_pd(h, h))
     });
     let mut acc = [[zero; 4]; C];
     let [sx, sy, sz, sp] = a.sums;
@@ -197,8 +197,8 @@ unsafe fn tile_avx512<const C: usize, const CHECK: bool>(
         }
     }
     for (c, t) in acc.iter().enumerate() {
-        for (sum, v) in b.sums.iter().zip(t) {
-            let p = sum.as_ptr().wrapping_add(8 * c).cast_mut();
+        for (sum, v) in b.sums.iter_mut().zip(t) {
+            let p = sum.as_mut_ptr().wrapping_add(8 * c);
             // SAFETY: as the loads above; `b.sums` are exclusive borrows.
             unsafe {
                 let old = _mm512_maskz_loadu_pd(masks[c], p);
@@ -212,19 +212,8 @@ unsafe fn tile_avx512<const C: usize, const CHECK: bool>(
 mod tests {
     use super::*;
     use crate::gravity::lanes::mutual_newtonian;
+    use crate::gravity::lanes::tests::scatter;
     use glam::DVec3;
-
-    fn scatter(n: usize, seed: u64) -> Vec<f64> {
-        let mut s = seed;
-        (0..n)
-            .map(|_| {
-                s = s
-                    .wrapping_mul(6364136223846793005)
-                    .wrapping_add(1442695040888963407);
-                (s >> 11) as f64 / (1u64 << 52) as f64 - 1.0
-            })
-            .collect()
-    }
 
     /// The tile against the particle-by-particle loop (exact square roots and divisions) for
     /// every size of the second leaf, with and without the kernel test: the same pairs left
