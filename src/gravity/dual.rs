@@ -524,14 +524,49 @@ impl<V: Vector, K: KernelShape> Walk<'_, V, K> {
         }
     }
 
+    /// Whether the boxes of nodes `a` and `b` come within a kernel (R h_max of either) of each
+    /// other: where they do not, no pair between them is softened.
+    fn boxes_within_a_kernel(&self, a: u32, b: u32) -> bool {
+        let (na, nb) = (&self.tree.nodes[a as usize], &self.tree.nodes[b as usize]);
+        let reach = self.radius * na.hmax.max(nb.hmax);
+        let gap = (na.centre - nb.centre).to_dvec3().abs() - (na.half + nb.half).to_dvec3();
+        gap.max(DVec3::ZERO).length_squared() < reach * reach
+    }
+
+    /// The softened pair of particle `i` (`me`) and `j`, once for both: adds j's pull and
+    /// potential to its sums and returns i's. `rinv`: 1/r where the caller has it.
+    ///
+    /// # Safety
+    /// No other thread may touch particle `j`'s sums during the call.
+    #[inline(always)]
+    unsafe fn softened_pair(
+        &self,
+        me: &Body,
+        i: usize,
+        j: usize,
+        rinv: Option<f64>,
+    ) -> (DVec3, f64) {
+        let src = self.src;
+        let other = self.body(j);
+        let dx = me.x - other.x;
+        let r2 = dx.length_squared();
+        let (k, p) = match rinv {
+            Some(rinv) if r2 > 0.0 => {
+                softened_beyond_centre::<K>(self.softening, me, &other, r2 * rinv, rinv)
+            }
+            _ => softened_terms::<K>(self.softening, me, &other),
+        };
+        // SAFETY: passed on from the caller.
+        unsafe { self.add_to(j, dx * (src.m[i] * k), src.m[i] * p) };
+        (dx * (-src.m[j] * k), src.m[j] * p)
+    }
+
     /// What softening changes in the pairs between nodes `a` and `b` that a node–node
     /// interaction took as point masses: found by descending only where the nodes' boxes lie
     /// within a kernel of each other.
     fn soften_between(&self, a: u32, b: u32) -> GravityStats {
         let (na, nb) = (&self.tree.nodes[a as usize], &self.tree.nodes[b as usize]);
-        let reach = self.radius * na.hmax.max(nb.hmax);
-        let gap = (na.centre - nb.centre).to_dvec3().abs() - (na.half + nb.half).to_dvec3();
-        if gap.max(DVec3::ZERO).length_squared() >= reach * reach {
+        if !self.boxes_within_a_kernel(a, b) {
             return GravityStats::default();
         }
         let split_a = !na.is_leaf() && (nb.is_leaf() || na.len() >= nb.len());
@@ -631,13 +666,10 @@ impl<V: Vector, K: KernelShape> Walk<'_, V, K> {
                 while inside != 0 {
                     let j = from + inside.trailing_zeros() as usize;
                     inside &= inside - 1;
-                    let other = self.body(j);
-                    let dx = me.x - other.x;
-                    let (k, p) = softened_terms::<K>(self.softening, &me, &other);
-                    acc -= dx * (src.m[j] * k);
-                    phi += src.m[j] * p;
                     // SAFETY: as above.
-                    unsafe { self.add_to(j, dx * (mi * k), mi * p) };
+                    let (a, p) = unsafe { self.softened_pair(&me, i, j, None) };
+                    acc += a;
+                    phi += p;
                 }
             }
             // SAFETY: as above.
@@ -655,9 +687,7 @@ impl<V: Vector, K: KernelShape> Walk<'_, V, K> {
         use tiles::TILE;
         let src = self.src;
         let (na, nb) = (&self.tree.nodes[a as usize], &self.tree.nodes[b as usize]);
-        let reach = self.radius * na.hmax.max(nb.hmax);
-        let gap = (na.centre - nb.centre).to_dvec3().abs() - (na.half + nb.half).to_dvec3();
-        let check = gap.max(DVec3::ZERO).length_squared() < reach * reach;
+        let check = self.boxes_within_a_kernel(a, b);
         let side = |r: &std::ops::Range<usize>| tiles::Side {
             x: [
                 &src.apart[0][r.clone()],
@@ -708,20 +738,11 @@ impl<V: Vector, K: KernelShape> Walk<'_, V, K> {
                     while mask != 0 {
                         let l = mask.trailing_zeros() as usize;
                         mask &= mask - 1;
-                        let j = rb.start + l;
-                        let other = self.body(j);
-                        let dx = me.x - other.x;
-                        let r2 = dx.length_squared();
-                        let (k, p) = if r2 > 0.0 {
-                            let r = r2 * rinv[l];
-                            softened_beyond_centre::<K>(self.softening, &me, &other, r, rinv[l])
-                        } else {
-                            softened_terms::<K>(self.softening, &me, &other)
-                        };
-                        acc -= dx * (src.m[j] * k);
-                        phi += src.m[j] * p;
                         // SAFETY: as above.
-                        unsafe { self.add_to(j, dx * (src.m[i] * k), src.m[i] * p) };
+                        let (a, p) =
+                            unsafe { self.softened_pair(&me, i, rb.start + l, Some(rinv[l])) };
+                        acc += a;
+                        phi += p;
                     }
                     // SAFETY: as above.
                     unsafe { self.add_to(i, acc, phi) };
