@@ -33,7 +33,7 @@ use super::lanes::{MUTUAL_MAX, mutual_newtonian};
 use super::moments::Moments;
 use super::softening::Softening;
 use super::tiles;
-use super::walk::{Body, GravityStats, Outputs, Sources, softened_beyond_centre, softened_terms};
+use super::walk::{Body, GravityStats, Outputs, Sources, softened_terms};
 use crate::dim::Vector;
 use crate::hydro::Active;
 use crate::parallel::DisjointSlice;
@@ -534,28 +534,16 @@ impl<V: Vector, K: KernelShape> Walk<'_, V, K> {
     }
 
     /// The softened pair of particle `i` (`me`) and `j`, once for both: adds j's pull and
-    /// potential to its sums and returns i's. `rinv`: 1/r where the caller has it.
+    /// potential to its sums and returns i's.
     ///
     /// # Safety
     /// No other thread may touch particle `j`'s sums during the call.
     #[inline(always)]
-    unsafe fn softened_pair(
-        &self,
-        me: &Body,
-        i: usize,
-        j: usize,
-        rinv: Option<f64>,
-    ) -> (DVec3, f64) {
+    unsafe fn softened_pair(&self, me: &Body, i: usize, j: usize) -> (DVec3, f64) {
         let src = self.src;
         let other = self.body(j);
         let dx = me.x - other.x;
-        let r2 = dx.length_squared();
-        let (k, p) = match rinv {
-            Some(rinv) if r2 > 0.0 => {
-                softened_beyond_centre::<K>(self.softening, me, &other, r2 * rinv, rinv)
-            }
-            _ => softened_terms::<K>(self.softening, me, &other),
-        };
+        let (k, p) = softened_terms::<K>(self.softening, me, &other);
         // SAFETY: passed on from the caller.
         unsafe { self.add_to(j, dx * (src.m[i] * k), src.m[i] * p) };
         (dx * (-src.m[j] * k), src.m[j] * p)
@@ -607,9 +595,7 @@ impl<V: Vector, K: KernelShape> Walk<'_, V, K> {
     /// The pairs between leaf `a`'s particles and leaf `b`'s (or among `a`'s own, with each
     /// particle's own potential, when `b` is None), each pair once for both.
     fn leaf_pairs(&self, a: u32, b: Option<u32>) -> GravityStats {
-        if let Some(b) = b
-            && self.tiles
-        {
+        if self.tiles {
             return self.leaf_tiles(a, b);
         }
         let src = self.src;
@@ -667,7 +653,7 @@ impl<V: Vector, K: KernelShape> Walk<'_, V, K> {
                     let j = from + inside.trailing_zeros() as usize;
                     inside &= inside - 1;
                     // SAFETY: as above.
-                    let (a, p) = unsafe { self.softened_pair(&me, i, j, None) };
+                    let (a, p) = unsafe { self.softened_pair(&me, i, j) };
                     acc += a;
                     phi += p;
                 }
@@ -679,15 +665,20 @@ impl<V: Vector, K: KernelShape> Walk<'_, V, K> {
     }
 }
 
+thread_local! {
+    /// Each thread's list of a tile's pairs within a kernel (reused: it is 10 kB).
+    static NEAR: std::cell::RefCell<Box<tiles::Near>> =
+        std::cell::RefCell::new(tiles::Near::new());
+}
+
 impl<V: Vector, K: KernelShape> Walk<'_, V, K> {
-    /// [`Self::leaf_pairs`] between two leaves by [`tiles::mutual_tile`]: the kernel test only
-    /// where the leaves' boxes lie within a kernel of each other, then the pairs it marked
-    /// softened.
-    fn leaf_tiles(&self, a: u32, b: u32) -> GravityStats {
+    /// [`Self::leaf_pairs`] by [`tiles::mutual_tile`]: between two leaves, the kernel test only
+    /// where the leaves' boxes lie within a kernel of each other; then the pairs it listed
+    /// softened in lanes ([`tiles::soften`]) and added up here.
+    fn leaf_tiles(&self, a: u32, b: Option<u32>) -> GravityStats {
         use tiles::TILE;
         let src = self.src;
-        let (na, nb) = (&self.tree.nodes[a as usize], &self.tree.nodes[b as usize]);
-        let check = self.boxes_within_a_kernel(a, b);
+        let na = &self.tree.nodes[a as usize];
         let side = |r: &std::ops::Range<usize>| tiles::Side {
             x: [
                 &src.apart[0][r.clone()],
@@ -696,7 +687,8 @@ impl<V: Vector, K: KernelShape> Walk<'_, V, K> {
             ],
             m: &src.m[r.clone()],
             h: &src.h[r.clone()],
-            // SAFETY: this call owns leaves a and b, whose ranges are disjoint.
+            // SAFETY: this call owns leaves a and b, whose ranges are disjoint, and each tile
+            // takes one range or two disjoint ones.
             sums: unsafe { self.sums.each_ref().map(|s| s.range_mut(r.clone())) },
         };
         let blocks = |n: &crate::tree::Node<V>| {
@@ -705,51 +697,87 @@ impl<V: Vector, K: KernelShape> Walk<'_, V, K> {
                 .step_by(TILE)
                 .map(move |from| from..(from + TILE).min(end))
         };
-        let mut stats = GravityStats {
-            near_pairs: 2 * (na.len() * nb.len()) as u64,
-            ..GravityStats::default()
+        let mut stats = GravityStats::default();
+        let Some(b) = b else {
+            // A leaf's own pairs: each block with itself and with the blocks after it, and
+            // each particle's own kernel (the potential at its centre).
+            let n = na.len();
+            stats.near_pairs = (n * n.saturating_sub(1)) as u64;
+            for i in na.start as usize..na.end as usize {
+                let me = self.body(i);
+                let own = softened_terms::<K>(self.softening, &me, &me).1;
+                // SAFETY: as above.
+                unsafe { self.add_to(i, DVec3::ZERO, src.m[i] * own) };
+            }
+            for (x, ra) in blocks(na).enumerate() {
+                stats = stats.merge(self.tile(side(&ra), None, &ra, &ra));
+                for rb in blocks(na).skip(x + 1) {
+                    stats = stats.merge(self.tile(side(&ra), Some(side(&rb)), &ra, &rb));
+                }
+            }
+            return stats;
         };
-        if !check {
+        let nb = &self.tree.nodes[b as usize];
+        stats.near_pairs = 2 * (na.len() * nb.len()) as u64;
+        if !self.boxes_within_a_kernel(a, b) {
             for ra in blocks(na) {
                 for rb in blocks(nb) {
-                    tiles::mutual_tile(side(&ra), side(&rb), self.radius, None);
+                    tiles::mutual_tile(side(&ra), Some(side(&rb)), self.radius, None);
                 }
             }
             return stats;
         }
-        let mut inside = [0u16; TILE];
-        let mut rinv = [[0.0; TILE]; TILE];
         for ra in blocks(na) {
             for rb in blocks(nb) {
-                let marks = tiles::Marks {
-                    inside: &mut inside[..ra.len()],
-                    rinv: &mut rinv[..ra.len()],
-                };
-                tiles::mutual_tile(side(&ra), side(&rb), self.radius, Some(marks));
-                // The pairs within a kernel, softened.
-                for (i, (&mask, rinv)) in ra.clone().zip(inside.iter().zip(&rinv)) {
-                    let mut mask = mask;
-                    if mask == 0 {
-                        continue;
-                    }
-                    let me = self.body(i);
-                    stats.softened_pairs += 2 * mask.count_ones() as u64;
-                    let (mut acc, mut phi) = (DVec3::ZERO, 0.0);
-                    while mask != 0 {
-                        let l = mask.trailing_zeros() as usize;
-                        mask &= mask - 1;
-                        // SAFETY: as above.
-                        let (a, p) =
-                            unsafe { self.softened_pair(&me, i, rb.start + l, Some(rinv[l])) };
-                        acc += a;
-                        phi += p;
-                    }
-                    // SAFETY: as above.
-                    unsafe { self.add_to(i, acc, phi) };
-                }
+                stats = stats.merge(self.tile(side(&ra), Some(side(&rb)), &ra, &rb));
             }
         }
         stats
+    }
+
+    /// One tile with the kernel test (particles `ra` against `rb`, or among `ra`'s own when
+    /// `b` is None), then its pairs within a kernel softened and added to both particles' sums.
+    fn tile(
+        &self,
+        a: tiles::Side,
+        b: Option<tiles::Side>,
+        ra: &std::ops::Range<usize>,
+        rb: &std::ops::Range<usize>,
+    ) -> GravityStats {
+        let src = self.src;
+        let kernels = |r: &std::ops::Range<usize>| tiles::Kernels {
+            hinv: &src.hinv[r.clone()],
+            zeta: &src.zeta[r.clone()],
+        };
+        NEAR.with_borrow_mut(|near| {
+            tiles::mutual_tile(a, b, self.radius, Some(near));
+            if near.len == 0 {
+                return GravityStats::default();
+            }
+            tiles::soften(near, kernels(ra), kernels(rb), self.softening, K::NORM[2]);
+            // The pairs come in the order of a's particles: each one's sums are added once.
+            let mut mine = (near.i[0] as usize, DVec3::ZERO, 0.0);
+            for n in 0..near.len {
+                let (i, j) = (ra.start + near.i[n] as usize, rb.start + near.j[n] as usize);
+                if near.i[n] as usize != mine.0 {
+                    // SAFETY: the caller owns both ranges.
+                    unsafe { self.add_to(ra.start + mine.0, mine.1, mine.2) };
+                    mine = (near.i[n] as usize, DVec3::ZERO, 0.0);
+                }
+                let dx = src.x[i].to_dvec3() - src.x[j].to_dvec3();
+                let (k, p) = (near.k[n], near.p[n]);
+                // SAFETY: as above.
+                unsafe { self.add_to(j, dx * (src.m[i] * k), src.m[i] * p) };
+                mine.1 -= dx * (src.m[j] * k);
+                mine.2 += src.m[j] * p;
+            }
+            // SAFETY: as above.
+            unsafe { self.add_to(ra.start + mine.0, mine.1, mine.2) };
+            GravityStats {
+                softened_pairs: 2 * near.len as u64,
+                ..GravityStats::default()
+            }
+        })
     }
 }
 

@@ -9,6 +9,11 @@
 //! eight-point Gauss–Legendre quadrature, exact for the kernels' polynomial pieces (the grid
 //! puts a node on every break), and read back by cubic Hermite interpolation with the exact
 //! slopes m' = 4π σ f q² and ψ' = −m/q² (errors below 1e-10).
+//!
+//! For vector lanes the same cubics are also kept cell by cell as powers of t (the place in
+//! the cell), with a third cubic for the kernel's slope f'(q) of the grad-h term, through its
+//! values at t = 0, 1/3, 2/3 and 1 (exact where f' is a polynomial of degree ≤ 3 in the cell,
+//! as for the cubic and quartic splines; within 1e-9 of the largest |f'| for the others).
 
 use phasma_render::KernelShape;
 use std::f64::consts::PI;
@@ -22,6 +27,31 @@ pub struct Softening {
     radius: f64,
     /// [m, m', ψ, ψ'] at each node, k = 0..=cells.
     table: Vec<[f64; 4]>,
+    /// Per cell, the coefficients of t⁰..t³ of m, ψ and f' (see [`Softening::cubics`]).
+    cubics: Vec<[f64; CUBIC_ROW]>,
+}
+
+/// The coefficients one cell of [`Softening::cubics`] holds: four each for m, ψ and f'.
+pub const CUBIC_ROW: usize = 12;
+
+/// The coefficients of t⁰..t³ of the cubic through (0, a), (1, b) with slopes da, db there.
+fn hermite_powers(a: f64, da: f64, b: f64, db: f64) -> [f64; 4] {
+    [
+        a,
+        da,
+        3.0 * (b - a) - 2.0 * da - db,
+        2.0 * (a - b) + da + db,
+    ]
+}
+
+/// The coefficients of t⁰..t³ of the cubic through v at t = 0, 1/3, 2/3, 1.
+fn thirds_powers(v: [f64; 4]) -> [f64; 4] {
+    [
+        v[0],
+        0.5 * (-11.0 * v[0] + 18.0 * v[1] - 9.0 * v[2] + 2.0 * v[3]),
+        0.5 * (18.0 * v[0] - 45.0 * v[1] + 36.0 * v[2] - 9.0 * v[3]),
+        0.5 * (-9.0 * v[0] + 27.0 * v[1] - 27.0 * v[2] + 9.0 * v[3]),
+    ]
 }
 
 /// Eight-point Gauss–Legendre nodes and weights on [−1, 1].
@@ -75,8 +105,39 @@ impl Softening {
                 };
                 [m, c * K::f(q) * q * q, psi, dpsi]
             })
+            .collect::<Vec<[f64; 4]>>();
+        let cubics = (0..cells)
+            .map(|k| {
+                let (a, b) = (&table[k], &table[k + 1]);
+                let m = hermite_powers(a[0], dq * a[1], b[0], dq * b[1]);
+                let psi = hermite_powers(a[2], dq * a[3], b[2], dq * b[3]);
+                let slope = thirds_powers(std::array::from_fn(|n| {
+                    K::df((k as f64 + n as f64 / 3.0) * dq)
+                }));
+                let mut row = [0.0; CUBIC_ROW];
+                row[..4].copy_from_slice(&m);
+                row[4..8].copy_from_slice(&psi);
+                row[8..].copy_from_slice(&slope);
+                row
+            })
             .collect();
-        Softening { radius, table }
+        Softening {
+            radius,
+            table,
+            cubics,
+        }
+    }
+
+    /// Cell k (q from k to k + 1 over [`Softening::cells_per_unit`]) as the coefficients of
+    /// t⁰..t³ of m, ψ and the kernel's slope f', t the place in the cell: the same m and ψ as
+    /// [`Softening::mass_and_potential`] to rounding, for lanes that gather a cell each.
+    pub fn cubics(&self) -> &[[f64; CUBIC_ROW]] {
+        &self.cubics
+    }
+
+    /// Table cells per unit of q.
+    pub fn cells_per_unit(&self) -> f64 {
+        CELLS_PER_UNIT as f64
     }
 
     /// The kernel's support R (in units of h).
@@ -117,5 +178,45 @@ impl Softening {
         }
         let (m, psi) = self.mass_and_potential(q);
         if q > 0.0 { psi - m / q } else { psi }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use phasma_render::{CubicM4, QuinticM6, WendlandC4};
+
+    /// The cells' cubics give the Hermite table's m and ψ to rounding and the kernel's own
+    /// slope f' (exact for the cubic spline, whose f' is quadratic in each cell).
+    fn cubics_agree<K: KernelShape>(slope_tolerance: f64) {
+        let t = Softening::of::<K>();
+        let per = t.cells_per_unit();
+        let largest = (0..1000)
+            .map(|k| K::df(K::RADIUS * k as f64 / 1000.0).abs())
+            .fold(0.0, f64::max);
+        for n in 0..7919 {
+            let q = K::RADIUS * (n as f64 + 0.37) / 7919.0;
+            let x = q * per;
+            let k = x as usize;
+            let s = x - k as f64;
+            let row = &t.cubics()[k];
+            let poly = |c: &[f64]| c[0] + s * (c[1] + s * (c[2] + s * c[3]));
+            let (m, psi) = t.mass_and_potential(q);
+            assert!((poly(&row[..4]) - m).abs() < 1e-14, "q = {q}: m");
+            assert!((poly(&row[4..8]) - psi).abs() < 1e-13 * psi, "q = {q}: ψ");
+            let slope = poly(&row[8..]);
+            assert!(
+                (slope - K::df(q)).abs() <= slope_tolerance * largest,
+                "q = {q}: f' {slope} against {}",
+                K::df(q)
+            );
+        }
+    }
+
+    #[test]
+    fn the_cells_cubics_match_the_table_and_the_kernels_slope() {
+        cubics_agree::<CubicM4>(1e-14);
+        cubics_agree::<QuinticM6>(1e-9);
+        cubics_agree::<WendlandC4>(1e-9);
     }
 }

@@ -6,6 +6,12 @@
 //! the walk's hottest loop: against the particle-by-particle loop ([`super::lanes`], kept for
 //! processors without AVX-512 and for a leaf's own pairs) it loads and stores the other leaf's
 //! sums once per tile instead of once per particle, and needs no division or square root.
+//!
+//! The pairs within a kernel the tile leaves out and lists ([`Near`]); [`soften`] then gives
+//! their softened terms eight at a time, the kernel's tables gathered lane by lane, so that
+//! the walk only adds them up.
+
+use super::softening::{CUBIC_ROW, Softening};
 
 /// The most particles of the second leaf one tile holds (two registers of eight).
 pub(super) const TILE: usize = 16;
@@ -19,12 +25,45 @@ pub(super) struct Side<'a> {
     pub sums: [&'a mut [f64]; 4],
 }
 
-/// What a tile marks of the pairs within a kernel, for the softened pair: bit j of `inside[i]`,
-/// and 1/r of those pairs at `rinv[i][j]` (other entries are left as they were; r = 0 gives
-/// no useful 1/r).
-pub(super) struct Marks<'a> {
-    pub inside: &'a mut [u16],
-    pub rinv: &'a mut [[f64; TILE]],
+/// The most pairs within a kernel one tile finds.
+pub(super) const NEAR: usize = TILE * TILE;
+
+/// The pairs within a kernel (r < R max(h_i, h_j)) that a tile left out, in the order of the
+/// first side's particles, and then ([`soften`]) their softened terms. The arrays run past
+/// [`NEAR`] because the tile stores whole registers.
+pub(super) struct Near {
+    pub len: usize,
+    /// Each pair's particle on the first side and on the second (places in the sides' arrays).
+    pub i: [u32; NEAR + 16],
+    pub j: [u32; NEAR + 16],
+    /// r and 1/r of each pair (at r = 0, 1/r = 1).
+    pub r: [f64; NEAR + 8],
+    pub rinv: [f64; NEAR + 8],
+    /// After [`soften`]: the pair's terms per unit G and per unit mass of the other particle,
+    /// as [`super::walk::softened_terms`] gives them (the pull on i is −m_j k (x_i − x_j), its
+    /// potential m_j p).
+    pub k: [f64; NEAR + 8],
+    pub p: [f64; NEAR + 8],
+}
+
+impl Near {
+    pub fn new() -> Box<Near> {
+        Box::new(Near {
+            len: 0,
+            i: [0; NEAR + 16],
+            j: [0; NEAR + 16],
+            r: [0.0; NEAR + 8],
+            rinv: [0.0; NEAR + 8],
+            k: [0.0; NEAR + 8],
+            p: [0.0; NEAR + 8],
+        })
+    }
+}
+
+/// One side's smoothing lengths as the softened pair reads them: 1/h and ζ/Ω.
+pub(super) struct Kernels<'a> {
+    pub hinv: &'a [f64],
+    pub zeta: &'a [f64],
 }
 
 impl Side<'_> {
@@ -50,53 +89,62 @@ pub(super) fn available() -> bool {
     }
 }
 
-/// The Newtonian pairs between every particle of `a` and those of `b` (at most [`TILE`]), each
-/// pair once for both. With `marks` (one entry per particle of `a`), the pairs within a kernel
-/// (r < `radius` · max(h_i, h_j)) are left out and marked ([`Marks`]) for the softened pair;
-/// without it the caller knows that no pair is within a kernel.
+/// The Newtonian pairs between every particle of `a` and those of `b` (at most [`TILE`] each),
+/// or among `a`'s own when `b` is None, each pair once for both. With `near`, the pairs within
+/// a kernel (r < `radius` · max(h_i, h_j)) are left out and listed there ([`Near`], emptied
+/// first) for the softened pair; without it the caller knows that no pair is within a kernel.
+/// A particle's own kernel (its potential at its centre) is the caller's.
 ///
-/// Panics where [`available`] is false, or where the sides' arrays differ in length.
-pub(super) fn mutual_tile(a: Side, b: Side, radius: f64, marks: Option<Marks>) {
+/// Panics where [`available`] is false, where the sides' arrays differ in length, or where
+/// `a`'s own pairs are asked for without `near`.
+pub(super) fn mutual_tile(a: Side, b: Option<Side>, radius: f64, near: Option<&mut Near>) {
     a.check();
-    b.check();
-    let n = a.m.len();
+    let nb = b.as_ref().map_or(a.m.len(), |b| {
+        b.check();
+        b.m.len()
+    });
+    assert!(a.m.len() <= TILE && nb <= TILE);
     assert!(
-        b.m.len() <= TILE
-            && marks
-                .as_ref()
-                .is_none_or(|s| s.inside.len() >= n && s.rinv.len() >= n)
+        b.is_some() || near.is_some(),
+        "a leaf's own pairs are all near"
     );
     assert!(available(), "the tile loop needs AVX-512");
     #[cfg(target_arch = "x86_64")]
     // SAFETY: the features were detected above and the lengths asserted.
     unsafe {
-        let none = || Marks {
-            inside: &mut [],
-            rinv: &mut [],
-        };
-        match (b.m.len() > 8, marks) {
-            (true, Some(s)) => tile_avx512::<2, true>(a, b, radius, s),
-            (true, None) => tile_avx512::<2, false>(a, b, radius, none()),
-            (false, Some(s)) => tile_avx512::<1, true>(a, b, radius, s),
-            (false, None) => tile_avx512::<1, false>(a, b, radius, none()),
+        match (nb > 8, near.is_some(), b.is_some()) {
+            (true, true, true) => tile_avx512::<2, true, false>(a, b, radius, near),
+            (false, true, true) => tile_avx512::<1, true, false>(a, b, radius, near),
+            (true, false, _) => tile_avx512::<2, false, false>(a, b, radius, None),
+            (false, false, _) => tile_avx512::<1, false, false>(a, b, radius, None),
+            (true, true, false) => tile_avx512::<2, true, true>(a, None, radius, near),
+            (false, true, false) => tile_avx512::<1, true, true>(a, None, radius, near),
         }
     }
 }
 
-/// [`mutual_tile`] with `C` registers of eight for `b` and the kernel test where `CHECK`.
+/// [`mutual_tile`] with `C` registers of eight for `b`, the kernel test where `CHECK` (then
+/// `near` is given), and `a`'s own pairs where `OWN` (then `b` is None).
 ///
 /// # Safety
 /// The processor must have AVX-512F, AVX2 and FMA; the sides' arrays as [`mutual_tile`] asserts.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f,avx2,fma")]
-unsafe fn tile_avx512<const C: usize, const CHECK: bool>(
+unsafe fn tile_avx512<const C: usize, const CHECK: bool, const OWN: bool>(
     a: Side,
-    mut b: Side,
+    b: Option<Side>,
     radius: f64,
-    marks: Marks,
+    mut near: Option<&mut Near>,
 ) {
     use std::arch::x86_64::*;
-    let nb = b.m.len();
+    // The second side's arrays (a's again for its own pairs). Sums go through pointers, as a's
+    // and b's are then the same: a's are written particle by particle, b's once at the end.
+    let [sx, sy, sz, sp] = a.sums.map(|s| s.as_mut_ptr());
+    let (b_x, b_m, b_h, b_sums) = match b {
+        Some(b) => (b.x, b.m, b.h, b.sums.map(|s| s.as_mut_ptr())),
+        None => (a.x, a.m, a.h, [sx, sy, sz, sp]),
+    };
+    let nb = b_m.len();
     let lanes = |n: usize| ((1u32 << n.min(8)) - 1) as __mmask8;
     let masks: [__mmask8; C] = std::array::from_fn(|c| lanes(nb.saturating_sub(8 * c)));
     // SAFETY (for every load and store of b's arrays below): masked lanes are not accessed, the
@@ -110,15 +158,24 @@ unsafe fn tile_avx512<const C: usize, const CHECK: bool>(
         _mm512_set1_pd(1.5),
         _mm512_set1_pd(0.5),
     );
-    let bx: [[__m512d; 3]; C] = std::array::from_fn(|c| std::array::from_fn(|d| load(b.x[d], c)));
-    let bm: [__m512d; C] = std::array::from_fn(|c| load(b.m, c));
+    let bx: [[__m512d; 3]; C] = std::array::from_fn(|c| std::array::from_fn(|d| load(b_x[d], c)));
+    let bm: [__m512d; C] = std::array::from_fn(|c| load(b_m, c));
     let radius2 = _mm512_set1_pd(radius * radius);
     let bh2: [__m512d; C] = std::array::from_fn(|c| {
-        let h = load(b.h, c);
+        let h = load(b_h, c);
         _mm512_mul_pd(radius2, _mm512_mul_pd(h, h))
     });
     let mut acc = [[zero; 4]; C];
-    let [sx, sy, sz, sp] = a.sums;
+    // The places of b's particles, for the list of pairs within a kernel.
+    let places: [__m512i; C] = std::array::from_fn(|c| {
+        _mm512_add_epi32(
+            _mm512_set1_epi32(8 * c as i32),
+            _mm512_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7, 0, 0, 0, 0, 0, 0, 0, 0),
+        )
+    });
+    if let Some(near) = near.as_mut() {
+        near.len = 0;
+    }
     for i in 0..a.m.len() {
         let (xi, yi, zi) = (
             _mm512_set1_pd(a.x[0][i]),
@@ -128,34 +185,55 @@ unsafe fn tile_avx512<const C: usize, const CHECK: bool>(
         let mi = _mm512_set1_pd(a.m[i]);
         let hi2 = _mm512_set1_pd(radius * radius * a.h[i] * a.h[i]);
         let mut own = [zero; 4];
-        let mut near = 0u16;
         for c in 0..C {
             let dx = _mm512_sub_pd(xi, bx[c][0]);
             let dy = _mm512_sub_pd(yi, bx[c][1]);
             let dz = _mm512_sub_pd(zi, bx[c][2]);
             let r2 = _mm512_fmadd_pd(dz, dz, _mm512_fmadd_pd(dy, dy, _mm512_mul_pd(dx, dx)));
             // k: the lanes of Newtonian pairs; keep: those whose 1/r is computed (the pairs
-            // within a kernel too, for the softened pair, unless at r = 0).
-            let (mut k, mut keep, mut within) = (masks[c], masks[c], 0);
+            // within a kernel too, for the softened pair, unless at r = 0). Among a's own
+            // particles, each pair once: the lanes past i.
+            let mut lanes_here = masks[c];
+            if OWN {
+                let below = (i + 1).saturating_sub(8 * c).min(8);
+                lanes_here &= !(((1u32 << below) - 1) as __mmask8);
+            }
+            let (mut k, mut keep, mut within) = (lanes_here, lanes_here, 0);
             if CHECK {
                 let reach2 = _mm512_max_pd(hi2, bh2[c]);
                 let beyond = _mm512_mask_cmp_pd_mask::<_CMP_GE_OQ>(k, r2, reach2);
                 within = k & !beyond;
-                near |= (within as u16) << (8 * c);
                 keep = _mm512_mask_cmp_pd_mask::<_CMP_NEQ_UQ>(k, r2, zero);
                 k = beyond;
             }
             // Lanes left out get r² = 1 and no mass (no infinities from coincident points).
-            let r2 = _mm512_mask_blend_pd(keep, one, r2);
-            let hr2 = _mm512_mul_pd(half, r2);
-            let mut rinv = _mm512_rsqrt14_pd(r2);
+            let r2_kept = _mm512_mask_blend_pd(keep, one, r2);
+            let hr2 = _mm512_mul_pd(half, r2_kept);
+            let mut rinv = _mm512_rsqrt14_pd(r2_kept);
             for _ in 0..2 {
                 let yy = _mm512_mul_pd(rinv, rinv);
                 rinv = _mm512_mul_pd(rinv, _mm512_fnmadd_pd(hr2, yy, three_halves));
             }
-            if CHECK && within != 0 {
-                // SAFETY: rinv[i] holds TILE = 8 C values.
-                unsafe { _mm512_storeu_pd(marks.rinv[i].as_mut_ptr().add(8 * c), rinv) };
+            if CHECK
+                && within != 0
+                && let Some(near) = near.as_mut()
+            {
+                // The pairs within a kernel packed to the list's end (r = 0 where the points
+                // coincide), whole registers stored (the arrays' slack takes the rest):
+                // compressing in registers, as storing compressed is slow on some processors.
+                let n = near.len;
+                let r = _mm512_mul_pd(r2, rinv);
+                // SAFETY: n ≤ NEAR − popcount(within), and the arrays hold 16 (or 8) more.
+                unsafe {
+                    let pack = |v| _mm512_maskz_compress_pd(within, v);
+                    _mm512_storeu_pd(near.r.as_mut_ptr().add(n), pack(r));
+                    _mm512_storeu_pd(near.rinv.as_mut_ptr().add(n), pack(rinv));
+                    let j = _mm512_maskz_compress_epi32(within as u16, places[c]);
+                    _mm512_storeu_si512(near.j.as_mut_ptr().add(n).cast(), j);
+                    let me = _mm512_set1_epi32(i as i32);
+                    _mm512_storeu_si512(near.i.as_mut_ptr().add(n).cast(), me);
+                }
+                near.len = n + within.count_ones() as usize;
             }
             let rinv2 = _mm512_mul_pd(rinv, rinv);
             let mr = _mm512_maskz_mul_pd(k, bm[c], rinv);
@@ -188,22 +266,116 @@ unsafe fn tile_avx512<const C: usize, const CHECK: bool>(
         let mut s = [0.0; 4];
         // SAFETY: s holds four f64.
         unsafe { _mm256_storeu_pd(s.as_mut_ptr(), total) };
-        sx[i] += s[0];
-        sy[i] += s[1];
-        sz[i] += s[2];
-        sp[i] += s[3];
-        if CHECK {
-            marks.inside[i] = near;
+        // SAFETY: i < a's length; nothing else refers to a's sums while the pointers are used.
+        unsafe {
+            *sx.add(i) += s[0];
+            *sy.add(i) += s[1];
+            *sz.add(i) += s[2];
+            *sp.add(i) += s[3];
         }
     }
     for (c, t) in acc.iter().enumerate() {
-        for (sum, v) in b.sums.iter_mut().zip(t) {
-            let p = sum.as_mut_ptr().wrapping_add(8 * c);
-            // SAFETY: as the loads above; `b.sums` are exclusive borrows.
+        for (&sum, v) in b_sums.iter().zip(t) {
+            let p = sum.wrapping_add(8 * c);
+            // SAFETY: as the loads above; b's sums (or a's) are exclusive borrows.
             unsafe {
                 let old = _mm512_maskz_loadu_pd(masks[c], p);
                 _mm512_mask_storeu_pd(p, masks[c], _mm512_add_pd(old, *v));
             }
+        }
+    }
+}
+
+/// The softened terms of the pairs in `near` ([`Near::k`], [`Near::p`]), eight at a time: m, ψ
+/// and the kernel's slope f' of both particles' kernels from the table's cells
+/// ([`Softening::cubics`], gathered lane by lane), Newtonian beyond each support, with the
+/// grad-h terms. `norm`: the kernel's σ in 3D.
+///
+/// Panics where [`available`] is false or a pair's place lies outside its side's arrays.
+pub(super) fn soften(near: &mut Near, a: Kernels, b: Kernels, table: &Softening, norm: f64) {
+    assert!(near.len <= NEAR && a.hinv.len() == a.zeta.len() && b.hinv.len() == b.zeta.len());
+    let n = near.len;
+    assert!(near.i[..n].iter().all(|&i| (i as usize) < a.hinv.len()));
+    assert!(near.j[..n].iter().all(|&j| (j as usize) < b.hinv.len()));
+    assert!(available(), "the tile loop needs AVX-512");
+    #[cfg(target_arch = "x86_64")]
+    // SAFETY: the features were detected above and the places checked.
+    unsafe {
+        soften_avx512(near, a, b, table, norm)
+    }
+}
+
+/// [`soften`] in AVX-512 lanes.
+///
+/// # Safety
+/// The processor must have AVX-512F, AVX2 and FMA; the places as [`soften`] asserts.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx2,fma")]
+unsafe fn soften_avx512(near: &mut Near, a: Kernels, b: Kernels, table: &Softening, norm: f64) {
+    use std::arch::x86_64::*;
+    let cubics = table.cubics();
+    let base = cubics.as_ptr().cast::<f64>();
+    let last = cubics.len() as f64 - 1.0;
+    let (per, radius) = (
+        _mm512_set1_pd(table.cells_per_unit()),
+        _mm512_set1_pd(table.radius()),
+    );
+    let (one, half) = (_mm512_set1_pd(1.0), _mm512_set1_pd(0.5));
+    let norm = _mm512_set1_pd(norm);
+    // One side's m, ψ/h and σ f'/h⁴ ζ at q = r/h: the cell's three cubics, gathered.
+    let side = |q: __m512d, hinv: __m512d, zeta: __m512d, rinv: __m512d| {
+        let x = _mm512_min_pd(_mm512_mul_pd(q, per), _mm512_set1_pd(last + 1.0));
+        let cell = _mm512_min_pd(
+            _mm512_roundscale_pd::<{ _MM_FROUND_TO_NEG_INF | _MM_FROUND_NO_EXC }>(x),
+            _mm512_set1_pd(last),
+        );
+        let t = _mm512_sub_pd(x, cell);
+        let row = _mm256_mullo_epi32(
+            _mm512_cvttpd_epi32(cell),
+            _mm256_set1_epi32(CUBIC_ROW as i32),
+        );
+        // SAFETY: 0 ≤ cell ≤ last, and each row holds CUBIC_ROW values.
+        let at = |c: i32| unsafe {
+            _mm512_i32gather_pd::<8>(_mm256_add_epi32(row, _mm256_set1_epi32(c)), base)
+        };
+        let cubic = |from: i32| {
+            let c3 = at(from + 3);
+            let v = _mm512_fmadd_pd(c3, t, at(from + 2));
+            let v = _mm512_fmadd_pd(v, t, at(from + 1));
+            _mm512_fmadd_pd(v, t, at(from))
+        };
+        // Beyond the support: m = 1, ψ/h = 1/r, no slope.
+        let beyond = _mm512_cmp_pd_mask::<_CMP_GE_OQ>(q, radius);
+        let m = _mm512_mask_blend_pd(beyond, cubic(0), one);
+        let psi = _mm512_mask_blend_pd(beyond, _mm512_mul_pd(cubic(4), hinv), rinv);
+        let h2 = _mm512_mul_pd(hinv, hinv);
+        let slope = _mm512_mul_pd(_mm512_mul_pd(norm, zeta), _mm512_mul_pd(h2, h2));
+        let slope = _mm512_maskz_mul_pd(!beyond, cubic(8), slope);
+        (m, psi, slope)
+    };
+    for from in (0..near.len).step_by(8) {
+        let lanes = ((1u32 << (near.len - from).min(8)) - 1) as __mmask8;
+        // SAFETY: the lists hold 8 (16) values past `from`; the places were checked, and lanes
+        // past the list's end read nothing (r = 0 there).
+        unsafe {
+            let ia = _mm256_loadu_si256(near.i.as_ptr().add(from).cast());
+            let jb = _mm256_loadu_si256(near.j.as_ptr().add(from).cast());
+            // Lanes past the list's end: h = 1, away from any place.
+            let gather =
+                |idx, p: &[f64]| _mm512_mask_i32gather_pd::<8>(one, lanes, idx, p.as_ptr());
+            let r = _mm512_maskz_loadu_pd(lanes, near.r.as_ptr().add(from));
+            let rinv = _mm512_mask_loadu_pd(one, lanes, near.rinv.as_ptr().add(from));
+            let (hia, hib) = (gather(ia, a.hinv), gather(jb, b.hinv));
+            let (za, zb) = (gather(ia, a.zeta), gather(jb, b.zeta));
+            let (ma, pa, fa) = side(_mm512_mul_pd(r, hia), hia, za, rinv);
+            let (mb, pb, fb) = side(_mm512_mul_pd(r, hib), hib, zb, rinv);
+            // radial = ½(m_a + m_b)/r² + ½(ζ_a F_a + ζ_b F_b); k = radial/r.
+            let newton = _mm512_mul_pd(_mm512_add_pd(ma, mb), _mm512_mul_pd(rinv, rinv));
+            let radial = _mm512_mul_pd(half, _mm512_add_pd(newton, _mm512_add_pd(fa, fb)));
+            let k = _mm512_mul_pd(radial, rinv);
+            let p = _mm512_mul_pd(_mm512_set1_pd(-0.5), _mm512_add_pd(pa, pb));
+            _mm512_storeu_pd(near.k.as_mut_ptr().add(from), k);
+            _mm512_storeu_pd(near.p.as_mut_ptr().add(from), p);
         }
     }
 }
@@ -213,7 +385,9 @@ mod tests {
     use super::*;
     use crate::gravity::lanes::mutual_newtonian;
     use crate::gravity::lanes::tests::scatter;
+    use crate::gravity::walk::{Body, softened_terms};
     use glam::DVec3;
+    use phasma_render::{CubicM4, KernelShape, QuinticM6, WendlandC4};
 
     /// The tile against the particle-by-particle loop (exact square roots and divisions) for
     /// every size of the second leaf, with and without the kernel test: the same pairs left
@@ -223,7 +397,7 @@ mod tests {
         if !available() {
             return;
         }
-        let (na, nb) = (13, TILE);
+        let (na, nb) = (TILE - 3, TILE);
         let n = na + nb;
         let (x, y, z) = (scatter(n, 5), scatter(n, 6), scatter(n, 7));
         let m: Vec<f64> = scatter(n, 8).iter().map(|v| 1.0 + 0.5 * v).collect();
@@ -233,8 +407,7 @@ mod tests {
             for check in [true, false] {
                 let b = na..na + len;
                 let mut tile = vec![vec![0.0; n]; 4];
-                let mut inside = vec![0u16; na];
-                let mut rinv = vec![[0.0; TILE]; na];
+                let mut near = Near::new();
                 {
                     let [tx, ty, tz, tp] = &mut tile[..] else {
                         unreachable!()
@@ -250,7 +423,7 @@ mod tests {
                             h: &h[..na],
                             sums: [ax, ay, az, ap],
                         },
-                        Side {
+                        Some(Side {
                             x: [&x[b.clone()], &y[b.clone()], &z[b.clone()]],
                             m: &m[b.clone()],
                             h: &h[b.clone()],
@@ -260,16 +433,14 @@ mod tests {
                                 &mut bz[..len],
                                 &mut bp[..len],
                             ],
-                        },
-                        radius,
-                        check.then_some(Marks {
-                            inside: &mut inside[..],
-                            rinv: &mut rinv[..],
                         }),
+                        radius,
+                        check.then_some(&mut *near),
                     );
                 }
                 let mut want = vec![vec![0.0; n]; 4];
                 let mut marked = 0;
+                let mut listed = 0..0;
                 for i in 0..na {
                     let [wx, wy, wz, wp] = &mut want[..] else {
                         unreachable!()
@@ -301,13 +472,17 @@ mod tests {
                     wz[i] += a.z;
                     wp[i] += p;
                     if check {
-                        assert_eq!(inside[i] as u64, mask, "{len}, particle {i}");
-                        marked += mask.count_ones();
-                        for j in (0..len).filter(|j| mask >> j & 1 == 1) {
+                        // The list holds i's pairs within a kernel next, in b's order.
+                        listed = listed.end..listed.end + mask.count_ones() as usize;
+                        let js = (0..len).filter(|j| mask >> j & 1 == 1);
+                        for (l, j) in listed.clone().zip(js) {
+                            assert_eq!((near.i[l], near.j[l]), (i as u32, j as u32), "{len}");
                             let d = [x[i] - x[na + j], y[i] - y[na + j], z[i] - z[na + j]];
-                            let want = 1.0 / (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
-                            assert!((rinv[i][j] / want - 1.0).abs() < 1e-14, "{i} {j}");
+                            let r = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
+                            assert!((near.r[l] / r - 1.0).abs() < 1e-14, "{i} {j}");
+                            assert!((near.rinv[l] * r - 1.0).abs() < 1e-14, "{i} {j}");
                         }
+                        marked += mask.count_ones();
                     }
                 }
                 // Rounding apart (fused multiply-adds, the order of the sums): 10⁻¹³ of the
@@ -318,10 +493,147 @@ mod tests {
                         assert!((t - w).abs() <= 1e-13 * scale, "{len} {check}: {t} {w}");
                     }
                 }
+                if check {
+                    assert_eq!(near.len, listed.end, "{len}");
+                }
                 if check && len == nb {
                     assert!(marked > 0 && marked < (na * nb) as u32, "{marked}");
                 }
             }
         }
+    }
+
+    /// A leaf's own tile against the particle-by-particle loop over the pairs j > i, for every
+    /// size of leaf: each pair once, the same pairs listed as within a kernel, sums to rounding.
+    #[test]
+    fn a_leafs_own_tile_gives_the_particle_loops_sums() {
+        if !available() {
+            return;
+        }
+        let n = TILE;
+        let (x, y, z) = (scatter(n, 15), scatter(n, 16), scatter(n, 17));
+        let m: Vec<f64> = scatter(n, 18).iter().map(|v| 1.0 + 0.5 * v).collect();
+        let h: Vec<f64> = scatter(n, 19).iter().map(|v| 0.08 + 0.05 * v).collect();
+        let radius = 2.0;
+        let mut near = Near::new();
+        for len in 1..=n {
+            let mut tile = vec![vec![0.0; len]; 4];
+            {
+                let [tx, ty, tz, tp] = &mut tile[..] else {
+                    unreachable!()
+                };
+                let a = Side {
+                    x: [&x[..len], &y[..len], &z[..len]],
+                    m: &m[..len],
+                    h: &h[..len],
+                    sums: [tx, ty, tz, tp],
+                };
+                mutual_tile(a, None, radius, Some(&mut near));
+            }
+            let mut want = vec![vec![0.0; len]; 4];
+            let mut listed = 0;
+            for i in 0..len {
+                let theirs = i + 1..len;
+                let [wx, wy, wz, wp] = &mut want[..] else {
+                    unreachable!()
+                };
+                let (a, p, mask) = mutual_newtonian(
+                    DVec3::new(x[i], y[i], z[i]),
+                    m[i],
+                    radius * h[i],
+                    radius,
+                    [&x[theirs.clone()], &y[theirs.clone()], &z[theirs.clone()]],
+                    &m[theirs.clone()],
+                    &h[theirs.clone()],
+                    [
+                        &mut wx[theirs.clone()],
+                        &mut wy[theirs.clone()],
+                        &mut wz[theirs.clone()],
+                        &mut wp[theirs.clone()],
+                    ],
+                );
+                wx[i] += a.x;
+                wy[i] += a.y;
+                wz[i] += a.z;
+                wp[i] += p;
+                for j in theirs.filter(|j| mask >> (j - i - 1) & 1 == 1) {
+                    assert_eq!((near.i[listed], near.j[listed]), (i as u32, j as u32));
+                    listed += 1;
+                }
+            }
+            assert_eq!(near.len, listed, "{len}");
+            if len == n {
+                assert!(listed > 0 && listed < n * (n - 1) / 2, "{listed}");
+            }
+            for (t, w) in tile.iter().zip(&want) {
+                let scale = w.iter().fold(1e-300f64, |s, w| s.max(w.abs()));
+                for (t, w) in t.iter().zip(w) {
+                    assert!((t - w).abs() <= 1e-13 * scale, "{len}: {t} {w}");
+                }
+            }
+        }
+    }
+
+    /// The softened terms in lanes against the particle-by-particle ones
+    /// ([`softened_terms`]), for pairs inside both kernels, inside one, beyond both (as when
+    /// the larger kernel decides), at r = 0, and for each kernel shape: the same to `tolerance`
+    /// of 1/r³ + 1/h³ (1e-12 for the cubic, whose tabled slope is exact; 1e-9 for the others,
+    /// whose slope is within 1e-9 of the largest f').
+    fn lanes_soften_as_the_pair_does<K: KernelShape>(tolerance: f64) {
+        let table = Softening::of::<K>();
+        let n = 11;
+        let h: Vec<f64> = scatter(n, 3).iter().map(|v| 0.05 + 0.1 * v.abs()).collect();
+        let zeta: Vec<f64> = scatter(n, 4).iter().map(|v| 0.3 * v).collect();
+        let hinv: Vec<f64> = h.iter().map(|h| 1.0 / h).collect();
+        let mut near = Near::new();
+        let mut want = vec![];
+        for i in 0..n {
+            for j in 0..n {
+                // r from 0 to 1.2 R max(h): every case of the two supports.
+                let r = 1.2 * K::RADIUS * h[i].max(h[j]) * ((i * n + j) % 17) as f64 / 16.0;
+                let body = |k: usize, x: f64| Body {
+                    x: DVec3::new(x, 0.0, 0.0),
+                    h: h[k],
+                    hinv: hinv[k],
+                    zeta: zeta[k],
+                };
+                want.push((softened_terms::<K>(&table, &body(i, r), &body(j, 0.0)), r));
+                let l = near.len;
+                near.i[l] = i as u32;
+                near.j[l] = j as u32;
+                near.r[l] = r;
+                near.rinv[l] = if r > 0.0 { 1.0 / r } else { 1.0 };
+                near.len += 1;
+            }
+        }
+        let kernels = || Kernels {
+            hinv: &hinv,
+            zeta: &zeta,
+        };
+        soften(&mut near, kernels(), kernels(), &table, K::NORM[2]);
+        for (l, &((k, p), r)) in want.iter().enumerate() {
+            let (sk, sp) = if r > 0.0 {
+                (r.powi(-3), 1.0 / r)
+            } else {
+                (0.0, 1.0)
+            };
+            let tol = tolerance * (sk + hinv[near.i[l] as usize].powi(3));
+            assert!(
+                (near.k[l] - k).abs() <= tol,
+                "{l}: k {} against {k}",
+                near.k[l]
+            );
+            assert!((near.p[l] - p).abs() <= 1e-13 * (sp + p.abs()), "{l}: p");
+        }
+    }
+
+    #[test]
+    fn lanes_soften_pairs_as_the_pair_loop_does() {
+        if !available() {
+            return;
+        }
+        lanes_soften_as_the_pair_does::<CubicM4>(1e-12);
+        lanes_soften_as_the_pair_does::<QuinticM6>(1e-9);
+        lanes_soften_as_the_pair_does::<WendlandC4>(1e-9);
     }
 }

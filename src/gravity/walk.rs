@@ -109,20 +109,8 @@ pub(super) fn softened_terms<K: KernelShape>(
         return (0.0, -0.5 * p0 * (hinv_a + hinv_b));
     }
     let r = r2.sqrt();
-    softened_beyond_centre::<K>(softening, me, other, r, 1.0 / r)
-}
-
-/// [`softened_terms`] at distance `r` > 0, 1/r given.
-#[inline(always)]
-pub(super) fn softened_beyond_centre<K: KernelShape>(
-    softening: &Softening,
-    me: &Body,
-    other: &Body,
-    r: f64,
-    rinv: f64,
-) -> (f64, f64) {
+    let rinv = 1.0 / r;
     let radius = K::RADIUS;
-    let (hinv_a, hinv_b) = (me.hinv, other.hinv);
     let (qa, qb) = (r * hinv_a, r * hinv_b);
     if qa >= radius && qb >= radius {
         return (rinv * rinv * rinv, -rinv);
