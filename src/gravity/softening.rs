@@ -10,10 +10,11 @@
 //! puts a node on every break), and read back by cubic Hermite interpolation with the exact
 //! slopes m' = 4π σ f q² and ψ' = −m/q² (errors below 1e-10).
 //!
-//! For vector lanes the same cubics are also kept cell by cell as powers of t (the place in
-//! the cell), with a third cubic for the kernel's slope f'(q) of the grad-h term, through its
-//! values at t = 0, 1/3, 2/3 and 1 (exact where f' is a polynomial of degree ≤ 3 in the cell,
-//! as for the cubic and quartic splines; within 1e-9 of the largest |f'| for the others).
+//! For vector lanes, which would have to gather a table's cells lane by lane, m, ψ and the
+//! kernel's slope f' of the grad-h term are also kept as one polynomial per unit interval of q
+//! ([`Pieces`]): the kernels' pieces break at integers, so on each interval f is a polynomial
+//! and so are m, qψ and f' (fitted there at Chebyshev points from the exact integrals, to
+//! rounding). A lane picks its interval's coefficients by permuting a register.
 
 use phasma_render::KernelShape;
 use std::f64::consts::PI;
@@ -27,31 +28,143 @@ pub struct Softening {
     radius: f64,
     /// [m, m', ψ, ψ'] at each node, k = 0..=cells.
     table: Vec<[f64; 4]>,
-    /// Per cell, the coefficients of t⁰..t³ of m, ψ and f' (see [`Softening::cubics`]).
-    cubics: Vec<[f64; CUBIC_ROW]>,
+    /// The same as polynomials per unit interval of q, for vector lanes.
+    pieces: Pieces,
 }
 
-/// The coefficients one cell of [`Softening::cubics`] holds: four each for m, ψ and f'.
-pub const CUBIC_ROW: usize = 12;
+/// The most unit intervals [`Pieces`] holds: the kernel's support (R ≤ 7) and one beyond it.
+pub const PIECES: usize = 8;
 
-/// The coefficients of t⁰..t³ of the cubic through (0, a), (1, b) with slopes da, db there.
-fn hermite_powers(a: f64, da: f64, b: f64, db: f64) -> [f64; 4] {
-    [
-        a,
-        da,
-        3.0 * (b - a) - 2.0 * da - db,
-        2.0 * (a - b) + da + db,
-    ]
+/// Chebyshev points each interval's polynomials are fitted at (up to degree 15).
+const FIT_POINTS: usize = 16;
+
+/// m, ψ and f' of one kernel as polynomials on each unit interval k ≤ q < k + 1, in the
+/// variable u = 2(q − k) − 1 ∈ [−1, 1), the coefficients of each power of u side by side for
+/// the intervals (so that a lane's interval picks its coefficient from one register):
+/// - m = A(u) · (q³ on the first interval, else 1),
+/// - ψ = B(u) · (1 on the first interval, else 1/q),
+/// - f' = C(u) · (q on the first interval, else 1).
+///
+/// The first interval's factors keep m and f' to full relative precision as q → 0 (both vanish
+/// there), and qψ is what is a polynomial beyond it. The interval past the support (k = R, and
+/// every q beyond) holds the Newtonian A = B = 1, C = 0.
+#[derive(Clone, Debug)]
+pub struct Pieces {
+    /// Coefficients of u⁰, u¹, … (as many as the highest degree needs), per interval.
+    pub mass: Vec<[f64; PIECES]>,
+    pub potential: Vec<[f64; PIECES]>,
+    pub slope: Vec<[f64; PIECES]>,
+    /// R, the index of the interval past the support.
+    pub last: usize,
 }
 
-/// The coefficients of t⁰..t³ of the cubic through v at t = 0, 1/3, 2/3, 1.
-fn thirds_powers(v: [f64; 4]) -> [f64; 4] {
-    [
-        v[0],
-        0.5 * (-11.0 * v[0] + 18.0 * v[1] - 9.0 * v[2] + 2.0 * v[3]),
-        0.5 * (18.0 * v[0] - 45.0 * v[1] + 36.0 * v[2] - 9.0 * v[3]),
-        0.5 * (-9.0 * v[0] + 27.0 * v[1] - 27.0 * v[2] + 9.0 * v[3]),
-    ]
+impl Pieces {
+    /// The polynomials of a kernel with support `radius` (an integer), from m, ψ and f' exact.
+    fn fit(
+        radius: f64,
+        mass: impl Fn(f64) -> f64,
+        potential: impl Fn(f64) -> f64,
+        slope: impl Fn(f64) -> f64,
+    ) -> Pieces {
+        let last = radius.round() as usize;
+        assert!(
+            (radius - last as f64).abs() < 1e-12 && last < PIECES,
+            "the kernel's support {radius} is not a whole number below {PIECES}"
+        );
+        let per_piece = |g: &dyn Fn(usize, f64) -> f64, beyond: f64| {
+            let mut rows: Vec<[f64; PIECES]> = vec![[0.0; PIECES]; FIT_POINTS];
+            for k in 0..last {
+                let powers = chebyshev_powers(|u| g(k, k as f64 + 0.5 * (u + 1.0)));
+                for (row, c) in rows.iter_mut().zip(powers) {
+                    row[k] = c;
+                }
+            }
+            rows[0][last] = beyond;
+            // Down to the highest power any interval needs.
+            while rows.len() > 1 && rows.last().is_some_and(|r| r.iter().all(|&c| c == 0.0)) {
+                rows.pop();
+            }
+            rows
+        };
+        Pieces {
+            mass: per_piece(
+                &|k, q| {
+                    if k == 0 {
+                        mass(q) / (q * q * q)
+                    } else {
+                        mass(q)
+                    }
+                },
+                1.0,
+            ),
+            potential: per_piece(
+                &|k, q| {
+                    if k == 0 {
+                        potential(q)
+                    } else {
+                        potential(q) * q
+                    }
+                },
+                1.0,
+            ),
+            slope: per_piece(&|k, q| if k == 0 { slope(q) / q } else { slope(q) }, 0.0),
+            last,
+        }
+    }
+
+    /// (m, ψ, f') at q ≥ 0, as the lanes evaluate them (for the tests).
+    pub fn at(&self, q: f64) -> (f64, f64, f64) {
+        let k = (q.floor() as usize).min(self.last);
+        let u = 2.0 * (q - k as f64) - 1.0;
+        let poly = |c: &[[f64; PIECES]]| c.iter().rev().fold(0.0, |acc, row| acc * u + row[k]);
+        let (a, b, c) = (poly(&self.mass), poly(&self.potential), poly(&self.slope));
+        if k == 0 {
+            (a * q * q * q, b, c * q)
+        } else {
+            (a, b / q, c)
+        }
+    }
+}
+
+/// The coefficients of u⁰..u¹⁵ of g on [−1, 1], interpolated at [`FIT_POINTS`] Chebyshev
+/// points; the Chebyshev coefficients below 10⁻¹³ of the largest (rounding, where g is a
+/// polynomial of lower degree) are dropped.
+fn chebyshev_powers(g: impl Fn(f64) -> f64) -> [f64; FIT_POINTS] {
+    let n = FIT_POINTS;
+    let theta = |j: usize| PI * (j as f64 + 0.5) / n as f64;
+    let values: Vec<f64> = (0..n).map(|j| g(theta(j).cos())).collect();
+    let mut cheb: Vec<f64> = (0..n)
+        .map(|k| {
+            let sum: f64 = (0..n)
+                .map(|j| values[j] * (k as f64 * theta(j)).cos())
+                .sum();
+            sum * if k == 0 { 1.0 } else { 2.0 } / n as f64
+        })
+        .collect();
+    let largest = cheb.iter().fold(0.0f64, |m, c| m.max(c.abs()));
+    for c in &mut cheb {
+        if c.abs() < 1e-13 * largest {
+            *c = 0.0;
+        }
+    }
+    // Σ c_k T_k(u) in powers of u: T_{k+1} = 2u T_k − T_{k−1}.
+    let mut powers = [0.0; FIT_POINTS];
+    let (mut before, mut now) = ([0.0; FIT_POINTS], [0.0; FIT_POINTS]);
+    now[0] = 1.0;
+    for (k, &c) in cheb.iter().enumerate() {
+        for (p, t) in powers.iter_mut().zip(&now) {
+            *p += c * t;
+        }
+        let mut next = [0.0; FIT_POINTS];
+        for d in 0..FIT_POINTS - 1 {
+            next[d + 1] += if k == 0 { now[d] } else { 2.0 * now[d] };
+        }
+        for (x, b) in next.iter_mut().zip(&before) {
+            *x -= if k == 0 { 0.0 } else { *b };
+        }
+        (before, now) = (now, next);
+    }
+    powers
 }
 
 /// Eight-point Gauss–Legendre nodes and weights on [−1, 1].
@@ -106,38 +219,31 @@ impl Softening {
                 [m, c * K::f(q) * q * q, psi, dpsi]
             })
             .collect::<Vec<[f64; 4]>>();
-        let cubics = (0..cells)
-            .map(|k| {
-                let (a, b) = (&table[k], &table[k + 1]);
-                let m = hermite_powers(a[0], dq * a[1], b[0], dq * b[1]);
-                let psi = hermite_powers(a[2], dq * a[3], b[2], dq * b[3]);
-                let slope = thirds_powers(std::array::from_fn(|n| {
-                    K::df((k as f64 + n as f64 / 3.0) * dq)
-                }));
-                let mut row = [0.0; CUBIC_ROW];
-                row[..4].copy_from_slice(&m);
-                row[4..8].copy_from_slice(&psi);
-                row[8..].copy_from_slice(&slope);
-                row
-            })
-            .collect();
+        // m and ψ exact at any q, for the pieces' fit.
+        let exact_inner = |q: f64, g: &dyn Fn(f64) -> f64| {
+            let whole = q.floor();
+            (0..whole as usize)
+                .map(|k| gauss(g, k as f64, k as f64 + 1.0))
+                .sum::<f64>()
+                + gauss(g, whole, q)
+        };
+        let mass = |q: f64| c * exact_inner(q.min(radius), &|s| K::f(s) * s * s);
+        let potential = |q: f64| {
+            let outer =
+                c * (exact_inner(radius, &|s| K::f(s) * s) - exact_inner(q, &|s| K::f(s) * s));
+            if q > 0.0 { mass(q) / q + outer } else { outer }
+        };
+        let pieces = Pieces::fit(radius, mass, potential, K::df);
         Softening {
             radius,
             table,
-            cubics,
+            pieces,
         }
     }
 
-    /// Cell k (q from k to k + 1 over [`Softening::cells_per_unit`]) as the coefficients of
-    /// t⁰..t³ of m, ψ and the kernel's slope f', t the place in the cell: the same m and ψ as
-    /// [`Softening::mass_and_potential`] to rounding, for lanes that gather a cell each.
-    pub fn cubics(&self) -> &[[f64; CUBIC_ROW]] {
-        &self.cubics
-    }
-
-    /// Table cells per unit of q.
-    pub fn cells_per_unit(&self) -> f64 {
-        CELLS_PER_UNIT as f64
+    /// m, ψ and f' as polynomials per unit interval of q, for vector lanes.
+    pub fn pieces(&self) -> &Pieces {
+        &self.pieces
     }
 
     /// The kernel's support R (in units of h).
@@ -186,37 +292,49 @@ mod tests {
     use super::*;
     use phasma_render::{CubicM4, QuinticM6, WendlandC4};
 
-    /// The cells' cubics give the Hermite table's m and ψ to rounding and the kernel's own
-    /// slope f' (exact for the cubic spline, whose f' is quadratic in each cell).
-    fn cubics_agree<K: KernelShape>(slope_tolerance: f64) {
+    /// The pieces' polynomials against the Hermite table (m, ψ to 1e-10) and the kernel's own
+    /// slope (to rounding), across the support and beyond it, and to full relative precision
+    /// as q → 0, where m ∝ q³ and f' ∝ q.
+    fn pieces_agree<K: KernelShape>() {
         let t = Softening::of::<K>();
-        let per = t.cells_per_unit();
+        let p = t.pieces();
         let largest = (0..1000)
             .map(|k| K::df(K::RADIUS * k as f64 / 1000.0).abs())
             .fold(0.0, f64::max);
         for n in 0..7919 {
-            let q = K::RADIUS * (n as f64 + 0.37) / 7919.0;
-            let x = q * per;
-            let k = x as usize;
-            let s = x - k as f64;
-            let row = &t.cubics()[k];
-            let poly = |c: &[f64]| c[0] + s * (c[1] + s * (c[2] + s * c[3]));
-            let (m, psi) = t.mass_and_potential(q);
-            assert!((poly(&row[..4]) - m).abs() < 1e-14, "q = {q}: m");
-            assert!((poly(&row[4..8]) - psi).abs() < 1e-13 * psi, "q = {q}: ψ");
-            let slope = poly(&row[8..]);
+            let q = 1.2 * K::RADIUS * (n as f64 + 0.37) / 7919.0;
+            let (m, psi, slope) = p.at(q);
+            let (tm, tpsi) = t.mass_and_potential(q);
+            assert!((m - tm).abs() < 1e-10, "q = {q}: m {m} {tm}");
+            assert!((psi - tpsi).abs() < 1e-10 * tpsi, "q = {q}: ψ {psi} {tpsi}");
+            let want = K::df(q);
             assert!(
-                (slope - K::df(q)).abs() <= slope_tolerance * largest,
-                "q = {q}: f' {slope} against {}",
-                K::df(q)
+                (slope - want).abs() <= 1e-13 * largest,
+                "q = {q}: f' {slope} {want}"
             );
         }
+        // Near the centre: m/q³ → 4πσ f(0)/3, f'/q → f''(0).
+        let m0 = 4.0 * PI * K::NORM[2] * K::f(0.0) / 3.0;
+        let d = 1e-4;
+        let curvature = (K::df(2.0 * d) - K::df(d)) / d;
+        for q in [1e-9, 1e-7, 1e-5] {
+            let (m, _, slope) = p.at(q);
+            assert!((m / (q * q * q) / m0 - 1.0).abs() < 1e-6, "q = {q}: m");
+            assert!((slope / q / curvature - 1.0).abs() < 1e-3, "q = {q}: f'");
+        }
+        // Past the support: Newtonian.
+        let (m, psi, slope) = p.at(K::RADIUS + 0.5);
+        assert!(m == 1.0 && (psi * (K::RADIUS + 0.5) - 1.0).abs() < 1e-15 && slope == 0.0);
     }
 
     #[test]
-    fn the_cells_cubics_match_the_table_and_the_kernels_slope() {
-        cubics_agree::<CubicM4>(1e-14);
-        cubics_agree::<QuinticM6>(1e-9);
-        cubics_agree::<WendlandC4>(1e-9);
+    fn the_pieces_polynomials_match_the_table_and_the_kernels_slope() {
+        pieces_agree::<CubicM4>();
+        // The cubic spline's pieces are polynomials of degree 3: m and qψ of degree 6, f' of 2
+        // (the fit finds no higher power).
+        let p = Softening::of::<CubicM4>().pieces().clone();
+        assert_eq!((p.mass.len(), p.potential.len(), p.slope.len()), (7, 7, 3));
+        pieces_agree::<QuinticM6>();
+        pieces_agree::<WendlandC4>();
     }
 }

@@ -1,17 +1,17 @@
 //! The dual walk's Newtonian pairs between two leaves a tile at a time: every particle of one
 //! leaf against up to [`TILE`] of the other, whose positions, masses and pulls stay in AVX-512
 //! registers while the first leaf's particles pass by, and 1/r from the processor's reciprocal
-//! square root refined by two Newton steps (to within a few units in the last place; one
-//! value serves both particles of a pair, so momentum is still conserved to rounding). This is
+//! square root refined by one third-order step (to 10⁻¹², far below the tree's own error;
+//! one value serves both particles of a pair, so momentum is still conserved to rounding). This is
 //! the walk's hottest loop: against the particle-by-particle loop ([`super::lanes`], kept for
 //! processors without AVX-512 and for a leaf's own pairs) it loads and stores the other leaf's
 //! sums once per tile instead of once per particle, and needs no division or square root.
 //!
 //! The pairs within a kernel the tile leaves out and lists ([`Near`]); [`soften`] then gives
-//! their softened terms eight at a time, the kernel's tables gathered lane by lane, so that
-//! the walk only adds them up.
+//! their softened terms eight at a time, from the kernel's polynomials on unit intervals of q
+//! (no table to gather from), so that the walk only adds them up.
 
-use super::softening::{CUBIC_ROW, Softening};
+use super::softening::{PIECES, Pieces, Softening};
 
 /// The most particles of the second leaf one tile holds (two registers of eight).
 pub(super) const TILE: usize = 16;
@@ -153,10 +153,10 @@ unsafe fn tile_avx512<const C: usize, const CHECK: bool, const OWN: bool>(
         _mm512_maskz_loadu_pd(masks[c], p.as_ptr().wrapping_add(8 * c))
     };
     let zero = _mm512_setzero_pd();
-    let (one, three_halves, half) = (
+    let (one, half, three_eighths) = (
         _mm512_set1_pd(1.0),
-        _mm512_set1_pd(1.5),
         _mm512_set1_pd(0.5),
+        _mm512_set1_pd(0.375),
     );
     let bx: [[__m512d; 3]; C] = std::array::from_fn(|c| std::array::from_fn(|d| load(b_x[d], c)));
     let bm: [__m512d; C] = std::array::from_fn(|c| load(b_m, c));
@@ -208,12 +208,13 @@ unsafe fn tile_avx512<const C: usize, const CHECK: bool, const OWN: bool>(
             }
             // Lanes left out get r² = 1 and no mass (no infinities from coincident points).
             let r2_kept = _mm512_mask_blend_pd(keep, one, r2);
-            let hr2 = _mm512_mul_pd(half, r2_kept);
-            let mut rinv = _mm512_rsqrt14_pd(r2_kept);
-            for _ in 0..2 {
-                let yy = _mm512_mul_pd(rinv, rinv);
-                rinv = _mm512_mul_pd(rinv, _mm512_fnmadd_pd(hr2, yy, three_halves));
-            }
+            // 1/r = y (1 − e)^(−½) with y the 14-bit estimate and e = 1 − r² y² (|e| < 2⁻¹³):
+            // the series to e² leaves 5e³/16 < 10⁻¹² (one step of third order in place of two
+            // Newton steps, two operations fewer).
+            let y = _mm512_rsqrt14_pd(r2_kept);
+            let e = _mm512_fnmadd_pd(r2_kept, _mm512_mul_pd(y, y), one);
+            let series = _mm512_mul_pd(e, _mm512_fmadd_pd(e, three_eighths, half));
+            let rinv = _mm512_fmadd_pd(y, series, y);
             if CHECK
                 && within != 0
                 && let Some(near) = near.as_mut()
@@ -287,9 +288,9 @@ unsafe fn tile_avx512<const C: usize, const CHECK: bool, const OWN: bool>(
 }
 
 /// The softened terms of the pairs in `near` ([`Near::k`], [`Near::p`]), eight at a time: m, ψ
-/// and the kernel's slope f' of both particles' kernels from the table's cells
-/// ([`Softening::cubics`], gathered lane by lane), Newtonian beyond each support, with the
-/// grad-h terms. `norm`: the kernel's σ in 3D.
+/// and the kernel's slope f' of both particles' kernels from the kernel's polynomials on unit
+/// intervals of q ([`Pieces`], each lane's interval picked by permuting registers), Newtonian
+/// beyond each support, with the grad-h terms. `norm`: the kernel's σ in 3D.
 ///
 /// Panics where [`available`] is false or a pair's place lies outside its side's arrays.
 pub(super) fn soften(near: &mut Near, a: Kernels, b: Kernels, table: &Softening, norm: f64) {
@@ -301,7 +302,7 @@ pub(super) fn soften(near: &mut Near, a: Kernels, b: Kernels, table: &Softening,
     #[cfg(target_arch = "x86_64")]
     // SAFETY: the features were detected above and the places checked.
     unsafe {
-        soften_avx512(near, a, b, table, norm)
+        soften_avx512(near, a, b, table.pieces(), norm)
     }
 }
 
@@ -311,46 +312,48 @@ pub(super) fn soften(near: &mut Near, a: Kernels, b: Kernels, table: &Softening,
 /// The processor must have AVX-512F, AVX2 and FMA; the places as [`soften`] asserts.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f,avx2,fma")]
-unsafe fn soften_avx512(near: &mut Near, a: Kernels, b: Kernels, table: &Softening, norm: f64) {
+unsafe fn soften_avx512(near: &mut Near, a: Kernels, b: Kernels, pieces: &Pieces, norm: f64) {
     use std::arch::x86_64::*;
-    let cubics = table.cubics();
-    let base = cubics.as_ptr().cast::<f64>();
-    let last = cubics.len() as f64 - 1.0;
-    let (per, radius) = (
-        _mm512_set1_pd(table.cells_per_unit()),
-        _mm512_set1_pd(table.radius()),
+    let last = _mm512_set1_pd(pieces.last as f64);
+    let (one, two, half) = (
+        _mm512_set1_pd(1.0),
+        _mm512_set1_pd(2.0),
+        _mm512_set1_pd(0.5),
     );
-    let (one, half) = (_mm512_set1_pd(1.0), _mm512_set1_pd(0.5));
     let norm = _mm512_set1_pd(norm);
-    // One side's m, ψ/h and σ f'/h⁴ ζ at q = r/h: the cell's three cubics, gathered.
+    // Σ c_n uⁿ with each lane's interval's coefficients.
+    let poly = |c: &[[f64; PIECES]], piece: __m512i, u: __m512d| {
+        // SAFETY: each row holds PIECES = 8 values.
+        let at = |n: usize| unsafe { _mm512_permutexvar_pd(piece, _mm512_loadu_pd(c[n].as_ptr())) };
+        (0..c.len() - 1)
+            .rev()
+            .fold(at(c.len() - 1), |acc, n| _mm512_fmadd_pd(acc, u, at(n)))
+    };
+    // One side's m, ψ/h and σ ζ f'/h⁴ at q = r/h.
     let side = |q: __m512d, hinv: __m512d, zeta: __m512d, rinv: __m512d| {
-        let x = _mm512_min_pd(_mm512_mul_pd(q, per), _mm512_set1_pd(last + 1.0));
-        let cell = _mm512_min_pd(
-            _mm512_roundscale_pd::<{ _MM_FROUND_TO_NEG_INF | _MM_FROUND_NO_EXC }>(x),
-            _mm512_set1_pd(last),
+        let whole = _mm512_min_pd(
+            _mm512_roundscale_pd::<{ _MM_FROUND_TO_NEG_INF | _MM_FROUND_NO_EXC }>(q),
+            last,
         );
-        let t = _mm512_sub_pd(x, cell);
-        let row = _mm256_mullo_epi32(
-            _mm512_cvttpd_epi32(cell),
-            _mm256_set1_epi32(CUBIC_ROW as i32),
+        let piece = _mm512_cvtepi32_epi64(_mm512_cvttpd_epi32(whole));
+        let u = _mm512_fmsub_pd(two, _mm512_sub_pd(q, whole), one);
+        let first = _mm512_cmp_pd_mask::<_CMP_LT_OQ>(q, one);
+        let q3 = _mm512_mul_pd(_mm512_mul_pd(q, q), q);
+        let m = _mm512_mul_pd(
+            poly(&pieces.mass, piece, u),
+            _mm512_mask_blend_pd(first, one, q3),
         );
-        // SAFETY: 0 ≤ cell ≤ last, and each row holds CUBIC_ROW values.
-        let at = |c: i32| unsafe {
-            _mm512_i32gather_pd::<8>(_mm256_add_epi32(row, _mm256_set1_epi32(c)), base)
-        };
-        let cubic = |from: i32| {
-            let c3 = at(from + 3);
-            let v = _mm512_fmadd_pd(c3, t, at(from + 2));
-            let v = _mm512_fmadd_pd(v, t, at(from + 1));
-            _mm512_fmadd_pd(v, t, at(from))
-        };
-        // Beyond the support: m = 1, ψ/h = 1/r, no slope.
-        let beyond = _mm512_cmp_pd_mask::<_CMP_GE_OQ>(q, radius);
-        let m = _mm512_mask_blend_pd(beyond, cubic(0), one);
-        let psi = _mm512_mask_blend_pd(beyond, _mm512_mul_pd(cubic(4), hinv), rinv);
+        // ψ/h: B/h on the first interval, (qψ)/r beyond it.
+        let psi = _mm512_mul_pd(
+            poly(&pieces.potential, piece, u),
+            _mm512_mask_blend_pd(first, rinv, hinv),
+        );
         let h2 = _mm512_mul_pd(hinv, hinv);
-        let slope = _mm512_mul_pd(_mm512_mul_pd(norm, zeta), _mm512_mul_pd(h2, h2));
-        let slope = _mm512_maskz_mul_pd(!beyond, cubic(8), slope);
+        let scale = _mm512_mul_pd(_mm512_mul_pd(norm, zeta), _mm512_mul_pd(h2, h2));
+        let slope = _mm512_mul_pd(
+            _mm512_mul_pd(poly(&pieces.slope, piece, u), scale),
+            _mm512_mask_blend_pd(first, one, q),
+        );
         (m, psi, slope)
     };
     for from in (0..near.len).step_by(8) {
@@ -391,7 +394,7 @@ mod tests {
 
     /// The tile against the particle-by-particle loop (exact square roots and divisions) for
     /// every size of the second leaf, with and without the kernel test: the same pairs left
-    /// out, sums to rounding.
+    /// out, sums to the tile's 1/r.
     #[test]
     fn a_tile_gives_the_particle_loops_sums() {
         if !available() {
@@ -479,18 +482,18 @@ mod tests {
                             assert_eq!((near.i[l], near.j[l]), (i as u32, j as u32), "{len}");
                             let d = [x[i] - x[na + j], y[i] - y[na + j], z[i] - z[na + j]];
                             let r = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
-                            assert!((near.r[l] / r - 1.0).abs() < 1e-14, "{i} {j}");
-                            assert!((near.rinv[l] * r - 1.0).abs() < 1e-14, "{i} {j}");
+                            assert!((near.r[l] / r - 1.0).abs() < 1e-12, "{i} {j}");
+                            assert!((near.rinv[l] * r - 1.0).abs() < 1e-12, "{i} {j}");
                         }
                         marked += mask.count_ones();
                     }
                 }
-                // Rounding apart (fused multiply-adds, the order of the sums): 10⁻¹³ of the
-                // component's largest sum.
+                // The tile's 1/r (within 10⁻¹²) and rounding apart: 3·10⁻¹² of the component's
+                // largest sum.
                 for (t, w) in tile.iter().zip(&want) {
                     let scale = w.iter().fold(0.0f64, |s, w| s.max(w.abs()));
                     for (t, w) in t.iter().zip(w) {
-                        assert!((t - w).abs() <= 1e-13 * scale, "{len} {check}: {t} {w}");
+                        assert!((t - w).abs() <= 3e-12 * scale, "{len} {check}: {t} {w}");
                     }
                 }
                 if check {
@@ -504,7 +507,8 @@ mod tests {
     }
 
     /// A leaf's own tile against the particle-by-particle loop over the pairs j > i, for every
-    /// size of leaf: each pair once, the same pairs listed as within a kernel, sums to rounding.
+    /// size of leaf: each pair once, the same pairs listed as within a kernel, sums as
+    /// [`a_tile_gives_the_particle_loops_sums`] has them.
     #[test]
     fn a_leafs_own_tile_gives_the_particle_loops_sums() {
         if !available() {
@@ -568,7 +572,7 @@ mod tests {
             for (t, w) in tile.iter().zip(&want) {
                 let scale = w.iter().fold(1e-300f64, |s, w| s.max(w.abs()));
                 for (t, w) in t.iter().zip(w) {
-                    assert!((t - w).abs() <= 1e-13 * scale, "{len}: {t} {w}");
+                    assert!((t - w).abs() <= 3e-12 * scale, "{len}: {t} {w}");
                 }
             }
         }
@@ -576,10 +580,11 @@ mod tests {
 
     /// The softened terms in lanes against the particle-by-particle ones
     /// ([`softened_terms`]), for pairs inside both kernels, inside one, beyond both (as when
-    /// the larger kernel decides), at r = 0, and for each kernel shape: the same to `tolerance`
-    /// of 1/r³ + 1/h³ (1e-12 for the cubic, whose tabled slope is exact; 1e-9 for the others,
-    /// whose slope is within 1e-9 of the largest f').
-    fn lanes_soften_as_the_pair_does<K: KernelShape>(tolerance: f64) {
+    /// the larger kernel decides), at r = 0, and for each kernel shape: the same to 10⁻⁹ of
+    /// 1/r³ + 1/h³ and of 1/r + |p| (the pair's table of m and ψ is within 10⁻¹⁰ of the exact
+    /// values, the lanes' polynomials are exact to rounding).
+    fn lanes_soften_as_the_pair_does<K: KernelShape>() {
+        let tolerance = 1e-9;
         let table = Softening::of::<K>();
         let n = 11;
         let h: Vec<f64> = scatter(n, 3).iter().map(|v| 0.05 + 0.1 * v.abs()).collect();
@@ -623,7 +628,10 @@ mod tests {
                 "{l}: k {} against {k}",
                 near.k[l]
             );
-            assert!((near.p[l] - p).abs() <= 1e-13 * (sp + p.abs()), "{l}: p");
+            assert!(
+                (near.p[l] - p).abs() <= tolerance * (sp + p.abs()),
+                "{l}: p"
+            );
         }
     }
 
@@ -632,8 +640,8 @@ mod tests {
         if !available() {
             return;
         }
-        lanes_soften_as_the_pair_does::<CubicM4>(1e-12);
-        lanes_soften_as_the_pair_does::<QuinticM6>(1e-9);
-        lanes_soften_as_the_pair_does::<WendlandC4>(1e-9);
+        lanes_soften_as_the_pair_does::<CubicM4>();
+        lanes_soften_as_the_pair_does::<QuinticM6>();
+        lanes_soften_as_the_pair_does::<WendlandC4>();
     }
 }
