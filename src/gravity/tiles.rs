@@ -314,48 +314,8 @@ pub(super) fn soften(near: &mut Near, a: Kernels, b: Kernels, table: &Softening,
 #[target_feature(enable = "avx512f,avx2,fma")]
 unsafe fn soften_avx512(near: &mut Near, a: Kernels, b: Kernels, pieces: &Pieces, norm: f64) {
     use std::arch::x86_64::*;
-    let last = _mm512_set1_pd(pieces.last as f64);
-    let (one, two, half) = (
-        _mm512_set1_pd(1.0),
-        _mm512_set1_pd(2.0),
-        _mm512_set1_pd(0.5),
-    );
+    let (one, half) = (_mm512_set1_pd(1.0), _mm512_set1_pd(0.5));
     let norm = _mm512_set1_pd(norm);
-    // Σ c_n uⁿ with each lane's interval's coefficients.
-    let poly = |c: &[[f64; PIECES]], piece: __m512i, u: __m512d| {
-        // SAFETY: each row holds PIECES = 8 values.
-        let at = |n: usize| unsafe { _mm512_permutexvar_pd(piece, _mm512_loadu_pd(c[n].as_ptr())) };
-        (0..c.len() - 1)
-            .rev()
-            .fold(at(c.len() - 1), |acc, n| _mm512_fmadd_pd(acc, u, at(n)))
-    };
-    // One side's m, ψ/h and σ ζ f'/h⁴ at q = r/h.
-    let side = |q: __m512d, hinv: __m512d, zeta: __m512d, rinv: __m512d| {
-        let whole = _mm512_min_pd(
-            _mm512_roundscale_pd::<{ _MM_FROUND_TO_NEG_INF | _MM_FROUND_NO_EXC }>(q),
-            last,
-        );
-        let piece = _mm512_cvtepi32_epi64(_mm512_cvttpd_epi32(whole));
-        let u = _mm512_fmsub_pd(two, _mm512_sub_pd(q, whole), one);
-        let first = _mm512_cmp_pd_mask::<_CMP_LT_OQ>(q, one);
-        let q3 = _mm512_mul_pd(_mm512_mul_pd(q, q), q);
-        let m = _mm512_mul_pd(
-            poly(&pieces.mass, piece, u),
-            _mm512_mask_blend_pd(first, one, q3),
-        );
-        // ψ/h: B/h on the first interval, (qψ)/r beyond it.
-        let psi = _mm512_mul_pd(
-            poly(&pieces.potential, piece, u),
-            _mm512_mask_blend_pd(first, rinv, hinv),
-        );
-        let h2 = _mm512_mul_pd(hinv, hinv);
-        let scale = _mm512_mul_pd(_mm512_mul_pd(norm, zeta), _mm512_mul_pd(h2, h2));
-        let slope = _mm512_mul_pd(
-            _mm512_mul_pd(poly(&pieces.slope, piece, u), scale),
-            _mm512_mask_blend_pd(first, one, q),
-        );
-        (m, psi, slope)
-    };
     for from in (0..near.len).step_by(8) {
         let lanes = ((1u32 << (near.len - from).min(8)) - 1) as __mmask8;
         // SAFETY: the lists hold 8 (16) values past `from`; the places were checked, and lanes
@@ -370,8 +330,9 @@ unsafe fn soften_avx512(near: &mut Near, a: Kernels, b: Kernels, pieces: &Pieces
             let rinv = _mm512_mask_loadu_pd(one, lanes, near.rinv.as_ptr().add(from));
             let (hia, hib) = (gather(ia, a.hinv), gather(jb, b.hinv));
             let (za, zb) = (gather(ia, a.zeta), gather(jb, b.zeta));
-            let (ma, pa, fa) = side(_mm512_mul_pd(r, hia), hia, za, rinv);
-            let (mb, pb, fb) = side(_mm512_mul_pd(r, hib), hib, zb, rinv);
+            let (wa, wb) = (_mm512_mul_pd(norm, za), _mm512_mul_pd(norm, zb));
+            let (ma, pa, fa) = kernel_side(pieces, _mm512_mul_pd(r, hia), hia, wa, rinv);
+            let (mb, pb, fb) = kernel_side(pieces, _mm512_mul_pd(r, hib), hib, wb, rinv);
             // radial = ½(m_a + m_b)/r² + ½(ζ_a F_a + ζ_b F_b); k = radial/r.
             let newton = _mm512_mul_pd(_mm512_add_pd(ma, mb), _mm512_mul_pd(rinv, rinv));
             let radial = _mm512_mul_pd(half, _mm512_add_pd(newton, _mm512_add_pd(fa, fb)));
@@ -381,6 +342,59 @@ unsafe fn soften_avx512(near: &mut Near, a: Kernels, b: Kernels, pieces: &Pieces
             _mm512_storeu_pd(near.p.as_mut_ptr().add(from), p);
         }
     }
+}
+
+/// One side of a softened pair in lanes: m, ψ/h and σζ f'/h⁴ at q = r/h (`weight` = σζ).
+///
+/// # Safety
+/// The processor must have AVX-512F, AVX2 and FMA.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx2,fma")]
+#[inline]
+unsafe fn kernel_side(
+    pieces: &Pieces,
+    q: std::arch::x86_64::__m512d,
+    hinv: std::arch::x86_64::__m512d,
+    weight: std::arch::x86_64::__m512d,
+    rinv: std::arch::x86_64::__m512d,
+) -> (
+    std::arch::x86_64::__m512d,
+    std::arch::x86_64::__m512d,
+    std::arch::x86_64::__m512d,
+) {
+    use std::arch::x86_64::*;
+    let one = _mm512_set1_pd(1.0);
+    let whole = _mm512_min_pd(
+        _mm512_roundscale_pd::<{ _MM_FROUND_TO_NEG_INF | _MM_FROUND_NO_EXC }>(q),
+        _mm512_set1_pd(pieces.last as f64),
+    );
+    let piece = _mm512_cvtepi32_epi64(_mm512_cvttpd_epi32(whole));
+    let u = _mm512_fmsub_pd(_mm512_set1_pd(2.0), _mm512_sub_pd(q, whole), one);
+    // Σ c_n uⁿ with each lane's interval's coefficients.
+    let poly = |c: &[[f64; PIECES]]| {
+        // SAFETY: each row holds PIECES = 8 values.
+        let at = |n: usize| unsafe { _mm512_permutexvar_pd(piece, _mm512_loadu_pd(c[n].as_ptr())) };
+        let mut acc = at(c.len() - 1);
+        for n in (0..c.len() - 1).rev() {
+            acc = _mm512_fmadd_pd(acc, u, at(n));
+        }
+        acc
+    };
+    let first = _mm512_cmp_pd_mask::<_CMP_LT_OQ>(q, one);
+    let q3 = _mm512_mul_pd(_mm512_mul_pd(q, q), q);
+    let m = _mm512_mul_pd(poly(&pieces.mass), _mm512_mask_blend_pd(first, one, q3));
+    // ψ/h: B/h on the first interval, (qψ)/r beyond it.
+    let psi = _mm512_mul_pd(
+        poly(&pieces.potential),
+        _mm512_mask_blend_pd(first, rinv, hinv),
+    );
+    let h2 = _mm512_mul_pd(hinv, hinv);
+    let scale = _mm512_mul_pd(weight, _mm512_mul_pd(h2, h2));
+    let slope = _mm512_mul_pd(
+        _mm512_mul_pd(poly(&pieces.slope), scale),
+        _mm512_mask_blend_pd(first, one, q),
+    );
+    (m, psi, slope)
 }
 
 #[cfg(test)]
