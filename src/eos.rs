@@ -17,6 +17,18 @@ pub enum Eos {
         q: f64,
         sink: Option<usize>,
     },
+    /// PHANTOM's barotropic law (`ieos = 8`), the thermal physics of a collapsing cloud without
+    /// radiative transfer: isothermal at c_s below ρ₁, where the gas is optically thin and cools
+    /// freely; P ∝ ρ^γ₁ above it (the first core traps its heat); P ∝ ρ^γ₂ above ρ₂ (`rho2`
+    /// infinite: no second break). P is continuous at each break, and c_s² = γ P/ρ with the
+    /// local γ. No thermal energy is stored or evolved.
+    Barotropic {
+        cs: f64,
+        rho1: f64,
+        gamma1: f64,
+        rho2: f64,
+        gamma2: f64,
+    },
 }
 
 impl Eos {
@@ -29,7 +41,7 @@ impl Eos {
     pub fn gamma(&self) -> f64 {
         match *self {
             Eos::Adiabatic { gamma } => gamma,
-            Eos::Isothermal { .. } | Eos::LocallyIsothermal { .. } => 1.0,
+            Eos::Isothermal { .. } | Eos::LocallyIsothermal { .. } | Eos::Barotropic { .. } => 1.0,
         }
     }
 
@@ -47,6 +59,23 @@ impl Eos {
                 let cs = cs0 * (x.length() / r0).powf(-q);
                 (cs * cs * rho, cs)
             }
+            Eos::Barotropic {
+                cs,
+                rho1,
+                gamma1,
+                rho2,
+                gamma2,
+            } => {
+                let (p, gamma) = if rho < rho1 {
+                    (cs * cs * rho, 1.0)
+                } else if rho < rho2 {
+                    (cs * cs * rho1 * (rho / rho1).powf(gamma1), gamma1)
+                } else {
+                    let p2 = cs * cs * rho1 * (rho2 / rho1).powf(gamma1);
+                    (p2 * (rho / rho2).powf(gamma2), gamma2)
+                };
+                (p, (gamma * p / rho).sqrt())
+            }
         }
     }
 
@@ -54,7 +83,7 @@ impl Eos {
     pub fn u_from_pressure(&self, rho: f64, p: f64) -> f64 {
         match *self {
             Eos::Adiabatic { gamma } => p / ((gamma - 1.0) * rho),
-            Eos::Isothermal { .. } | Eos::LocallyIsothermal { .. } => 0.0,
+            Eos::Isothermal { .. } | Eos::LocallyIsothermal { .. } | Eos::Barotropic { .. } => 0.0,
         }
     }
 
@@ -78,6 +107,40 @@ impl Eos {
                     "a locally isothermal EOS needs c_s0 > 0, R_0 > 0 and a finite q, got \
                      c_s0 = {cs0}, R_0 = {r0}, q = {q}"
                 ))
+            }
+            Eos::Barotropic {
+                cs,
+                rho1,
+                gamma1,
+                rho2,
+                gamma2,
+            } => {
+                let positive = |x: f64| x > 0.0 && x.is_finite();
+                if !positive(cs) {
+                    return Err(format!("eos.cs must be > 0, got {cs}"));
+                }
+                if !positive(rho1) {
+                    return Err(format!("eos.rho_crit must be > 0, got {rho1}"));
+                }
+                // P must rise with ρ on every piece (a falling pressure has no sound speed).
+                if !positive(gamma1) {
+                    return Err(format!(
+                        "eos.gamma1 must be > 0 (the pressure must rise with density), got \
+                         {gamma1}"
+                    ));
+                }
+                if rho2.is_nan() || rho2 <= rho1 {
+                    return Err(format!(
+                        "eos.rho_crit2 must lie above eos.rho_crit = {rho1}, got {rho2}"
+                    ));
+                }
+                if !positive(gamma2) {
+                    return Err(format!(
+                        "eos.gamma2 must be > 0 (the pressure must rise with density), got \
+                         {gamma2}"
+                    ));
+                }
+                Ok(())
             }
             _ => Ok(()),
         }
@@ -152,5 +215,62 @@ mod tests {
             .validate()
             .is_err()
         );
+    }
+
+    /// The barotropic law against its pieces written out: isothermal below ρ₁, P continuous
+    /// at both breaks, c_s² = γ P/ρ on each piece (a finite difference of P), and the bad
+    /// parameters refused by name.
+    #[test]
+    fn the_barotropic_law_is_continuous_and_its_sound_speed_is_dp_drho() {
+        let eos = Eos::Barotropic {
+            cs: 0.2,
+            rho1: 1e-2,
+            gamma1: 1.4,
+            rho2: 1e2,
+            gamma2: 1.1,
+        };
+        let at = |rho: f64| eos.pressure_sound_speed(rho, 0.0, DVec3::ZERO);
+        let (p, c) = at(1e-3);
+        assert!((p - 0.04e-3).abs() < 1e-18 && (c - 0.2).abs() < 1e-15);
+        for rho_break in [1e-2, 1e2] {
+            let (below, above) = (at(rho_break * (1.0 - 1e-12)).0, at(rho_break).0);
+            assert!((above / below - 1.0).abs() < 1e-11, "jump at {rho_break}");
+        }
+        // Between the breaks P = c_s² ρ₁ (ρ/ρ₁)^1.4.
+        let (p, _) = at(1.0);
+        assert!((p - 0.04e-2 * 100f64.powf(1.4)).abs() < 1e-12 * p);
+        for rho in [1e-4, 0.5, 3e3] {
+            let d = 1e-6 * rho;
+            let slope = (at(rho + d).0 - at(rho - d).0) / (2.0 * d);
+            let (_, c) = at(rho);
+            assert!((c * c / slope - 1.0).abs() < 1e-6, "ρ = {rho}");
+        }
+        assert!(!eos.evolves_energy() && eos.validate().is_ok());
+        let bad = |eos: Eos, key: &str| {
+            let err = eos.validate().unwrap_err();
+            assert!(err.contains(key), "{err}");
+        };
+        let Eos::Barotropic {
+            cs,
+            rho1,
+            gamma1,
+            rho2,
+            gamma2,
+        } = eos
+        else {
+            unreachable!()
+        };
+        let with = |gamma1: f64, rho2: f64, gamma2: f64| Eos::Barotropic {
+            cs,
+            rho1,
+            gamma1,
+            rho2,
+            gamma2,
+        };
+        bad(with(-0.5, rho2, gamma2), "eos.gamma1");
+        bad(with(gamma1, 0.5 * rho1, gamma2), "eos.rho_crit2");
+        bad(with(gamma1, rho2, 0.0), "eos.gamma2");
+        // One break: ρ₂ infinite.
+        assert!(with(gamma1, f64::INFINITY, 1.0).validate().is_ok());
     }
 }

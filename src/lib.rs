@@ -7,6 +7,7 @@
 pub mod bench;
 pub mod boundary;
 pub mod commands;
+pub mod cooling;
 pub mod diagnostics;
 pub mod dim;
 pub mod dust;

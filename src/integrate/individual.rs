@@ -101,7 +101,7 @@ impl<V: Vector> Simulation<V> {
                 .into_par_iter()
                 .map(|i| {
                     particle_dt(p.h[i], p.vsig[i], p.a[i], &self.timestep)
-                        .min(self.physics.timestep_at(p.x[i].to_dvec3()))
+                        .min(self.physics.particle_step_limit(p, i))
                 })
                 .collect();
             self.particles.dt_next = Some(dt);
@@ -425,14 +425,14 @@ impl<V: Vector> Simulation<V> {
         let t3 = Instant::now();
         let opts = self.timestep;
         // Each active particle's step in the modules' fields (the central mass's, the sinks'),
-        // where it is now.
-        let gravity_dt: Vec<f64> = if self.physics.any_field() {
+        // where it is now, and by their own criteria (cooling's).
+        let module_dt: Vec<f64> = if self.physics.any_field() || self.physics.any_step_limit() {
             let p = &self.particles;
             (0..p.len())
                 .into_par_iter()
                 .map(|i| {
                     if b.active[i] {
-                        self.physics.timestep_at(p.x[i].to_dvec3())
+                        self.physics.particle_step_limit(p, i)
                     } else {
                         f64::INFINITY
                     }
@@ -493,7 +493,7 @@ impl<V: Vector> Simulation<V> {
                 let want = particle_dt(h[i], vsig[i], a_i, &opts)
                     .min(2.0 * step_i)
                     .min(bound_i)
-                    .min(gravity_dt.get(i).copied().unwrap_or(f64::INFINITY));
+                    .min(module_dt.get(i).copied().unwrap_or(f64::INFINITY));
                 dt_next.write(i, want);
                 evaluated_out.write(i, now);
                 if final_tick {

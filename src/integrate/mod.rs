@@ -564,6 +564,11 @@ impl<V: Vector> Simulation<V> {
                 "the isothermal equation of state holds u fixed: the work of pressure and the \
                  viscous heating leave the gas",
             ),
+            Eos::Barotropic { .. } => laws.breaks(
+                Law::Energy,
+                "the barotropic equation of state sets P from ρ alone: the work of pressure and \
+                 the viscous heating leave the gas",
+            ),
         }
         if V::DIM == 1 {
             laws.breaks(Law::AngularMomentum, "in one dimension there is none");

@@ -1,6 +1,6 @@
 //! How a physics module plugs into a run.
 //!
-//! A module (dust, external forces, sinks; later self-gravity, cooling, MHD) is one folder under
+//! A module (dust, external forces, sinks, self-gravity, cooling; later MHD) is one folder under
 //! `src/` with its options, its state and a type implementing [`Physics`]. A scene adds it to the
 //! [`Simulation`](crate::integrate::Simulation) with `add_physics`; the integrators then call its
 //! hooks at fixed points of every step. Modules run in the order of their [`Physics::rank`] (the
@@ -30,7 +30,8 @@
 //! EOS ── equation_of_state, eos_centre          one-fluid dust: P(ρ_g); sinks: centre of c_s(r)
 //! switch; before_forces           dust: the records its pair terms read, the validity advice
 //! force pass (pair terms)         one-fluid dust: ds/dt and the dust heating
-//! after_forces → dt bound         external mass and sinks: their pull on the gas
+//! add_forces                      self-gravity: the tree pass; cooling: its du/dt
+//! after_forces → dt bound         external mass and sinks: their pull on the gas; cooling's limit
 //! closing kick ── closing_kick(½dt), precession_at  dust: s; Lense–Thirring taken implicitly
 //! close(½dt)                      sinks: closing kick by the gas; two-fluid drag's second half
 //! end_step → removed?             the central mass accretes (then gas_moved for the others)
@@ -204,6 +205,20 @@ pub trait Physics<V: Vector>: Any + Send + Sync {
     }
 
     // ---- A gravitational field of point masses -------------------------------------------
+
+    /// Bounds each particle's step by a criterion of its own ([`Physics::step_limit`]; cooling:
+    /// a fraction of the cooling time). Individual timesteps ask it per particle and
+    /// evaluation, only in runs with such a module; global steps take the bound
+    /// [`Physics::after_forces`] returns.
+    fn limits_steps(&self) -> bool {
+        false
+    }
+
+    /// The longest step particle `i` may take by the module's criterion.
+    fn step_limit(&self, p: &Particles<V>, i: usize) -> f64 {
+        let _ = (p, i);
+        f64::INFINITY
+    }
 
     /// Exerts a field on the particles (individual timesteps add it to each active particle
     /// at its evaluation; the diagnostics sum its potential energy).
@@ -572,6 +587,20 @@ impl<V: Vector> Modules<V> {
             .filter(|m| m.has_field())
             .map(|m| m.timestep_at(x))
             .fold(f64::INFINITY, f64::min)
+    }
+
+    /// Whether any module bounds the particles' steps by a criterion of its own.
+    pub fn any_step_limit(&self) -> bool {
+        self.iter().any(|m| m.limits_steps())
+    }
+
+    /// The shortest step the modules' fields and own criteria allow particle `i` (where it is).
+    pub fn particle_step_limit(&self, p: &Particles<V>, i: usize) -> f64 {
+        let field = self.timestep_at(p.x[i].to_dvec3());
+        self.iter()
+            .filter(|m| m.limits_steps())
+            .map(|m| m.step_limit(p, i))
+            .fold(field, f64::min)
     }
 
     /// Whether any module adds a rotation v × Ω.

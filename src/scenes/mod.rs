@@ -1,6 +1,7 @@
 //! Built-in scenes: initial conditions, their parameters and (where one exists) the analytic
 //! solution they are compared with. One file per scene.
 
+pub mod cooling_box;
 pub mod disc;
 pub mod dusty;
 pub mod evrard;
@@ -355,6 +356,10 @@ pub const BUILT_IN: &[(&str, &str)] = &[
     (
         "plummer",
         "a Plummer sphere in virial equilibrium, collisionless (no pressure): Lagrangian radii, 3D",
+    ),
+    (
+        "cooling-box",
+        "a uniform periodic box of gas at rest that only cools (β-cooling at a fixed Ω): u ∝ exp(−Ω t/β), 3D",
     ),
     (
         "dustyshock",

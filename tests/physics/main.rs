@@ -2,6 +2,7 @@
 //! One test binary with modules (links once). Run in release mode: `cargo test --release`.
 
 mod common;
+mod cooling;
 mod density;
 mod disc;
 mod dust;

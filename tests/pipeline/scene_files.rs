@@ -56,6 +56,8 @@ fn every_built_in_scene_runs_from_its_written_file() {
         // Self-gravity: the file holds a [gravity] section.
         ("freefall", &["setup.n=10", "time.t_end=0.2"]),
         ("evrard", &["setup.n=10", "time.t_end=0.1"]),
+        // Cooling: the file holds a [cooling] section.
+        ("cooling-box", &["setup.nx=12", "time.t_end=1.0"]),
     ];
     for (name, sets) in small {
         let dir = crate::common::fresh_dir(&format!("written-{name}"));

@@ -74,6 +74,7 @@ fn conservation_lists_only_what_each_scene_conserves_and_the_readme_lists_every_
         ("freefall", &["setup.n=10", "time.t_end=0.1"]),
         ("evrard", &["setup.n=10", "time.t_end=0.05"]),
         ("plummer", &["setup.particles=200", "time.t_end=0.1"]),
+        ("cooling-box", &["setup.nx=12", "time.t_end=1.0"]),
         ("dustywave", &["time.t_end=0.01"]),
         ("dusty-disc", &["setup.n=1000", "time.t_end=0.05"]),
         ("warp", &["setup.n=1000", "time.t_end=2.0"]),
@@ -143,6 +144,12 @@ fn conservation_lists_only_what_each_scene_conserves_and_the_readme_lists_every_
                 assert!(l.contains("Lense"), "{l}");
             }
             "freefall" | "plummer" => assert!(!energy && momentum && spin, "{name}: {kept:?}"),
+            // Cooling radiates the thermal energy away: no energy figure, and the reason says so.
+            "cooling-box" => {
+                assert!(!energy && momentum && !spin, "{name}: {kept:?}");
+                let e = broken["energy"]["reason"].as_str().unwrap();
+                assert!(e.contains("cooling"), "{e}");
+            }
             _ => {}
         }
         if *name == "sod" {
