@@ -9,6 +9,7 @@
 use crate::hydro::{DivvRate, ShockCapturing};
 use crate::integrate::{Simulation, Timings};
 use crate::scenes::AnySimulation;
+use crate::scenes::cooling_box::CoolingBox;
 use crate::scenes::evrard::Evrard;
 use crate::scenes::polytrope::PolytropeScene;
 use crate::scenes::sedov::Sedov;
@@ -157,6 +158,31 @@ fn cases(quick: bool) -> Vec<Case> {
                     ..PolytropeScene::default()
                 }
                 .build()
+            },
+        },
+        Case {
+            name: "cooling-box-1e5",
+            what: "a uniform box at rest with β-cooling (β = 10, Ω = 1), M4 hfact 1.2, 42 across",
+            steps: 10,
+            build: || {
+                CoolingBox {
+                    nx: 42,
+                    ..CoolingBox::default()
+                }
+                .build()
+            },
+        },
+        Case {
+            name: "cooling-box-1e5-off",
+            what: "the same box, not cooling (for the cooling's cost)",
+            steps: 10,
+            build: || {
+                CoolingBox {
+                    nx: 42,
+                    ..CoolingBox::default()
+                }
+                .build_3d_without_cooling()
+                .map(AnySimulation::Three)
             },
         },
         Case {
