@@ -27,6 +27,7 @@
 //!
 //! [`plugin`] is the sinks' part in a run: where in the step each of these happens.
 
+pub mod creation;
 pub mod plugin;
 
 use crate::dim::{Vector, from_dvec3};
@@ -51,6 +52,8 @@ pub struct Sink {
     /// The part of `accreted_mass` that was dust.
     pub accreted_dust_mass: f64,
     pub accreted_count: u64,
+    /// When it formed from the gas (`None`: it was there from the start).
+    pub formed_at: Option<f64>,
 }
 
 impl Sink {
@@ -66,6 +69,7 @@ impl Sink {
             accreted_mass: 0.0,
             accreted_dust_mass: 0.0,
             accreted_count: 0,
+            formed_at: None,
         }
     }
 
@@ -101,6 +105,45 @@ pub struct SinkOptions {
     /// The most substeps of the sinks' orbits per gas step: the gas step is shortened to keep
     /// within it.
     pub max_substeps: u32,
+    /// Sinks born from the gas ([`creation`]).
+    pub creation: CreationOptions,
+}
+
+/// When gas becomes a sink (Bate, Bonnell & Price 1995): the `[sinks]` keys of [`creation`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CreationOptions {
+    pub create: bool,
+    /// The density a particle must exceed.
+    pub rho_crit: f64,
+    /// The new sinks' accretion radius h_acc: the candidate's neighbourhood, and the radius
+    /// within which they swallow gas.
+    pub accretion_radius: f64,
+    /// The largest thermal over gravitational energy α of the neighbourhood.
+    pub alpha_max: f64,
+    /// The largest α + β, β its rotational over gravitational energy.
+    pub alpha_beta_max: f64,
+    /// No sink forms closer than this to another (PHANTOM's r_crit); `None`: 2 h_acc.
+    pub min_separation: Option<f64>,
+}
+
+impl CreationOptions {
+    /// The closest a new sink may form to an existing one.
+    pub fn separation(&self) -> f64 {
+        self.min_separation.unwrap_or(2.0 * self.accretion_radius)
+    }
+}
+
+impl Default for CreationOptions {
+    fn default() -> Self {
+        CreationOptions {
+            create: false,
+            rho_crit: 1e10,
+            accretion_radius: 0.0,
+            alpha_max: 0.5,
+            alpha_beta_max: 1.0,
+            min_separation: None,
+        }
+    }
 }
 
 impl Default for SinkOptions {
@@ -109,6 +152,7 @@ impl Default for SinkOptions {
             softening: 0.0,
             timestep_factor: 0.25,
             max_substeps: 1000,
+            creation: CreationOptions::default(),
         }
     }
 }
@@ -145,6 +189,45 @@ impl crate::options::Section for SinkOptions {
             "most substeps of the sinks per gas step (the gas step is shortened to keep within it)",
         );
         self.max_substeps = most as u32;
+        let c = &mut self.creation;
+        v.flag(
+            "create",
+            &mut c.create,
+            "gas becomes sinks where it collapses (Bate, Bonnell & Price 1995): above rho_crit, \
+             converging, at its neighbourhood's potential minimum, and bound (needs [gravity])",
+        );
+        v.real(
+            "rho_crit",
+            &mut c.rho_crit,
+            Range::POSITIVE,
+            "the density a particle must exceed to become a sink",
+        );
+        v.real(
+            "accretion_radius",
+            &mut c.accretion_radius,
+            Range::NON_NEGATIVE,
+            "h_acc of the sinks born from the gas: the neighbourhood tested, and the radius they \
+             swallow gas within (a candidate's 2h must lie inside it)",
+        );
+        v.real(
+            "alpha_max",
+            &mut c.alpha_max,
+            Range::POSITIVE,
+            "largest thermal over gravitational energy α of the neighbourhood (1/2)",
+        );
+        v.real(
+            "alpha_beta_max",
+            &mut c.alpha_beta_max,
+            Range::POSITIVE,
+            "largest α + β, β the rotational over gravitational energy (1)",
+        );
+        v.optional_real(
+            "min_separation",
+            &mut c.min_separation,
+            Range::NON_NEGATIVE,
+            "no sink forms closer than this to another (PHANTOM's r_crit); \"default\" takes \
+             twice accretion_radius",
+        );
     }
 }
 
@@ -164,6 +247,26 @@ impl SinkOptions {
         }
         if self.max_substeps == 0 {
             return Err("sinks.max_substeps must be ≥ 1".into());
+        }
+        let c = &self.creation;
+        if c.create {
+            if !(c.rho_crit > 0.0 && c.rho_crit.is_finite()) {
+                return Err(format!("sinks.rho_crit must be > 0, got {}", c.rho_crit));
+            }
+            if !(c.accretion_radius > 0.0 && c.accretion_radius.is_finite()) {
+                return Err(format!(
+                    "sinks.accretion_radius must be > 0 to create sinks, got {}",
+                    c.accretion_radius
+                ));
+            }
+            for (key, v) in [
+                ("alpha_max", c.alpha_max),
+                ("alpha_beta_max", c.alpha_beta_max),
+            ] {
+                if !(v > 0.0 && v.is_finite()) {
+                    return Err(format!("sinks.{key} must be > 0, got {v}"));
+                }
+            }
         }
         Ok(())
     }

@@ -8,8 +8,11 @@ use crate::diagnostics::Diagnostics;
 use crate::dim::Vector;
 use crate::eos::Eos;
 use crate::external::{ExternalForces, ExternalRun};
+use crate::gravity::GravityRun;
+use crate::gravity::softening::Softening;
 use crate::physics::{Others, Physics, Record, SeriesRow, Stage, Value};
 use glam::DVec3;
+use phasma_render::with_kernel;
 
 /// The columns of a sink's own time series (`NAME_sink01.ev`, as PHANTOM's per-sink files).
 pub const SINK_SERIES: &str =
@@ -37,6 +40,95 @@ impl SinkRun {
         self.dissipated += before - self.energy(run.particles, external, half);
         true
     }
+
+    /// Turns the gas that collapses into sinks ([`super::creation`]), densest candidates first.
+    /// Returns whether any formed.
+    fn create_sinks<V: Vector>(&mut self, run: &mut Stage<V>, half: f64) -> bool {
+        use super::creation::{self, Context};
+        let options = self.options.creation;
+        if !options.create {
+            return false;
+        }
+        let p = &*run.particles;
+        let (Some(gravity), Some(id)) = (
+            run.others.get::<GravityRun>(),
+            p.arrays.find(crate::gravity::plugin::POTENTIAL),
+        ) else {
+            return false;
+        };
+        let free = |i: usize| !p.is_fixed(i) && !p.is_dust(i);
+        let mut candidates: Vec<usize> = (0..p.len())
+            .filter(|&i| free(i) && p.rho[i] > options.rho_crit)
+            .collect();
+        if candidates.is_empty() {
+            return false;
+        }
+        candidates.sort_by(|&a, &b| p.rho[b].total_cmp(&p.rho[a]));
+        let external = central(&run.others);
+        let own = p.arrays.get(id);
+        let potential: Vec<f64> = (0..p.len())
+            .map(|j| {
+                let x = p.x[j].to_dvec3();
+                own[j] + self.potential_at(x) + external.map_or(0.0, |e| e.gravity(x).1)
+            })
+            .collect();
+        let softening = with_kernel!(run.hydro.kernel, K => Softening::of::<K>());
+        let velocity =
+            move |p: &crate::particles::Particles<V>, j: usize| (p.v[j] + p.a[j] * half).to_dvec3();
+        let mut taken = vec![false; p.len()];
+        let mut formed = false;
+        for i in candidates {
+            if taken[i] {
+                continue;
+            }
+            let c = Context {
+                options: &options,
+                sinks: &self.list,
+                potential: &potential,
+                softening: &softening,
+                g: gravity.options.g,
+                eos: run.eos,
+                velocity: &velocity,
+            };
+            let Ok(members) = creation::test(p, i, &taken, &c) else {
+                continue;
+            };
+            // The neighbourhood's own energy leaves the gas (its thermal energy only where the
+            // run counts one).
+            let e = creation::energies(p, &members, &c);
+            let thermal = if run.eos.evolves_energy() {
+                e.thermal
+            } else {
+                0.0
+            };
+            self.dissipated += e.kinetic + thermal + e.gravitational;
+            let (sink, a) = creation::form(p, &members, options.accretion_radius, run.time);
+            tracing::info!(
+                "sink {} formed at t = {}: x = ({:.4e}, {:.4e}, {:.4e}), m = {:.4e}, from {} \
+                 particles (ρ = {:.3e})",
+                self.list.len() + 1,
+                run.time,
+                sink.x.x,
+                sink.x.y,
+                sink.x.z,
+                sink.m,
+                members.len(),
+                p.rho[i]
+            );
+            for &j in &members {
+                taken[j] = true;
+            }
+            self.list.push(sink);
+            self.a_gas.push(a);
+            formed = true;
+        }
+        if formed {
+            let keep: Vec<bool> = taken.iter().map(|t| !t).collect();
+            run.particles.retain(&keep);
+            self.update_timestep(external);
+        }
+        formed
+    }
 }
 
 impl SinkRun {
@@ -53,6 +145,11 @@ impl SinkRun {
         r.put_reals("Softening", s.iter().map(|s| s.softening));
         r.put_reals("AccretedMass", s.iter().map(|s| s.accreted_mass));
         r.put_reals("AccretedDustMass", s.iter().map(|s| s.accreted_dust_mass));
+        // −∞ for the sinks there from the start.
+        r.put_reals(
+            "FormationTime",
+            s.iter().map(|s| s.formed_at.unwrap_or(f64::NEG_INFINITY)),
+        );
         r.put(
             "AccretedCount",
             Value::Counts(s.iter().map(|s| s.accreted_count).collect()),
@@ -82,6 +179,12 @@ impl SinkRun {
             reals("AccretedDustMass")?,
         );
         let counts = r.counts("AccretedCount", n)?;
+        // Snapshots written before sinks formed from the gas have no formation times.
+        let formed: Vec<Option<f64>> = match r.reals("FormationTime", 1, n) {
+            Ok(t) => t.iter().map(|&t| t.is_finite().then_some(t)).collect(),
+            Err(_) if r.rows("FormationTime").is_none() => vec![None; n],
+            Err(e) => return Err(e),
+        };
         let list: Vec<Sink> = (0..n)
             .map(|k| Sink {
                 m: m[k],
@@ -93,6 +196,7 @@ impl SinkRun {
                 accreted_mass: acc_m[k],
                 accreted_dust_mass: acc_d[k],
                 accreted_count: counts[k],
+                formed_at: formed[k],
             })
             .collect();
         for (k, s) in list.iter().enumerate() {
@@ -128,8 +232,16 @@ impl<V: Vector> Physics<V> for SinkRun {
             return Err("sink particles need an open domain (no periodic axis)".into());
         }
         let list = &self.list;
-        if list.is_empty() {
+        let creates = self.options.creation.create;
+        if list.is_empty() && !creates {
             return Err("a [sinks] list needs at least one sink".into());
+        }
+        if creates && run.others.get::<GravityRun>().is_none() {
+            return Err(
+                "sinks.create: sinks form where the gas collapses under its own gravity; the \
+                 scene needs a [gravity] section"
+                    .into(),
+            );
         }
         for (k, s) in list.iter().enumerate() {
             s.validate(k + 1)?;
@@ -173,7 +285,9 @@ impl<V: Vector> Physics<V> for SinkRun {
     }
 
     fn accrete(&mut self, run: &mut Stage<V>, half: f64) -> bool {
-        self.accrete_gas(run, half)
+        let accreted = self.accrete_gas(run, half);
+        let created = self.create_sinks(run, half);
+        accreted || created
     }
 
     fn eos_centre(&self, eos: &Eos) -> Option<DVec3> {

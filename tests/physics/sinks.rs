@@ -237,3 +237,64 @@ fn a_locally_isothermal_eos_can_follow_a_sink() {
         .unwrap_err();
     assert!(err.contains("sink 6"), "{err}");
 }
+
+/// A cold uniform sphere collapsing (the `freefall` scene, 16 spacings across) with sink
+/// creation on: `rho_crit` as given, h_acc = 0.15 R. Runs to `t_end` t_ff and returns the
+/// sinks, the particles left, and the largest changes of mass and momentum over the run (over
+/// the initial mass and Σ m|v| at the end).
+fn collapse(rho_crit_over_rho0: f64, t_end: f64) -> (Vec<Sink>, usize, f64, f64) {
+    use phasma::scenes::freefall::Freefall;
+    use phasma::sinks::CreationOptions;
+    let scene = Freefall {
+        n: 16,
+        ..Freefall::default()
+    };
+    let rho0 = scene.mass / (4.0 / 3.0 * std::f64::consts::PI * scene.radius.powi(3));
+    let mut sim = scene.build_3d().unwrap();
+    let options = SinkOptions {
+        creation: CreationOptions {
+            create: true,
+            rho_crit: rho_crit_over_rho0 * rho0,
+            accretion_radius: 0.15 * scene.radius,
+            ..CreationOptions::default()
+        },
+        ..SinkOptions::default()
+    };
+    sim.add_physics(Box::new(SinkRun::new(Vec::new(), options)))
+        .unwrap();
+    sim.initialise();
+    let first = sim.diagnostics();
+    let (mut dm, mut dp) = (0.0f64, 0.0f64);
+    let t_stop = t_end * scene.t_ff();
+    while sim.time < t_stop {
+        sim.step(t_stop);
+        let d = sim.diagnostics();
+        dm = dm.max((d.mass - first.mass).abs() / first.mass);
+        dp = dp.max((d.momentum - first.momentum).length() / d.momentum_scale.max(1e-300));
+    }
+    let sinks = sim.module::<SinkRun>().unwrap().list.clone();
+    (sinks, sim.particles.len(), dm, dp)
+}
+
+/// Gas becomes a sink where it collapses and nowhere else: the collapsing sphere forms exactly
+/// one, at its centre, once its density passes the threshold (ρ = 20 ρ₀ at 0.89 t_ff); below
+/// the threshold (10³ ρ₀) none forms. Mass and momentum of gas plus sinks are kept to
+/// round-off through the creation.
+#[test]
+fn a_collapsing_sphere_forms_one_sink_at_its_centre_and_none_below_the_threshold() {
+    let (none, n0, _, _) = collapse(1e3, 0.92);
+    assert!(none.is_empty(), "{} sinks below the threshold", none.len());
+    let (sinks, n, dm, dp) = collapse(20.0, 0.92);
+    assert_eq!(sinks.len(), 1, "{sinks:?}");
+    let s = &sinks[0];
+    assert!(s.x.length() < 0.15, "the sink formed at {}", s.x);
+    let t_ff = phasma::scenes::freefall::Freefall::default().t_ff();
+    let born = s.formed_at.unwrap() / t_ff;
+    assert!((0.86..0.92).contains(&born), "formed at {born} t_ff");
+    // It holds the particles it formed from, gone from the gas.
+    assert_eq!(n0 - n, s.accreted_count as usize, "{} {}", n0, n);
+    assert!(s.accreted_count > 20, "from {} particles", s.accreted_count);
+    // Round-off: the sums of some 3000 masses in another order.
+    assert!(dm < 1e-13, "mass changed by {dm:.2e}");
+    assert!(dp < 1e-12, "momentum changed by {dp:.2e} of Σ m|v|");
+}
