@@ -136,6 +136,9 @@ pub fn built_in(name: &str) -> Option<Box<dyn Scene>> {
         "evrard" => Some(Box::new(crate::scenes::evrard::Evrard::default())),
         "plummer" => Some(Box::new(crate::scenes::plummer::Plummer::default())),
         "polytrope" => Some(Box::new(crate::scenes::polytrope::PolytropeScene::default())),
+        "cloud-collapse" => Some(Box::new(
+            crate::scenes::cloud_collapse::CloudCollapse::default(),
+        )),
         "cooling-box" => Some(Box::new(crate::scenes::cooling_box::CoolingBox::default())),
         _ => None,
     }

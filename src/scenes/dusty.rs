@@ -77,6 +77,7 @@ impl DustyGas {
             gamma: &mut self.gamma,
             shock: &mut self.shock,
             t_end: &mut self.t_end,
+            barotropic: None,
         }
     }
 

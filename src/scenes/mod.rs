@@ -1,6 +1,7 @@
 //! Built-in scenes: initial conditions, their parameters and (where one exists) the analytic
 //! solution they are compared with. One file per scene.
 
+pub mod cloud_collapse;
 pub mod cooling_box;
 pub mod disc;
 pub mod dusty;
@@ -27,6 +28,32 @@ pub struct Physics<'a> {
     pub gamma: &'a mut f64,
     pub shock: &'a mut ShockCapturing,
     pub t_end: &'a mut f64,
+    /// A scene whose gas is barotropic shows these in `[eos]` instead of γ.
+    pub barotropic: Option<&'a mut Barotropic>,
+}
+
+/// The `[eos]` keys of a barotropic gas (PHANTOM's `ieos = 8`, [`crate::eos::Eos::Barotropic`]);
+/// its isothermal sound speed is the scene's.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Barotropic {
+    pub rho_crit: f64,
+    pub gamma1: f64,
+    /// `None`: no second break.
+    pub rho_crit2: Option<f64>,
+    pub gamma2: f64,
+}
+
+impl Barotropic {
+    /// The equation of state with isothermal sound speed `cs`.
+    pub fn eos(&self, cs: f64) -> crate::eos::Eos {
+        crate::eos::Eos::Barotropic {
+            cs,
+            rho1: self.rho_crit,
+            gamma1: self.gamma1,
+            rho2: self.rho_crit2.unwrap_or(f64::INFINITY),
+            gamma2: self.gamma2,
+        }
+    }
 }
 
 /// A built-in scene: its own `[setup]` options, the shared physics choices, a build, and what
@@ -144,6 +171,7 @@ macro_rules! scene_physics {
                 gamma: &mut self.gamma,
                 shock: &mut self.shock,
                 t_end: &mut self.t_end,
+                barotropic: None,
             }
         }
         fn t_end(&self) -> f64 {
@@ -227,6 +255,40 @@ pub fn visit_physics(p: Physics<'_>, v: &mut Visitor) {
             );
         },
     );
+    if let Some(b) = p.barotropic {
+        v.section(
+            "eos",
+            "Equation of state: barotropic (PHANTOM's ieos = 8), isothermal below rho_crit, \
+             P ∝ ρ^gamma1 above it, P ∝ ρ^gamma2 above rho_crit2",
+            |v| {
+                v.real(
+                    "rho_crit",
+                    &mut b.rho_crit,
+                    Range::POSITIVE,
+                    "the density above which the gas stops being isothermal",
+                );
+                v.real(
+                    "gamma1",
+                    &mut b.gamma1,
+                    Range::POSITIVE,
+                    "P ∝ ρ^gamma1 above rho_crit",
+                );
+                v.optional_real(
+                    "rho_crit2",
+                    &mut b.rho_crit2,
+                    Range::POSITIVE,
+                    "a second break (\"default\": none)",
+                );
+                v.real(
+                    "gamma2",
+                    &mut b.gamma2,
+                    Range::POSITIVE,
+                    "P ∝ ρ^gamma2 above rho_crit2",
+                );
+            },
+        );
+        return;
+    }
     v.section(
         "eos",
         "Equation of state: adiabatic ideal gas, P = (γ − 1) ρ u",
@@ -356,6 +418,10 @@ pub const BUILT_IN: &[(&str, &str)] = &[
     (
         "plummer",
         "a Plummer sphere in virial equilibrium, collisionless (no pressure): Lagrangian radii, 3D",
+    ),
+    (
+        "cloud-collapse",
+        "a uniform rotating cloud with an m = 2 perturbation (Boss & Bodenheimer 1979) collapsing into sinks, barotropic, 3D",
     ),
     (
         "cooling-box",

@@ -298,3 +298,42 @@ fn a_collapsing_sphere_forms_one_sink_at_its_centre_and_none_below_the_threshold
     assert!(dm < 1e-13, "mass changed by {dm:.2e}");
     assert!(dp < 1e-12, "momentum changed by {dp:.2e} of Σ m|v|");
 }
+
+/// The rotating cloud (the `cloud-collapse` scene, 16 spacings across): held up by its pressure
+/// and rotation it cannot collapse faster than free fall from rest, so its first sink forms
+/// after t_ff — and before 1.5 t_ff, as Bate & Burkert (1997) found for this cloud; mass of
+/// gas plus sinks is kept to round-off and angular momentum (spin included) to the tree's
+/// accuracy through the formation.
+#[test]
+fn the_rotating_cloud_forms_its_first_sink_between_one_and_one_and_a_half_free_fall_times() {
+    use phasma::scenes::cloud_collapse::CloudCollapse;
+    let scene = CloudCollapse {
+        n: 16,
+        t_end: 1.5 * CloudCollapse::default().t_ff(),
+        ..CloudCollapse::default()
+    };
+    let mut sim = scene.build_3d().unwrap();
+    sim.initialise();
+    let first = sim.diagnostics();
+    let l0 = first.angular_momentum.length();
+    let (mut dm, mut dl) = (0.0f64, 0.0f64);
+    while sim.time < scene.t_end && sim.module::<SinkRun>().unwrap().list.is_empty() {
+        sim.step(scene.t_end);
+        let d = sim.diagnostics();
+        dm = dm.max((d.mass - first.mass).abs() / first.mass);
+        dl = dl.max((d.angular_momentum - first.angular_momentum).length() / l0);
+    }
+    // A few steps more, past the formation.
+    for _ in 0..3 {
+        sim.step(scene.t_end);
+        let d = sim.diagnostics();
+        dm = dm.max((d.mass - first.mass).abs() / first.mass);
+        dl = dl.max((d.angular_momentum - first.angular_momentum).length() / l0);
+    }
+    let sinks = &sim.module::<SinkRun>().unwrap().list;
+    assert!(!sinks.is_empty(), "no sink by 1.5 t_ff");
+    let born = sinks[0].formed_at.unwrap() / scene.t_ff();
+    assert!((1.0..1.5).contains(&born), "first sink at {born} t_ff");
+    assert!(dm < 1e-13, "mass changed by {dm:.2e}");
+    assert!(dl < 1e-3, "angular momentum changed by {dl:.2e}");
+}

@@ -100,7 +100,7 @@ fn a_bad_scene_file_fails_before_running_with_the_message_on_stderr() {
     assert!(!o.status.success());
     assert!(
         stderr(&o).contains(
-            "unknown scene 'no-such-scene' (built-in scenes: sod, sedov, kelvin-helmholtz, disc, planet-disc, dusty-disc, warp, dustybox, dustywave, freefall, polytrope, evrard, plummer, cooling-box, dustyshock)"
+            "unknown scene 'no-such-scene' (built-in scenes: sod, sedov, kelvin-helmholtz, disc, planet-disc, dusty-disc, warp, dustybox, dustywave, freefall, polytrope, evrard, plummer, cloud-collapse, cooling-box, dustyshock)"
         ),
         "{}",
         stderr(&o)

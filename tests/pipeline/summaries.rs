@@ -75,6 +75,7 @@ fn conservation_lists_only_what_each_scene_conserves_and_the_readme_lists_every_
         ("evrard", &["setup.n=10", "time.t_end=0.05"]),
         ("plummer", &["setup.particles=200", "time.t_end=0.1"]),
         ("cooling-box", &["setup.nx=12", "time.t_end=1.0"]),
+        ("cloud-collapse", &["setup.n=10", "time.t_end=0.1"]),
         ("dustywave", &["time.t_end=0.01"]),
         ("dusty-disc", &["setup.n=1000", "time.t_end=0.05"]),
         ("warp", &["setup.n=1000", "time.t_end=2.0"]),
