@@ -75,9 +75,7 @@ impl CoolingBox {
                     .into(),
             );
         }
-        if self.t_end.is_nan() || self.t_end <= 0.0 {
-            return Err(format!("time.t_end must be > 0, got {}", self.t_end));
-        }
+        crate::scenes::check_t_end(self.t_end)?;
         Ok(())
     }
 

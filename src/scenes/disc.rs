@@ -426,9 +426,7 @@ impl DiscScene {
                 self.accretion_radius, self.r_in
             ));
         }
-        if self.t_end.is_nan() || self.t_end <= 0.0 {
-            return Err(format!("time.t_end must be > 0, got {}", self.t_end));
-        }
+        crate::scenes::check_t_end(self.t_end)?;
         let (_, cum) = self.mass_table();
         if !(cum[cum.len() - 1] > 0.0 && cum[cum.len() - 1].is_finite()) {
             return Err(format!(

@@ -79,9 +79,7 @@ impl Evrard {
 
     fn validate(&self) -> Result<(), String> {
         self.gravity.validate()?;
-        if self.t_end.is_nan() || self.t_end <= 0.0 {
-            return Err(format!("time.t_end must be > 0, got {}", self.t_end));
-        }
+        crate::scenes::check_t_end(self.t_end)?;
         Ok(())
     }
 

@@ -111,9 +111,7 @@ impl Freefall {
         if self.n < 6 {
             return Err(format!("setup.n must be at least 6, got {}", self.n));
         }
-        if self.t_end.is_nan() || self.t_end <= 0.0 {
-            return Err(format!("time.t_end must be > 0, got {}", self.t_end));
-        }
+        crate::scenes::check_t_end(self.t_end)?;
         Ok(())
     }
 

@@ -149,6 +149,14 @@ pub fn tube_warnings(
         .collect()
 }
 
+/// `time.t_end` must be a positive time.
+pub fn check_t_end(t_end: f64) -> Result<(), String> {
+    if t_end.is_nan() || t_end <= 0.0 {
+        return Err(format!("time.t_end must be > 0, got {t_end}"));
+    }
+    Ok(())
+}
+
 /// The choices of a dimension allowed by a scene, as a visitor check.
 pub(crate) fn check_dimension(v: &mut Visitor, scene: &str, dim: usize, allowed: &[usize]) {
     if !allowed.contains(&dim) {
