@@ -24,6 +24,7 @@ use crate::eos::Eos;
 use crate::gravity::softening::Softening;
 use crate::particles::Particles;
 use glam::DVec3;
+use std::collections::HashMap;
 
 /// Why a candidate did not become a sink.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -66,26 +67,56 @@ pub struct Context<'a, V: Vector> {
     pub eos: &'a Eos,
     /// Each particle's velocity now (the half-step velocity predicted by its acceleration).
     pub velocity: &'a dyn Fn(&Particles<V>, usize) -> DVec3,
+    /// The free gas in cells of side h_acc.
+    pub cells: &'a Cells,
 }
 
-/// The particles within `radius` of particle `i` (it first), free gas only.
-pub fn neighbourhood<V: Vector>(
-    p: &Particles<V>,
-    i: usize,
-    radius: f64,
-    taken: &[bool],
-) -> Vec<usize> {
-    let xi = p.x[i].to_dvec3();
-    let r2 = radius * radius;
-    std::iter::once(i)
-        .chain((0..p.len()).filter(|&j| {
-            j != i
-                && !taken[j]
-                && !p.is_fixed(j)
-                && !p.is_dust(j)
-                && (p.x[j].to_dvec3() - xi).length_squared() < r2
-        }))
-        .collect()
+/// The free gas binned in cubic cells of side h_acc, so that a neighbourhood is looked for in
+/// the 27 cells around its centre (built once per step, and only when some particle is above
+/// the threshold).
+pub struct Cells {
+    side: f64,
+    bins: HashMap<[i64; 3], Vec<usize>>,
+}
+
+impl Cells {
+    pub fn new<V: Vector>(p: &Particles<V>, side: f64) -> Cells {
+        let mut bins: HashMap<[i64; 3], Vec<usize>> = HashMap::new();
+        for j in (0..p.len()).filter(|&j| !p.is_fixed(j) && !p.is_dust(j)) {
+            bins.entry(Self::cell(p.x[j].to_dvec3(), side))
+                .or_default()
+                .push(j);
+        }
+        Cells { side, bins }
+    }
+
+    fn cell(x: DVec3, side: f64) -> [i64; 3] {
+        (x / side).floor().as_i64vec3().to_array()
+    }
+
+    /// The free gas within `radius` (at most the cells' side) of particle `i`, not `taken`: it
+    /// first, then the others in index order.
+    pub fn neighbourhood<V: Vector>(
+        &self,
+        p: &Particles<V>,
+        i: usize,
+        radius: f64,
+        taken: &[bool],
+    ) -> Vec<usize> {
+        assert!(radius <= self.side, "a neighbourhood wider than the cells");
+        let xi = p.x[i].to_dvec3();
+        let [cx, cy, cz] = Self::cell(xi, self.side);
+        let r2 = radius * radius;
+        let mut others: Vec<usize> = (-1..=1)
+            .flat_map(|dx| (-1..=1).flat_map(move |dy| (-1..=1).map(move |dz| (dx, dy, dz))))
+            .filter_map(|(dx, dy, dz)| self.bins.get(&[cx + dx, cy + dy, cz + dz]))
+            .flatten()
+            .copied()
+            .filter(|&j| j != i && !taken[j] && (p.x[j].to_dvec3() - xi).length_squared() < r2)
+            .collect();
+        others.sort_unstable();
+        std::iter::once(i).chain(others).collect()
+    }
 }
 
 /// The centre of mass, its velocity and the total mass of `members`.
@@ -160,7 +191,7 @@ pub fn test<V: Vector>(
     if p.divv[i] >= 0.0 {
         return Err(Refusal::NotConverging);
     }
-    let members = neighbourhood(p, i, h_acc, taken);
+    let members = c.cells.neighbourhood(p, i, h_acc, taken);
     if members[1..]
         .iter()
         .any(|&j| c.potential[j] < c.potential[i])
@@ -294,6 +325,7 @@ mod tests {
                 let mut p = p.clone();
                 p.p = vec![cs * cs; n];
                 let eos = Eos::Isothermal { cs };
+                let cells = Cells::new(&p, options.accretion_radius);
                 let c = Context {
                     options: &options,
                     sinks: &[],
@@ -302,6 +334,7 @@ mod tests {
                     g: 1.0,
                     eos: &eos,
                     velocity,
+                    cells: &cells,
                 };
                 test(&p, 0, &vec![false; n], &c)
             };
@@ -319,6 +352,7 @@ mod tests {
         // Inside an existing sink.
         let eos = Eos::Isothermal { cs: 0.01 };
         let sinks = [Sink::new(1.0, DVec3::ZERO, DVec3::ZERO, 0.3, 0.0)];
+        let cells = Cells::new(&p, options.accretion_radius);
         let c = Context {
             options: &options,
             sinks: &sinks,
@@ -327,6 +361,7 @@ mod tests {
             g: 1.0,
             eos: &eos,
             velocity: &still,
+            cells: &cells,
         };
         assert_eq!(test(&p, 0, &vec![false; n], &c), Err(Refusal::InsideSink));
         // Not the potential minimum: a neighbour lies deeper.
@@ -341,5 +376,38 @@ mod tests {
             test(&p, 0, &vec![false; n], &c),
             Err(Refusal::NotPotentialMinimum)
         );
+    }
+
+    /// The cells find the same neighbourhoods as a scan over every particle, taken ones left
+    /// out, for particles anywhere (negative coordinates included).
+    #[test]
+    fn the_cells_find_what_a_scan_of_every_particle_finds() {
+        let n = 3000;
+        let r = |k: usize, s: u64| {
+            let mut z = (k as u64 * 8 + s).wrapping_add(0x9e37_79b9_7f4a_7c15);
+            z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+            z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+            z ^= z >> 31;
+            ((z >> 11) as f64 / (1u64 << 53) as f64) - 0.5
+        };
+        let x: Vec<DVec3> = (0..n)
+            .map(|k| DVec3::new(r(k, 1), r(k, 2), r(k, 3)))
+            .collect();
+        let p = Particles::new(x, vec![1.0; n], vec![0.01; n]);
+        let radius = 0.07;
+        let cells = Cells::new(&p, radius);
+        let taken: Vec<bool> = (0..n).map(|k| k % 7 == 3).collect();
+        let mut found = 0;
+        for i in (0..n).step_by(37) {
+            let got = cells.neighbourhood(&p, i, radius, &taken);
+            let want: Vec<usize> = std::iter::once(i)
+                .chain((0..n).filter(|&j| {
+                    j != i && !taken[j] && (p.x[j] - p.x[i]).length_squared() < radius * radius
+                }))
+                .collect();
+            assert_eq!(got, want, "particle {i}");
+            found += got.len();
+        }
+        assert!(found > 2 * (n / 37), "{found}");
     }
 }

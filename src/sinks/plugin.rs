@@ -75,6 +75,7 @@ impl SinkRun {
         let softening = with_kernel!(run.hydro.kernel, K => Softening::of::<K>());
         let velocity =
             move |p: &crate::particles::Particles<V>, j: usize| (p.v[j] + p.a[j] * half).to_dvec3();
+        let cells = creation::Cells::new(p, options.accretion_radius);
         let mut taken = vec![false; p.len()];
         let mut formed = false;
         for i in candidates {
@@ -89,6 +90,7 @@ impl SinkRun {
                 g: gravity.options.g,
                 eos: run.eos,
                 velocity: &velocity,
+                cells: &cells,
             };
             let Ok(members) = creation::test(p, i, &taken, &c) else {
                 continue;
