@@ -60,6 +60,11 @@ impl GravityRun {
         }
     }
 
+    /// The kernel's softened force and potential (once attached).
+    pub fn softening(&self) -> Option<&Softening> {
+        self.softening.as_ref()
+    }
+
     /// The array the density pass writes ζ/Ω into (once attached).
     pub fn grad_h_array(&self) -> Option<ArrayId> {
         self.arrays.map(|a| a.zeta)

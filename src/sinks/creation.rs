@@ -249,6 +249,7 @@ pub fn form<V: Vector>(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::scenes::plummer::Uniform;
     use phasma_render::CubicM4;
 
     /// A cloud of particles in random motion: the sink it forms has its mass, momentum and
@@ -256,24 +257,15 @@ mod tests {
     #[test]
     fn a_sink_formed_from_gas_keeps_its_mass_momentum_and_angular_momentum() {
         let n = 40;
-        // splitmix64 of (k, s), in [−½, ½).
-        let r = |k: usize, s: u64| {
-            let mut z = (k as u64 * 8 + s).wrapping_add(0x9e37_79b9_7f4a_7c15);
-            z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-            z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-            z ^= z >> 31;
-            ((z >> 11) as f64 / (1u64 << 53) as f64) - 0.5
-        };
+        let mut u = Uniform(7);
+        let mut r = || u.sample() - 0.5;
         let x: Vec<DVec3> = (0..n)
-            .map(|k| DVec3::new(r(k, 1), r(k, 2), r(k, 3)) + DVec3::new(3.0, -1.0, 2.0))
+            .map(|_| DVec3::new(r(), r(), r()) + DVec3::new(3.0, -1.0, 2.0))
             .collect();
-        let mut p = Particles::new(
-            x,
-            (0..n).map(|k| 1.0 + 0.5 * r(k, 4)).collect(),
-            vec![0.1; n],
-        );
+        let m = (0..n).map(|_| 1.0 + 0.5 * r()).collect();
+        let mut p = Particles::new(x, m, vec![0.1; n]);
         p.v = (0..n)
-            .map(|k| DVec3::new(r(k, 5), r(k, 6), r(k, 7)) + DVec3::new(0.3, 0.0, -0.2))
+            .map(|_| DVec3::new(r(), r(), r()) + DVec3::new(0.3, 0.0, -0.2))
             .collect();
         let members: Vec<usize> = (0..n).collect();
         let (sink, _) = form(&p, &members, 0.5, 1.0);
@@ -383,15 +375,9 @@ mod tests {
     #[test]
     fn the_cells_find_what_a_scan_of_every_particle_finds() {
         let n = 3000;
-        let r = |k: usize, s: u64| {
-            let mut z = (k as u64 * 8 + s).wrapping_add(0x9e37_79b9_7f4a_7c15);
-            z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-            z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-            z ^= z >> 31;
-            ((z >> 11) as f64 / (1u64 << 53) as f64) - 0.5
-        };
+        let mut u = Uniform(11);
         let x: Vec<DVec3> = (0..n)
-            .map(|k| DVec3::new(r(k, 1), r(k, 2), r(k, 3)))
+            .map(|_| DVec3::new(u.sample(), u.sample(), u.sample()) - DVec3::splat(0.5))
             .collect();
         let p = Particles::new(x, vec![1.0; n], vec![0.01; n]);
         let radius = 0.07;

@@ -9,10 +9,8 @@ use crate::dim::Vector;
 use crate::eos::Eos;
 use crate::external::{ExternalForces, ExternalRun};
 use crate::gravity::GravityRun;
-use crate::gravity::softening::Softening;
 use crate::physics::{Others, Physics, Record, SeriesRow, Stage, Value};
 use glam::DVec3;
-use phasma_render::with_kernel;
 
 /// The columns of a sink's own time series (`NAME_sink01.ev`, as PHANTOM's per-sink files).
 pub const SINK_SERIES: &str =
@@ -56,6 +54,9 @@ impl SinkRun {
         ) else {
             return false;
         };
+        let Some(softening) = gravity.softening() else {
+            return false;
+        };
         let free = |i: usize| !p.is_fixed(i) && !p.is_dust(i);
         let mut candidates: Vec<usize> = (0..p.len())
             .filter(|&i| free(i) && p.rho[i] > options.rho_crit)
@@ -72,7 +73,6 @@ impl SinkRun {
                 own[j] + self.potential_at(x) + external.map_or(0.0, |e| e.gravity(x).1)
             })
             .collect();
-        let softening = with_kernel!(run.hydro.kernel, K => Softening::of::<K>());
         let velocity =
             move |p: &crate::particles::Particles<V>, j: usize| (p.v[j] + p.a[j] * half).to_dvec3();
         let cells = creation::Cells::new(p, options.accretion_radius);
@@ -86,7 +86,7 @@ impl SinkRun {
                 options: &options,
                 sinks: &self.list,
                 potential: &potential,
-                softening: &softening,
+                softening,
                 g: gravity.options.g,
                 eos: run.eos,
                 velocity: &velocity,
